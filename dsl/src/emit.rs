@@ -1,0 +1,511 @@
+//! Code emission: a lowered, fused loop becomes Rust tokens.
+//!
+//! One `pub mod <loop>` per loop, holding its `Inputs` (slices of the fields it reads), `A`
+//! (the a-side values, hoisted), `Params`, `Out` (what each particle writes: gather form),
+//! `Effects` (the scene switches), and one unrolled `eval_dN` per dimension. Effects become
+//! const generic booleans, so a switched-off effect's code is removed when the variant is
+//! monomorphised; `select` picks the variant at run time, once, outside the pair loop.
+use crate::ast::*;
+use crate::ir::*;
+use crate::lower::{LoopIr, Reduce};
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+use quote::{format_ident, quote};
+use std::collections::HashSet;
+
+/// How effect conditions are emitted: as const generic parameters, or fixed (for inspection).
+#[derive(Clone, Debug)]
+pub enum Mode {
+    Generic,
+    Fixed(Vec<bool>),
+}
+
+impl Mode {
+    fn active(&self, c: &CondExpr) -> Option<bool> {
+        match self {
+            Mode::Generic => {
+                if *c == CondExpr::True {
+                    Some(true)
+                } else {
+                    None
+                }
+            }
+            Mode::Fixed(on) => Some(c.eval(on)),
+        }
+    }
+}
+
+pub fn effect_const(e: &Ident) -> Ident {
+    format_ident!("E_{}", e.to_string().to_uppercase())
+}
+
+fn cond_tokens(lp: &Loop, c: &CondExpr) -> TokenStream {
+    match c {
+        CondExpr::True => quote!(true),
+        CondExpr::Effect(i) => {
+            let id = effect_const(&lp.effects[*i].name);
+            quote!(#id)
+        }
+        CondExpr::And(a, b) => {
+            let (a, b) = (cond_tokens(lp, a), cond_tokens(lp, b));
+            quote!((#a && #b))
+        }
+        CondExpr::Or(a, b) => {
+            let (a, b) = (cond_tokens(lp, a), cond_tokens(lp, b));
+            quote!((#a || #b))
+        }
+        CondExpr::Not(a) => {
+            let a = cond_tokens(lp, a);
+            quote!((!#a))
+        }
+    }
+}
+
+fn f64_lit(v: f64) -> TokenStream {
+    let l = Literal::f64_suffixed(v);
+    if v < 0.0 {
+        let l = Literal::f64_suffixed(-v);
+        quote!((-#l))
+    } else {
+        quote!(#l)
+    }
+}
+
+pub fn elem_ty(ty: Ty) -> TokenStream {
+    match ty {
+        Ty::Scalar | Ty::Bool => quote!(f64),
+        Ty::VecD | Ty::Vec3 => quote!([f64; 3]),
+        Ty::Tensor => quote!([f64; 9]),
+    }
+}
+
+/// Fields and parameters a loop reads, over all its dimensions.
+pub struct Usage {
+    pub fields: Vec<usize>,
+    pub a_fields: Vec<usize>,
+    pub params: Vec<usize>,
+}
+
+pub fn usage(m: &Module, lp: &Loop, irs: &[LoopIr]) -> Usage {
+    let mut fields = HashSet::new();
+    let mut a_fields = HashSet::new();
+    let mut params = HashSet::new();
+    for ir in irs {
+        let seen = reach(ir, &Mode::Generic);
+        for (i, n) in ir.dag.nodes.iter().enumerate() {
+            if !seen[i] {
+                continue;
+            }
+            match n {
+                Node::FieldA(f, _) => {
+                    fields.insert(*f);
+                    a_fields.insert(*f);
+                }
+                Node::FieldB(f, _) => {
+                    fields.insert(*f);
+                }
+                Node::Param(p) => {
+                    params.insert(*p);
+                }
+                _ => {}
+            }
+        }
+    }
+    if lp.kind == LoopKind::Gather {
+        for name in ["x", "h"] {
+            if let Some(i) = m.fields.iter().position(|f| f.name == name) {
+                fields.insert(i);
+                a_fields.insert(i);
+            }
+        }
+    }
+    let sorted = |s: HashSet<usize>| {
+        let mut v: Vec<usize> = s.into_iter().collect();
+        v.sort();
+        v
+    };
+    Usage { fields: sorted(fields), a_fields: sorted(a_fields), params: sorted(params) }
+}
+
+/// Nodes needed for the outputs, following gates only where their effect can be on.
+pub fn reach(ir: &LoopIr, mode: &Mode) -> Vec<bool> {
+    let g = &ir.dag;
+    let mut seen = vec![false; g.nodes.len()];
+    let mut stack: Vec<Id> = Vec::new();
+    for o in &ir.outputs {
+        stack.extend(&o.finals);
+    }
+    for c in &ir.contribs {
+        if mode.active(&g.conds[c.cond]) != Some(false) {
+            stack.extend(&c.values);
+        }
+    }
+    while let Some(id) = stack.pop() {
+        if seen[id as usize] {
+            continue;
+        }
+        seen[id as usize] = true;
+        match &g.nodes[id as usize] {
+            Node::Gate(c, x) => {
+                if mode.active(&g.conds[*c]) != Some(false) {
+                    stack.push(*x);
+                }
+            }
+            n => stack.extend(g.children(n)),
+        }
+    }
+    seen
+}
+
+/// Arithmetic per pair: (flops, kernel evaluations), including distance and periodic wrap.
+pub fn pair_cost(ir: &LoopIr) -> (usize, usize) {
+    let seen = reach(ir, &Mode::Generic);
+    let mut flops = 0;
+    let mut kcalls = 0;
+    for (i, n) in ir.dag.nodes.iter().enumerate() {
+        if !seen[i] || ir.dag.levels[i] != Level::Pair {
+            continue;
+        }
+        flops += match n {
+            Node::Add(..) | Node::Sub(..) | Node::Mul(..) | Node::Div(..) | Node::Sqrt(_) => 1,
+            Node::Min(..) | Node::Max(..) | Node::Neg(_) | Node::Abs(_) => 1,
+            Node::Powi(_, k) => (k.unsigned_abs() as usize).saturating_sub(1).max(1),
+            Node::KCall(_) => {
+                kcalls += 1;
+                0
+            }
+            _ => 0,
+        };
+    }
+    let d = ir.dim;
+    // dx with wrap (4 per component), r^2 (2d - 1), sqrt, 1/r, cut test
+    flops += 4 * d + 2 * d - 1 + 3;
+    for c in &ir.contribs {
+        flops += c.values.len();
+    }
+    (flops, kcalls)
+}
+
+struct Names {
+    expr: Vec<Option<TokenStream>>,
+}
+
+fn sanitize(s: &str) -> String {
+    let mut out: String = s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect();
+    if out.chars().next().map(|c| c.is_ascii_digit()).unwrap_or(true) {
+        out.insert(0, 't');
+    }
+    out
+}
+
+/// Emit the body of `eval_dN` for one dimension.
+pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenStream) -> TokenStream {
+    let g = &ir.dag;
+    let d = ir.dim;
+    let seen = reach(ir, mode);
+    let mut names = Names { expr: vec![None; g.nodes.len()] };
+    let mut used_names: HashSet<String> =
+        ["a", "b", "j", "n", "r", "r2", "rinv", "xb", "ai", "inp", "par", "bnd", "nbrs", "cut2", "cut2_a", "K"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+    for k in 0..3 {
+        used_names.insert(format!("dx{k}"));
+    }
+    // field slices and parameters keep their names
+    for f in &m.fields {
+        used_names.insert(f.name.to_string());
+    }
+    for p in &m.params {
+        used_names.insert(p.to_string());
+    }
+    let mut pre = TokenStream::new();
+    let mut pair = TokenStream::new();
+    let mut post = TokenStream::new();
+    let e = |names: &Names, id: Id| names.expr[id as usize].clone().expect("node emitted before use");
+    for (i, node) in g.nodes.iter().enumerate() {
+        if !seen[i] {
+            continue;
+        }
+        let id = i as Id;
+        // inline forms: no let needed
+        let inline: Option<TokenStream> = match node {
+            Node::Const(bits) => Some(f64_lit(f64::from_bits(*bits))),
+            Node::Dx(k) => Some(format_ident!("dx{}", *k as usize).into_token_stream()),
+            Node::R => Some(quote!(r)),
+            Node::Rinv => Some(quote!(rinv)),
+            Node::Sum(o, c) => Some(format_ident!("acc_{}_{}", ir.outputs[*o].name, *c as usize).into_token_stream()),
+            Node::KW(c) => {
+                let c = e(&names, *c);
+                Some(quote!(#c.0))
+            }
+            Node::KDW(c) => {
+                let c = e(&names, *c);
+                Some(quote!(#c.1))
+            }
+            Node::Gate(c, x) => match mode.active(&g.conds[*c]) {
+                Some(true) => Some(e(&names, *x)),
+                Some(false) => Some(quote!(0.0f64)),
+                None => None,
+            },
+            _ => None,
+        };
+        if let Some(t) = inline {
+            names.expr[i] = Some(t);
+            continue;
+        }
+        let value: TokenStream = match node {
+            Node::Param(p) => {
+                let n = &m.params[*p];
+                quote!(par.#n)
+            }
+            Node::FieldA(f, c) => {
+                let n = &m.fields[*f].name;
+                if m.fields[*f].ty == Ty::Scalar {
+                    quote!(ai.#n)
+                } else {
+                    let c = *c as usize;
+                    quote!(ai.#n[#c])
+                }
+            }
+            Node::FieldB(f, c) => {
+                let n = &m.fields[*f].name;
+                if m.fields[*f].ty == Ty::Scalar {
+                    quote!(#n[b])
+                } else {
+                    let c = *c as usize;
+                    quote!(#n[b][#c])
+                }
+            }
+            Node::KNorm => quote!(K::norm(#d)),
+            Node::KCall(q) => {
+                let q = e(&names, *q);
+                quote!(K::w_dw(#q, #d))
+            }
+            Node::Gate(c, x) => {
+                let c = cond_tokens(lp, &g.conds[*c]);
+                let x = e(&names, *x);
+                quote!(if #c { #x } else { 0.0f64 })
+            }
+            Node::Neg(a) => {
+                let a = e(&names, *a);
+                quote!(-#a)
+            }
+            Node::Add(a, b) => bin(&names, *a, *b, quote!(+)),
+            Node::Sub(a, b) => bin(&names, *a, *b, quote!(-)),
+            Node::Mul(a, b) => bin(&names, *a, *b, quote!(*)),
+            Node::Div(a, b) => bin(&names, *a, *b, quote!(/)),
+            Node::Sqrt(a) => {
+                let a = e(&names, *a);
+                quote!(#a.sqrt())
+            }
+            Node::Abs(a) => {
+                let a = e(&names, *a);
+                quote!(#a.abs())
+            }
+            Node::Min(a, b) => {
+                let (a, b) = (e(&names, *a), e(&names, *b));
+                quote!(#a.min(#b))
+            }
+            Node::Max(a, b) => {
+                let (a, b) = (e(&names, *a), e(&names, *b));
+                quote!(#a.max(#b))
+            }
+            Node::Powi(a, k) => {
+                let a = e(&names, *a);
+                match *k {
+                    2 => quote!(#a * #a),
+                    3 => quote!(#a * #a * #a),
+                    -2 => quote!(1.0f64 / (#a * #a)),
+                    k if k < 0 => {
+                        let k = -k;
+                        quote!(1.0f64 / #a.powi(#k))
+                    }
+                    k => quote!(#a.powi(#k)),
+                }
+            }
+            Node::Cmp(op, a, b) => {
+                let (a, b) = (e(&names, *a), e(&names, *b));
+                match op {
+                    CmpOp::Lt => quote!(#a < #b),
+                    CmpOp::Le => quote!(#a <= #b),
+                    CmpOp::Gt => quote!(#a > #b),
+                    CmpOp::Ge => quote!(#a >= #b),
+                }
+            }
+            Node::And(a, b) => bin(&names, *a, *b, quote!(&&)),
+            Node::Or(a, b) => bin(&names, *a, *b, quote!(||)),
+            Node::Not(a) => {
+                let a = e(&names, *a);
+                quote!(!#a)
+            }
+            Node::Select(c, a, b) => {
+                let (c, a, b) = (e(&names, *c), e(&names, *a), e(&names, *b));
+                quote!(if #c { #a } else { #b })
+            }
+            _ => unreachable!("inline node"),
+        };
+        let base = g.hints.get(&id).map(|h| sanitize(h)).unwrap_or_else(|| format!("t{i}"));
+        let mut nm = base.clone();
+        if used_names.contains(&nm) {
+            nm = format!("{base}_{i}");
+        }
+        used_names.insert(nm.clone());
+        let var = Ident::new(&nm, Span::call_site());
+        let stmt = quote!(let #var = #value;);
+        match g.levels[i] {
+            Level::Const | Level::A => pre.extend(stmt),
+            Level::Pair => pair.extend(stmt),
+            Level::Post => post.extend(stmt),
+        }
+        names.expr[i] = Some(var.into_token_stream());
+    }
+    // accumulators
+    let mut accs = TokenStream::new();
+    let mut adds = TokenStream::new();
+    for (oi, o) in ir.outputs.iter().enumerate() {
+        let active: Vec<_> =
+            ir.contribs.iter().filter(|c| c.out == oi && mode.active(&g.conds[c.cond]) != Some(false)).collect();
+        for comp in 0..o.ty.stored_len() {
+            let acc = format_ident!("acc_{}_{}", o.name, comp);
+            if active.is_empty() {
+                accs.extend(quote!(let #acc = 0.0f64;));
+            } else {
+                accs.extend(quote!(let mut #acc = 0.0f64;));
+            }
+        }
+        for c in active {
+            let mut body = TokenStream::new();
+            for (comp, v) in c.values.iter().enumerate() {
+                if g.const_value(*v) == Some(0.0) {
+                    continue;
+                }
+                let acc = format_ident!("acc_{}_{}", o.name, comp);
+                let v = e(&names, *v);
+                body.extend(if o.reduce == Reduce::Max { quote!(#acc = #acc.max(#v);) } else { quote!(#acc += #v;) });
+            }
+            match mode.active(&g.conds[c.cond]) {
+                Some(true) => adds.extend(body),
+                _ => {
+                    let ct = cond_tokens(lp, &g.conds[c.cond]);
+                    adds.extend(quote!(if #ct { #body }));
+                }
+            }
+        }
+    }
+    let mut out_fields = TokenStream::new();
+    for o in &ir.outputs {
+        let n = format_ident!("{}", o.name);
+        let vals: Vec<TokenStream> = o.finals.iter().map(|f| e(&names, *f)).collect();
+        out_fields.extend(if o.ty == Ty::Scalar { quote!(#n: #(#vals)*,) } else { quote!(#n: [#(#vals),*],) });
+    }
+    let _ = krate;
+    if lp.kind == LoopKind::Local {
+        return quote! {
+            #pre
+            #post
+            Out { #out_fields }
+        };
+    }
+    // slices re-bound to one common length so that the bounds checks of neighbour loads
+    // fold into the single test below, and loads whose values are unused can be removed
+    let mut reslice = TokenStream::new();
+    let mut sliced = usage_fields_of(ir);
+    if let Some(xi) = m.fields.iter().position(|f| f.name == "x") {
+        if !sliced.contains(&xi) {
+            sliced.push(xi);
+        }
+    }
+    for &f in &sliced {
+        let n = &m.fields[f].name;
+        reslice.extend(quote!(let #n = &inp.#n[..n];));
+    }
+    let xf = format_ident!("x");
+    let mut dx = TokenStream::new();
+    let mut r2 = TokenStream::new();
+    for k in 0..d {
+        let v = format_ident!("dx{}", k);
+        dx.extend(quote! {
+            let #v = {
+                let s = ai.#xf[#k] - xb[#k];
+                s - bnd.period[#k] * ((2.0 * s * bnd.inv_period[#k]) as i32 as f64)
+            };
+        });
+        if k > 0 {
+            r2.extend(quote!(+));
+        }
+        r2.extend(quote!(#v * #v));
+    }
+    let hf = format_ident!("h");
+    let cut = if ir_uses_kernel_b(ir) {
+        quote! {
+            let cut2_b = { let t = K::RADIUS * #hf[b]; t * t };
+            if r2 >= cut2_a.max(cut2_b) { continue; }
+        }
+    } else {
+        quote!(if r2 >= cut2_a { continue; })
+    };
+    quote! {
+        let n = inp.#xf.len();
+        #reslice
+        let cut2_a = { let t = K::RADIUS * ai.#hf; t * t };
+        #pre
+        #accs
+        for &j in nbrs {
+            let b = j as usize;
+            assert!(b < n, "neighbour index out of range");
+            let xb = #xf[b];
+            #dx
+            let r2 = #r2;
+            #cut
+            let r = r2.sqrt();
+            let rinv = if r > 0.0 { 1.0 / r } else { 0.0 };
+            #pair
+            #adds
+        }
+        #post
+        Out { #out_fields }
+    }
+}
+
+use quote::ToTokens;
+
+fn bin(names: &Names, a: Id, b: Id, op: TokenStream) -> TokenStream {
+    let a = names.expr[a as usize].clone().unwrap();
+    let b = names.expr[b as usize].clone().unwrap();
+    quote!(#a #op #b)
+}
+
+fn usage_fields_of(ir: &LoopIr) -> Vec<usize> {
+    let mut v: Vec<usize> = ir
+        .dag
+        .nodes
+        .iter()
+        .filter_map(|n| match n {
+            Node::FieldB(f, _) => Some(*f),
+            _ => None,
+        })
+        .collect();
+    v.sort();
+    v.dedup();
+    v
+}
+
+fn ir_uses_kernel_b(ir: &LoopIr) -> bool {
+    // a kernel evaluated at h_b: some KCall whose argument depends on a FieldB
+    let g = &ir.dag;
+    let seen = reach(ir, &Mode::Generic);
+    g.nodes.iter().enumerate().any(|(i, n)| {
+        seen[i]
+            && match n {
+                Node::KCall(q) => depends_on_b(g, *q),
+                _ => false,
+            }
+    })
+}
+
+fn depends_on_b(g: &Dag, id: Id) -> bool {
+    match &g.nodes[id as usize] {
+        Node::FieldB(..) => true,
+        n => g.children(n).into_iter().any(|c| depends_on_b(g, c)),
+    }
+}

@@ -1,0 +1,324 @@
+//! The scalar expression DAG that every operator is lowered into.
+//!
+//! Vector and tensor algebra is expanded per component for one compile-time dimension before
+//! it reaches this graph, so every node is a scalar (or a boolean). Nodes are hash-consed:
+//! building the same expression twice returns the same id, which is how common subexpressions
+//! are shared across all the operators of a fused loop. Each node carries a level: constant,
+//! a-only (hoisted out of the neighbour loop), per pair, or post (after the neighbour sum).
+use std::collections::HashMap;
+
+pub type Id = u32;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum CmpOp {
+    Lt,
+    Le,
+    Gt,
+    Ge,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum Node {
+    /// f64 stored by its bits so nodes can be hashed.
+    Const(u64),
+    Param(usize),
+    FieldA(usize, u8),
+    FieldB(usize, u8),
+    /// minimum-image r_a - r_b, component k < d
+    Dx(u8),
+    R,
+    /// 1/r, 0 at r = 0
+    Rinv,
+    /// the kernel's normalisation C_d
+    KNorm,
+    /// (w(q), w'(q)) for q given by the child
+    KCall(Id),
+    KW(Id),
+    KDW(Id),
+    /// raw neighbour-sum accumulator of an output component (post level)
+    Sum(usize, u8),
+    /// a value that is zero unless the effect condition holds
+    Gate(usize, Id),
+    Neg(Id),
+    Add(Id, Id),
+    Sub(Id, Id),
+    Mul(Id, Id),
+    Div(Id, Id),
+    Sqrt(Id),
+    Abs(Id),
+    Min(Id, Id),
+    Max(Id, Id),
+    Powi(Id, i32),
+    Cmp(CmpOp, Id, Id),
+    And(Id, Id),
+    Or(Id, Id),
+    Not(Id),
+    Select(Id, Id, Id),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Level {
+    Const,
+    A,
+    Pair,
+    Post,
+}
+
+/// Conditions on effects, as a small boolean formula over effect indices.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum CondExpr {
+    True,
+    Effect(usize),
+    And(Box<CondExpr>, Box<CondExpr>),
+    Or(Box<CondExpr>, Box<CondExpr>),
+    Not(Box<CondExpr>),
+}
+
+impl CondExpr {
+    pub fn eval(&self, on: &[bool]) -> bool {
+        match self {
+            CondExpr::True => true,
+            CondExpr::Effect(i) => on[*i],
+            CondExpr::And(a, b) => a.eval(on) && b.eval(on),
+            CondExpr::Or(a, b) => a.eval(on) || b.eval(on),
+            CondExpr::Not(a) => !a.eval(on),
+        }
+    }
+    pub fn and(a: CondExpr, b: CondExpr) -> CondExpr {
+        match (a, b) {
+            (CondExpr::True, x) | (x, CondExpr::True) => x,
+            (x, y) if x == y => x,
+            (x, y) => CondExpr::And(Box::new(x), Box::new(y)),
+        }
+    }
+}
+
+#[derive(Default, Debug, Clone)]
+pub struct Dag {
+    pub nodes: Vec<Node>,
+    pub levels: Vec<Level>,
+    pub conds: Vec<CondExpr>,
+    /// readable names for emitted temporaries (from `let` bindings and loads)
+    pub hints: HashMap<Id, String>,
+    map: HashMap<Node, Id>,
+}
+
+impl Dag {
+    pub fn cond(&mut self, c: CondExpr) -> usize {
+        if let Some(i) = self.conds.iter().position(|x| *x == c) {
+            return i;
+        }
+        self.conds.push(c);
+        self.conds.len() - 1
+    }
+
+    pub fn konst(&mut self, v: f64) -> Id {
+        // normalise -0.0 to 0.0 so that constant folding keys agree
+        let v = if v == 0.0 { 0.0 } else { v };
+        self.intern(Node::Const(v.to_bits()), Level::Const)
+    }
+
+    pub fn const_value(&self, id: Id) -> Option<f64> {
+        match self.nodes[id as usize] {
+            Node::Const(b) => Some(f64::from_bits(b)),
+            _ => None,
+        }
+    }
+
+    pub fn level(&self, id: Id) -> Level {
+        self.levels[id as usize]
+    }
+
+    pub fn hint(&mut self, id: Id, name: impl Into<String>) {
+        if matches!(self.nodes[id as usize], Node::Const(_)) {
+            return;
+        }
+        self.hints.entry(id).or_insert_with(|| name.into());
+    }
+
+    /// Insert a leaf or a composite node; composite levels are the maximum of their children.
+    pub fn intern(&mut self, n: Node, leaf_level: Level) -> Id {
+        if let Some(&id) = self.map.get(&n) {
+            return id;
+        }
+        let level = match &n {
+            Node::Const(_) | Node::KNorm => Level::Const,
+            Node::Param(_) | Node::FieldA(..) => Level::A,
+            Node::FieldB(..) | Node::Dx(_) | Node::R | Node::Rinv => Level::Pair,
+            Node::Sum(..) => Level::Post,
+            _ => self.children(&n).iter().map(|c| self.levels[*c as usize]).max().unwrap_or(leaf_level),
+        };
+        let id = self.nodes.len() as Id;
+        self.nodes.push(n.clone());
+        self.levels.push(level);
+        self.map.insert(n, id);
+        id
+    }
+
+    pub fn children(&self, n: &Node) -> Vec<Id> {
+        match *n {
+            Node::KCall(a)
+            | Node::KW(a)
+            | Node::KDW(a)
+            | Node::Gate(_, a)
+            | Node::Neg(a)
+            | Node::Sqrt(a)
+            | Node::Abs(a)
+            | Node::Powi(a, _)
+            | Node::Not(a) => vec![a],
+            Node::Add(a, b)
+            | Node::Sub(a, b)
+            | Node::Mul(a, b)
+            | Node::Div(a, b)
+            | Node::Min(a, b)
+            | Node::Max(a, b)
+            | Node::Cmp(_, a, b)
+            | Node::And(a, b)
+            | Node::Or(a, b) => vec![a, b],
+            Node::Select(c, a, b) => vec![c, a, b],
+            _ => vec![],
+        }
+    }
+
+    // ---- arithmetic with constant folding; commutative operands are ordered by id, which
+    // is exact in IEEE arithmetic (a*b == b*a) and lets CSE see through operand order.
+    pub fn add(&mut self, a: Id, b: Id) -> Id {
+        match (self.const_value(a), self.const_value(b)) {
+            (Some(x), Some(y)) => self.konst(x + y),
+            (Some(x), _) if x == 0.0 => b,
+            (_, Some(y)) if y == 0.0 => a,
+            _ => {
+                let (a, b) = if a <= b { (a, b) } else { (b, a) };
+                self.intern(Node::Add(a, b), Level::Const)
+            }
+        }
+    }
+    pub fn sub(&mut self, a: Id, b: Id) -> Id {
+        match (self.const_value(a), self.const_value(b)) {
+            (Some(x), Some(y)) => self.konst(x - y),
+            (_, Some(y)) if y == 0.0 => a,
+            (Some(x), _) if x == 0.0 => self.neg(b),
+            _ if a == b => self.konst(0.0),
+            _ => self.intern(Node::Sub(a, b), Level::Const),
+        }
+    }
+    pub fn mul(&mut self, a: Id, b: Id) -> Id {
+        match (self.const_value(a), self.const_value(b)) {
+            (Some(x), Some(y)) => self.konst(x * y),
+            (Some(x), _) | (_, Some(x)) if x == 0.0 => self.konst(0.0),
+            (Some(x), _) if x == 1.0 => b,
+            (_, Some(y)) if y == 1.0 => a,
+            (Some(x), _) if x == -1.0 => self.neg(b),
+            (_, Some(y)) if y == -1.0 => self.neg(a),
+            _ => {
+                let (a, b) = if a <= b { (a, b) } else { (b, a) };
+                self.intern(Node::Mul(a, b), Level::Const)
+            }
+        }
+    }
+    pub fn div(&mut self, a: Id, b: Id) -> Id {
+        match (self.const_value(a), self.const_value(b)) {
+            (Some(x), Some(y)) if y != 0.0 => self.konst(x / y),
+            (Some(x), _) if x == 0.0 => self.konst(0.0),
+            (_, Some(y)) if y == 1.0 => a,
+            _ => self.intern(Node::Div(a, b), Level::Const),
+        }
+    }
+    pub fn neg(&mut self, a: Id) -> Id {
+        if let Some(x) = self.const_value(a) {
+            return self.konst(-x);
+        }
+        if let Node::Neg(inner) = self.nodes[a as usize] {
+            return inner;
+        }
+        self.intern(Node::Neg(a), Level::Const)
+    }
+    pub fn unary(&mut self, n: Node) -> Id {
+        self.intern(n, Level::Const)
+    }
+    pub fn powi(&mut self, a: Id, n: i32) -> Id {
+        match n {
+            0 => self.konst(1.0),
+            1 => a,
+            -1 => {
+                let one = self.konst(1.0);
+                self.div(one, a)
+            }
+            _ => match self.const_value(a) {
+                Some(x) => self.konst(x.powi(n)),
+                None => self.intern(Node::Powi(a, n), Level::Const),
+            },
+        }
+    }
+    pub fn select(&mut self, c: Id, a: Id, b: Id) -> Id {
+        if a == b {
+            return a;
+        }
+        self.intern(Node::Select(c, a, b), Level::Const)
+    }
+    pub fn gate(&mut self, cond: usize, a: Id) -> Id {
+        if self.conds[cond] == CondExpr::True || self.const_value(a) == Some(0.0) {
+            return a;
+        }
+        self.intern(Node::Gate(cond, a), Level::Const)
+    }
+
+    /// Mark every node reachable from `roots`.
+    pub fn reachable(&self, roots: impl IntoIterator<Item = Id>) -> Vec<bool> {
+        let mut seen = vec![false; self.nodes.len()];
+        let mut stack: Vec<Id> = roots.into_iter().collect();
+        while let Some(id) = stack.pop() {
+            if seen[id as usize] {
+                continue;
+            }
+            seen[id as usize] = true;
+            stack.extend(self.children(&self.nodes[id as usize]));
+        }
+        seen
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hash_consing_shares_equal_subexpressions_whatever_the_operand_order() {
+        let mut g = Dag::default();
+        let a = g.intern(Node::FieldA(0, 0), Level::A);
+        let b = g.intern(Node::FieldB(1, 0), Level::Pair);
+        let ab = g.mul(a, b);
+        let ba = g.mul(b, a);
+        assert_eq!(ab, ba);
+        assert_eq!(g.level(ab), Level::Pair);
+        assert_eq!(g.level(a), Level::A);
+    }
+
+    #[test]
+    fn constants_fold_and_identities_vanish() {
+        let mut g = Dag::default();
+        let x = g.intern(Node::FieldA(0, 0), Level::A);
+        let zero = g.konst(0.0);
+        let one = g.konst(1.0);
+        assert_eq!(g.mul(x, one), x);
+        assert_eq!(g.add(x, zero), x);
+        assert_eq!(g.const_value(g.clone().mul(x, zero)), Some(0.0));
+        let two = g.konst(2.0);
+        let three = g.konst(3.0);
+        let six = g.mul(two, three);
+        assert_eq!(g.const_value(six), Some(6.0));
+        let nx = g.neg(x);
+        assert_eq!(g.neg(nx), x);
+        assert_eq!(g.const_value(g.clone().sub(x, x)), Some(0.0));
+    }
+
+    #[test]
+    fn reachability_skips_unused_nodes() {
+        let mut g = Dag::default();
+        let x = g.intern(Node::FieldA(0, 0), Level::A);
+        let y = g.intern(Node::FieldA(1, 0), Level::A);
+        let s = g.unary(Node::Sqrt(x));
+        let seen = g.reachable([s]);
+        assert!(seen[x as usize] && seen[s as usize] && !seen[y as usize]);
+    }
+}

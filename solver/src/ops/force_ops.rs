@@ -1,0 +1,135 @@
+//! The force loop (SPEC.md 2-4): every neighbour term of the momentum, induction, energy and
+//! cleaning equations, fused into one traversal with both kernel gradients per pair.
+//! Sign convention: grad_a W_ab(h) = -rhat F_ab(h), F >= 0 (SPEC.md 1.2).
+use sphdsl_macros::sph_ops;
+
+sph_ops! {
+    fields {
+        x: vecd, h: scalar, m: scalar, v: vec3, B: vec3, rho: scalar, omega: scalar,
+        P: scalar, vwave: scalar, u: scalar, psi: scalar, alpha: scalar, alpha_b: scalar,
+        f_borve: scalar
+    }
+    params { beta_av, alpha_u }
+
+    /// The SPMHD force loop: momentum, induction (evolving B/rho), thermal energy, the
+    /// difference div B that drives the cleaning, and the timestep signal speed.
+    loop force {
+        /// ideal MHD: magnetic stress and induction
+        effect mhd;
+        /// Borve et al. B(div B) subtraction with the symmetric div B
+        effect borve requires mhd;
+        /// hyperbolic cleaning: grad psi in the induction equation
+        effect cleaning requires mhd;
+        /// non-conjugate option: difference grad psi instead of the symmetric (conjugate) one
+        effect grad_psi_diff requires cleaning;
+        /// the symmetric div B (always with Borve; also for cleaning with the symmetric operator)
+        effect div_b_sym requires mhd;
+        /// artificial viscosity (Monaghan 1997 signal-velocity form, Phantom's pairing)
+        effect viscosity;
+        /// artificial resistivity (Price & Monaghan 2005 form), v_sig,B = |v_ab x rhat|
+        effect resistivity requires mhd;
+        /// evolve the thermal energy (adiabatic EOS)
+        effect energy;
+        /// artificial thermal conductivity
+        effect conductivity requires energy;
+        /// the grad B tensor for the Tricco & Price 2013 resistivity switch
+        effect grad_b requires mhd;
+
+        /// \frac{dv_a}{dt} = -\sum_b m_b\left[\frac{P_a}{\Omega_a\rho_a^2}\nabla_a W_{ab}(h_a) + \frac{P_b}{\Omega_b\rho_b^2}\nabla_a W_{ab}(h_b)\right]
+        op pressure_force {
+            out dvdt: vec3;
+            let p(s) = P[s] / (omega[s] * rho[s]^2);
+            sum dvdt -= m[b] * (p(a) * gradW(h[a]) + p(b) * gradW(h[b]));
+        }
+        /// \frac{dv_a}{dt} \mathrel{+}= \sum_b m_b\left[\frac{M_a}{\Omega_a\rho_a^2}\nabla_a W_{ab}(h_a) + \frac{M_b}{\Omega_b\rho_b^2}\nabla_a W_{ab}(h_b)\right],\ M = BB^T - \tfrac12 B^2 I
+        op magnetic_stress if mhd {
+            let stress(s) = (outer(B[s], B[s]) - 0.5 * dot(B[s], B[s]) * I) / (omega[s] * rho[s]^2);
+            sum dvdt += m[b] * (stress(a) * gradW(h[a]) + stress(b) * gradW(h[b]));
+        }
+        /// (\nabla\cdot B)^{sym}_a = \rho_a\sum_b m_b\left[\frac{B_a\cdot\nabla_a W_{ab}(h_a)}{\Omega_a\rho_a^2} + \frac{B_b\cdot\nabla_a W_{ab}(h_b)}{\Omega_b\rho_b^2}\right]
+        op div_b_symmetric if div_b_sym || borve {
+            out div_b_sym: scalar;
+            let bw(s) = dot(B[s], gradW(h[s])) / (omega[s] * rho[s]^2);
+            sum div_b_sym += m[b] * (bw(a) + bw(b));
+            post div_b_sym = rho[a] * div_b_sym;
+        }
+        /// \frac{dv_a}{dt} \mathrel{-}= f_a B_a (\nabla\cdot B)^{sym}_a/\rho_a \quad (Borve, Omang \& Trulsen 2001)
+        op borve_correction if borve {
+            post dvdt -= f_borve[a] * B[a] * div_b_sym / rho[a];
+        }
+        /// \frac{d(B/\rho)_a}{dt} = -\frac{1}{\Omega_a\rho_a^2}\sum_b m_b (v_a - v_b)\,[B_a\cdot\nabla_a W_{ab}(h_a)]
+        op induction if mhd {
+            out dbevol: vec3;
+            sum dbevol -= m[b] * (v[a] - v[b]) * dot(B[a], gradW(h[a])) / (omega[a] * rho[a]^2);
+        }
+        /// \frac{d(B/\rho)_a}{dt} \mathrel{-}= \frac{(\nabla\psi)^{sym}_a}{\rho_a} = \sum_b m_b\left[\frac{\psi_a}{\Omega_a\rho_a^2}\nabla_a W_{ab}(h_a) + \frac{\psi_b}{\Omega_b\rho_b^2}\nabla_a W_{ab}(h_b)\right]
+        op grad_psi_symmetric if cleaning && !grad_psi_diff {
+            let pw(s) = psi[s] / (omega[s] * rho[s]^2);
+            sum dbevol -= m[b] * (pw(a) * gradW(h[a]) + pw(b) * gradW(h[b]));
+        }
+        /// \frac{d(B/\rho)_a}{dt} \mathrel{-}= \frac{(\nabla\psi)^{diff}_a}{\rho_a} = \frac{1}{\Omega_a\rho_a^2}\sum_b m_b (\psi_b - \psi_a)\nabla_a W_{ab}(h_a)
+        op grad_psi_difference if grad_psi_diff {
+            sum dbevol -= m[b] * (psi[b] - psi[a]) * gradW(h[a]) / (omega[a] * rho[a]^2);
+        }
+        /// (\nabla\cdot B)^{diff}_a = -\frac{1}{\Omega_a\rho_a}\sum_b m_b (B_a - B_b)\cdot\nabla_a W_{ab}(h_a)
+        op div_b_difference if mhd {
+            out div_b: scalar;
+            sum div_b += m[b] * dot(B[a] - B[b], gradW(h[a]));
+            post div_b = -div_b / (omega[a] * rho[a]);
+        }
+        /// (\partial_j B_i)_a = -\frac{1}{\Omega_a\rho_a}\sum_b m_b (B_a - B_b)_i\,\partial_j W_{ab}(h_a)
+        op grad_b_tensor if grad_b {
+            out grad_b: tensor;
+            sum grad_b += m[b] * outer(B[a] - B[b], gradW(h[a]));
+            post grad_b = -grad_b / (omega[a] * rho[a]);
+        }
+        /// \frac{d\rho_a}{dt} = \frac{1}{\Omega_a}\sum_b m_b (v_a - v_b)\cdot\nabla_a W_{ab}(h_a), \quad (\nabla\cdot v)_a = -\frac{1}{\rho_a}\frac{d\rho_a}{dt}
+        op continuity {
+            out drhodt: scalar;
+            sum drhodt += m[b] * dot(v[a] - v[b], gradW(h[a]));
+            post drhodt = drhodt / omega[a];
+        }
+        /// \frac{du_a}{dt} = \frac{P_a}{\rho_a^2}\frac{d\rho_a}{dt}
+        op pdv_work if energy {
+            out dudt: scalar;
+            post dudt = dudt + P[a] / rho[a]^2 * drhodt;
+        }
+        /// q_s = -\tfrac12\rho_s v_{sig,s}(v_{ab}\cdot\hat r),\ v_{sig,s} = \max(\alpha_s v_{wave,s} - \beta\, v_{ab}\cdot\hat r, 0) for approaching pairs; \frac{du_a}{dt} \mathrel{+}= \tfrac12\sum_b m_b \frac{v_{sig,a}}{\rho_a}(v_{ab}\cdot\hat r)^2\frac{F_{ab}(h_a)}{\Omega_a}
+        op artificial_viscosity if viscosity {
+            let vr = dot(v[a] - v[b], rhat);
+            let vsig(s) = max(alpha[s] * vwave[s] - beta_av * vr, 0);
+            let q(s) = if vr < 0 { -0.5 * vsig(s) * vr / (omega[s] * rho[s]) } else { 0 };
+            sum dvdt -= m[b] * (q(a) * gradW(h[a]) + q(b) * gradW(h[b]));
+        }
+        /// viscous heating of particle a (approaching pairs only)
+        op viscous_heating if viscosity && energy {
+            let vr = dot(v[a] - v[b], rhat);
+            let vsig_a = max(alpha[a] * vwave[a] - beta_av * vr, 0);
+            sum dudt += if vr < 0 { 0.5 * m[b] * vsig_a / rho[a] * vr^2 * F(h[a]) / omega[a] } else { 0 };
+        }
+        /// \frac{d(B/\rho)_a}{dt} \mathrel{-}= \sum_b \tfrac12\bar\alpha_B v_{sig,B} K_{ab}(B_a - B_b),\ K_{ab} = \frac{m_b F_{ab}(h_a)}{\Omega_a\rho_a^2} + \frac{m_b F_{ab}(h_b)}{\Omega_b\rho_b^2},\ v_{sig,B} = |v_{ab}\times\hat r|
+        op artificial_resistivity if resistivity {
+            let vsigb = norm(cross(v[a] - v[b], rhat));
+            let kab = m[b] * (F(h[a]) / (omega[a] * rho[a]^2) + F(h[b]) / (omega[b] * rho[b]^2));
+            let coef = 0.25 * (alpha_b[a] + alpha_b[b]) * vsigb * kab;
+            sum dbevol -= coef * (B[a] - B[b]);
+        }
+        /// \frac{du_a}{dt} \mathrel{+}= \sum_b \tfrac14\bar\alpha_B v_{sig,B} K_{ab}|B_a - B_b|^2 / \rho_a \cdot \rho_a
+        op resistive_heating if resistivity && energy {
+            let vsigb = norm(cross(v[a] - v[b], rhat));
+            let kab = m[b] * (F(h[a]) / (omega[a] * rho[a]^2) + F(h[b]) / (omega[b] * rho[b]^2));
+            sum dudt += 0.125 * (alpha_b[a] + alpha_b[b]) * vsigb * kab * norm2(B[a] - B[b]);
+        }
+        /// \frac{du_a}{dt} \mathrel{-}= \sum_b \tfrac12\alpha_u v_{sig,u}(u_a - u_b)\left[\frac{m_b F_{ab}(h_a)}{\Omega_a\rho_a} + \frac{m_b F_{ab}(h_b)}{\Omega_b\rho_b}\right],\ v_{sig,u} = \sqrt{|P_a - P_b|/\bar\rho_{ab}}
+        op artificial_conductivity if conductivity {
+            let vsigu = sqrt(abs(P[a] - P[b]) / (0.5 * (rho[a] + rho[b])));
+            sum dudt -= 0.5 * alpha_u * vsigu * (u[a] - u[b]) * m[b] * (F(h[a]) / (omega[a] * rho[a]) + F(h[b]) / (omega[b] * rho[b]));
+        }
+        /// v_{sig,a} = \max_b \max(v_{wave,a} - \beta v_{ab}\cdot\hat r,\ v_{wave,b} - \beta v_{ab}\cdot\hat r,\ 0) for the Courant condition
+        op signal_speed {
+            out vsig_max: scalar;
+            let vr = dot(v[a] - v[b], rhat);
+            max vsig_max = max(vwave[a] - beta_av * vr, vwave[b] - beta_av * vr);
+        }
+    }
+}

@@ -1,0 +1,104 @@
+//! Particle-local operators (no neighbours): equation of state, derived speeds, the cleaning
+//! field's evolution (TPB16 psi/c_h form or the TP12 psi form) and the dissipation switches.
+use sphdsl_macros::sph_ops;
+
+sph_ops! {
+    fields {
+        rho: scalar, u: scalar, bevol: vec3, psi_ev: scalar, h: scalar, div_b_clean: scalar,
+        div_v: scalar, grad_b: tensor, alpha: scalar, cs: scalar, vwave: scalar, c_h: scalar,
+        B: vec3, P: scalar
+    }
+    params { gamma, cs_iso, over_clean, sigma, c_h_global, alpha_min, alpha_max }
+
+    /// Primitive variables from the evolved ones, per particle.
+    local primitives {
+        /// isothermal EOS (P = c_s^2 rho) instead of the adiabatic one
+        effect isothermal;
+        effect mhd;
+        /// the TP12 form: psi evolved directly (instead of psi/c_h, TPB16)
+        effect psi_form requires mhd;
+        /// one global cleaning speed (the TP12 choice) instead of per-particle c_h
+        effect global_c_h requires mhd;
+
+        /// P_a = (\gamma - 1)\rho_a u_a,\ c_{s,a} = \sqrt{\gamma P_a/\rho_a}
+        op adiabatic_eos if !isothermal {
+            out P: scalar;
+            out cs: scalar;
+            post P = (gamma - 1) * rho[a] * u[a];
+            post cs = sqrt(gamma * P / rho[a]);
+        }
+        /// P_a = c_s^2\rho_a
+        op isothermal_eos if isothermal {
+            out P: scalar;
+            out cs: scalar;
+            post P = cs_iso^2 * rho[a];
+            post cs = cs_iso;
+        }
+        /// B_a = \rho_a (B/\rho)_a
+        op magnetic_field if mhd {
+            out B: vec3;
+            post B = rho[a] * bevol[a];
+        }
+        /// v_{wave,a} = \sqrt{c_{s,a}^2 + B_a^2/\rho_a} (fast magnetosonic speed, \mu_0 = 1)
+        op wave_speed if !mhd {
+            out vwave: scalar;
+            post vwave = cs;
+        }
+        op wave_speed_mhd if mhd {
+            out vwave: scalar;
+            post vwave = sqrt(cs^2 + norm2(B) / rho[a]);
+        }
+        /// c_{h,a} = f_{over} v_{wave,a}
+        op cleaning_speed if mhd && !global_c_h {
+            out c_h: scalar;
+            post c_h = over_clean * vwave;
+        }
+        /// c_h = f_{over}\max_a v_{wave,a} (one speed for all particles)
+        op cleaning_speed_global if global_c_h {
+            out c_h: scalar;
+            post c_h = c_h_global;
+        }
+        /// \psi_a = c_{h,a}\,(\psi/c_h)_a
+        op psi_from_phi if mhd && !psi_form {
+            out psi: scalar;
+            post psi = c_h * psi_ev[a];
+        }
+        op psi_direct if psi_form {
+            out psi: scalar;
+            post psi = psi_ev[a];
+        }
+    }
+
+    /// Time derivative of the evolved cleaning variable.
+    local cleaning_rate {
+        effect psi_form;
+        /// \frac{d(\psi/c_h)_a}{dt} = -c_{h,a}(\nabla\cdot B)_a - \frac{(\psi/c_h)_a}{\tau_a} - \tfrac12(\psi/c_h)_a(\nabla\cdot v)_a,\ \tau_a = \frac{h_a}{\sigma c_{h,a}}
+        op phi_rate if !psi_form {
+            out dpsi: scalar;
+            post dpsi = -c_h[a] * div_b_clean[a] - sigma * c_h[a] / h[a] * psi_ev[a] - 0.5 * psi_ev[a] * div_v[a];
+        }
+        /// \frac{d\psi_a}{dt} = -c_{h,a}^2(\nabla\cdot B)_a - \frac{\psi_a}{\tau_a} - \tfrac12\psi_a(\nabla\cdot v)_a (TP12)
+        op psi_rate if psi_form {
+            out dpsi: scalar;
+            post dpsi = -c_h[a]^2 * div_b_clean[a] - sigma * c_h[a] / h[a] * psi_ev[a] - 0.5 * psi_ev[a] * div_v[a];
+        }
+    }
+
+    /// Dissipation switches.
+    local switches {
+        /// Tricco & Price 2013: \alpha_B = \min(h|\nabla B|/|B|, 1), 0 where B^2 \le 10^{-8}
+        effect tricco_price;
+        /// Morris & Monaghan 1997 viscosity switch
+        effect morris_monaghan;
+
+        op resistivity_switch if tricco_price {
+            out alpha_b: scalar;
+            post alpha_b = if norm2(B[a]) > 0.00000001 { min(h[a] * norm(grad_b[a]) / norm(B[a]), 1) } else { 0 };
+        }
+        /// \frac{d\alpha_a}{dt} = -\frac{\alpha_a - \alpha_{min}}{\tau_a} + \max(-(\nabla\cdot v)_a, 0),\ \tau_a = \frac{h_a}{0.1\, v_{wave,a}}
+        op viscosity_switch if morris_monaghan {
+            out dalpha: scalar;
+            post dalpha = -(alpha[a] - alpha_min) * 0.1 * vwave[a] / h[a] + max(-div_v[a], 0);
+        }
+    }
+}

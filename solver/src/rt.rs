@@ -1,0 +1,99 @@
+//! Runtime support that generated loops refer to (`::spmhd::rt`): the kernel interface,
+//! boundaries, neighbour lists and error types. Nothing physical lives here.
+pub use rayon;
+
+/// A smoothing kernel W(r, h) = C_d h^-d w(r/h), with compact support of radius `RADIUS` (in h).
+pub trait Kernel: Copy + Send + Sync + 'static {
+    const NAME: &'static str;
+    const RADIUS: f64;
+    /// h_fact giving this kernel the same standard deviation as M4 at 1.2 (SPEC.md 1.3).
+    const DEFAULT_HFACT: f64;
+    /// Normalisation C_d.
+    fn norm(dim: usize) -> f64;
+    /// (w(q), dw/dq); zero for q >= RADIUS.
+    fn w_dw(q: f64, dim: usize) -> (f64, f64);
+}
+
+/// Periodic wrap per axis: `period[k]` = box length, `inv_period[k]` its inverse; both 0 for an
+/// open axis, so that the minimum-image shift in the pair loop is branch-free.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Boundary {
+    pub period: [f64; 3],
+    pub inv_period: [f64; 3],
+}
+
+impl Boundary {
+    pub fn open() -> Self {
+        Self::default()
+    }
+    /// `lengths[k] = Some(L)` for a periodic axis.
+    pub fn new(lengths: [Option<f64>; 3]) -> Self {
+        let mut b = Self::default();
+        for k in 0..3 {
+            if let Some(l) = lengths[k] {
+                b.period[k] = l;
+                b.inv_period[k] = 1.0 / l;
+            }
+        }
+        b
+    }
+    /// Minimum-image separation, as the generated loops compute it.
+    #[inline]
+    pub fn wrap(&self, k: usize, s: f64) -> f64 {
+        s - self.period[k] * ((2.0 * s * self.inv_period[k]) as i32 as f64)
+    }
+}
+
+/// Neighbours of every particle in compressed rows: `of(a)` lists the b != a within range.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct NeighbourList {
+    pub start: Vec<usize>,
+    pub idx: Vec<u32>,
+}
+
+impl NeighbourList {
+    pub fn from_lists(lists: &[Vec<u32>]) -> Self {
+        let mut start = Vec::with_capacity(lists.len() + 1);
+        let mut idx = Vec::with_capacity(lists.iter().map(|l| l.len()).sum());
+        start.push(0);
+        for l in lists {
+            idx.extend_from_slice(l);
+            start.push(idx.len());
+        }
+        Self { start, idx }
+    }
+    #[inline]
+    pub fn of(&self, a: usize) -> &[u32] {
+        &self.idx[self.start[a]..self.start[a + 1]]
+    }
+    pub fn len(&self) -> usize {
+        self.start.len().saturating_sub(1)
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    pub fn pairs(&self) -> usize {
+        self.idx.len()
+    }
+}
+
+/// A loop was asked for an impossible variant (bad effect combination, dimension, lengths).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EffectError(pub String);
+
+impl std::fmt::Display for EffectError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl std::error::Error for EffectError {}
+
+/// Metadata of one operator inside a generated loop.
+#[derive(Clone, Copy, Debug)]
+pub struct Operator {
+    pub name: &'static str,
+    /// the effect condition, or "always"
+    pub when: &'static str,
+    /// the formula from the operator's doc comment
+    pub formula: &'static str,
+}

@@ -117,12 +117,25 @@ pub enum Stmt {
     /// `out name: ty;` declares an output owned by this operator.
     Out { name: Ident, ty: Ty },
     /// `let name = expr;` or `let name(s) = expr;` (a side-generic helper).
-    Let { name: Ident, side_param: Option<Ident>, value: Expr },
+    Let {
+        name: Ident,
+        side_param: Option<Ident>,
+        value: Expr,
+    },
     /// `sum out += expr;` / `sum out -= expr;` inside the neighbour loop;
     /// `max out = expr;` keeps the largest value over the neighbours (starting from 0).
-    Sum { out: Ident, negate: bool, max: bool, value: Expr },
+    Sum {
+        out: Ident,
+        negate: bool,
+        max: bool,
+        value: Expr,
+    },
     /// `post out = expr;` defines the final value; `post out += expr;` adds to it.
-    Post { out: Ident, kind: PostKind, value: Expr },
+    Post {
+        out: Ident,
+        kind: PostKind,
+        value: Expr,
+    },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -148,21 +161,54 @@ pub enum BinOp {
 
 #[derive(Clone, Debug)]
 pub enum Expr {
-    Num { value: f64, span: Span },
+    Num {
+        value: f64,
+        span: Span,
+    },
     /// bare identifier: a parameter, a `let`, an output (in `post`), or a builtin.
     Ident(Ident),
     /// `field[side]`, side an identifier (`a`, `b`, or a helper's side parameter).
-    Index { field: Ident, side: Ident },
+    Index {
+        field: Ident,
+        side: Ident,
+    },
     /// `f(args)`: a builtin function or a side-generic helper.
-    Call { func: Ident, args: Vec<Expr>, span: Span },
+    Call {
+        func: Ident,
+        args: Vec<Expr>,
+        span: Span,
+    },
     /// `e.x`, `e.y`, `e.z`
-    Comp { base: Box<Expr>, comp: Ident },
-    Neg { value: Box<Expr>, span: Span },
-    Not { value: Box<Expr>, span: Span },
-    Bin { op: BinOp, lhs: Box<Expr>, rhs: Box<Expr>, span: Span },
+    Comp {
+        base: Box<Expr>,
+        comp: Ident,
+    },
+    Neg {
+        value: Box<Expr>,
+        span: Span,
+    },
+    Not {
+        value: Box<Expr>,
+        span: Span,
+    },
+    Bin {
+        op: BinOp,
+        lhs: Box<Expr>,
+        rhs: Box<Expr>,
+        span: Span,
+    },
     /// `e ^ n`, n an integer literal.
-    Pow { base: Box<Expr>, exp: i32, span: Span },
-    If { cond: Box<Expr>, then: Box<Expr>, other: Box<Expr>, span: Span },
+    Pow {
+        base: Box<Expr>,
+        exp: i32,
+        span: Span,
+    },
+    If {
+        cond: Box<Expr>,
+        then: Box<Expr>,
+        other: Box<Expr>,
+        span: Span,
+    },
 }
 
 impl Expr {

@@ -35,7 +35,10 @@ fn dup_check<'a>(errs: &mut Errors, what: &str, names: impl IntoIterator<Item = 
     let mut seen: HashMap<String, &Ident> = HashMap::new();
     for n in names {
         if seen.contains_key(&n.to_string()) {
-            errs.push(n.span(), format!("duplicate {what} `{n}`: each {what} must have its own name"));
+            errs.push(
+                n.span(),
+                format!("duplicate {what} `{n}`: each {what} must have its own name"),
+            );
         } else {
             seen.insert(n.to_string(), n);
         }
@@ -73,7 +76,9 @@ pub fn bare_idents(e: &Expr, out: &mut Vec<Ident>) {
             bare_idents(lhs, out);
             bare_idents(rhs, out);
         }
-        Expr::If { cond, then, other, .. } => {
+        Expr::If {
+            cond, then, other, ..
+        } => {
             bare_idents(cond, out);
             bare_idents(then, out);
             bare_idents(other, out);
@@ -88,14 +93,22 @@ pub fn check_module(m: &Module) -> syn::Result<()> {
     dup_check(&mut errs, "loop", m.loops.iter().map(|l| &l.name));
     for f in &m.fields {
         if m.params.iter().any(|p| *p == f.name) {
-            errs.push(f.name.span(), format!("`{}` is declared both as a field and as a parameter", f.name));
+            errs.push(
+                f.name.span(),
+                format!(
+                    "`{}` is declared both as a field and as a parameter",
+                    f.name
+                ),
+            );
         }
     }
     let has_x = m.fields.iter().find(|f| f.name == "x");
     let has_h = m.fields.iter().find(|f| f.name == "h");
     if m.loops.iter().any(|l| l.kind == LoopKind::Gather) {
         match has_x {
-            Some(f) if f.ty != Ty::VecD => errs.push(f.ty_span, "the position field `x` must have type `vecd`"),
+            Some(f) if f.ty != Ty::VecD => {
+                errs.push(f.ty_span, "the position field `x` must have type `vecd`")
+            }
             None => errs.push(
                 m.loops[0].name.span(),
                 "a neighbour loop needs the positions: declare `x: vecd` in `fields { .. }`",
@@ -137,7 +150,10 @@ fn check_loop(_m: &Module, l: &Loop, errs: &mut Errors) {
         for r in e.requires.iter().chain(&e.conflicts) {
             check_effect(errs, r);
             if *r == e.name {
-                errs.push(r.span(), format!("effect `{r}` cannot require or conflict with itself"));
+                errs.push(
+                    r.span(),
+                    format!("effect `{r}` cannot require or conflict with itself"),
+                );
             }
         }
     }
@@ -155,6 +171,11 @@ fn check_loop(_m: &Module, l: &Loop, errs: &mut Errors) {
         let mut mine = Vec::new();
         for s in &op.stmts {
             if let Stmt::Out { name, ty } = s {
+                if mine.contains(&name) {
+                    // declared twice by this operator: reported once, by `dup_check` below
+                    mine.push(name);
+                    continue;
+                }
                 mine.push(name);
                 let owners = owner.entry(name.to_string()).or_default();
                 if let Some(t) = out_ty.get(&name.to_string()) {
@@ -179,7 +200,9 @@ fn check_loop(_m: &Module, l: &Loop, errs: &mut Errors) {
         let mut lets = Vec::new();
         for s in &op.stmts {
             match s {
-                Stmt::Let { name, side_param, .. } => {
+                Stmt::Let {
+                    name, side_param, ..
+                } => {
                     lets.push(name);
                     if let Some(p) = side_param {
                         if p == "a" || p == "b" {
@@ -200,11 +223,17 @@ fn check_loop(_m: &Module, l: &Loop, errs: &mut Errors) {
                             ),
                         );
                     } else if !owner.contains_key(&out.to_string()) {
-                        errs.push(out.span(), format!("unknown output `{out}`: declare it with `out {out}: TYPE;`"));
+                        errs.push(
+                            out.span(),
+                            format!("unknown output `{out}`: declare it with `out {out}: TYPE;`"),
+                        );
                     }
                 }
                 Stmt::Post { out, kind, .. } => match owner.get(&out.to_string()) {
-                    None => errs.push(out.span(), format!("unknown output `{out}`: declare it with `out {out}: TYPE;`")),
+                    None => errs.push(
+                        out.span(),
+                        format!("unknown output `{out}`: declare it with `out {out}: TYPE;`"),
+                    ),
                     Some(own) => {
                         if *kind == PostKind::Assign {
                             if !own.contains(&oi) {
@@ -230,7 +259,10 @@ fn check_loop(_m: &Module, l: &Loop, errs: &mut Errors) {
     for (a, b) in &l.conjugates {
         for x in [a, b] {
             if !op_names.contains(&x.to_string()) {
-                errs.push(x.span(), format!("`conjugate` names an unknown operator `{x}`"));
+                errs.push(
+                    x.span(),
+                    format!("`conjugate` names an unknown operator `{x}`"),
+                );
             }
         }
     }
@@ -242,7 +274,12 @@ pub fn post_order(names: &[String], deps: &[Vec<usize>]) -> Result<Vec<usize>, u
     let n = names.len();
     let mut state = vec![0u8; n]; // 0 new, 1 on stack, 2 done
     let mut order = Vec::with_capacity(n);
-    fn visit(i: usize, deps: &[Vec<usize>], state: &mut [u8], order: &mut Vec<usize>) -> Result<(), usize> {
+    fn visit(
+        i: usize,
+        deps: &[Vec<usize>],
+        state: &mut [u8],
+        order: &mut Vec<usize>,
+    ) -> Result<(), usize> {
         match state[i] {
             2 => return Ok(()),
             1 => return Err(i),

@@ -123,7 +123,11 @@ pub fn usage(m: &Module, lp: &Loop, irs: &[LoopIr]) -> Usage {
         v.sort();
         v
     };
-    Usage { fields: sorted(fields), a_fields: sorted(a_fields), params: sorted(params) }
+    Usage {
+        fields: sorted(fields),
+        a_fields: sorted(a_fields),
+        params: sorted(params),
+    }
 }
 
 /// Nodes needed for the outputs, following gates only where their effect can be on.
@@ -190,24 +194,48 @@ struct Names {
 }
 
 fn sanitize(s: &str) -> String {
-    let mut out: String = s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect();
-    if out.chars().next().map(|c| c.is_ascii_digit()).unwrap_or(true) {
+    let mut out: String = s
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if out
+        .chars()
+        .next()
+        .map(|c| c.is_ascii_digit())
+        .unwrap_or(true)
+    {
         out.insert(0, 't');
     }
     out
 }
 
 /// Emit the body of `eval_dN` for one dimension.
-pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenStream) -> TokenStream {
+pub fn emit_eval(
+    m: &Module,
+    lp: &Loop,
+    ir: &LoopIr,
+    mode: &Mode,
+    krate: &TokenStream,
+) -> TokenStream {
     let g = &ir.dag;
     let d = ir.dim;
     let seen = reach(ir, mode);
-    let mut names = Names { expr: vec![None; g.nodes.len()] };
-    let mut used_names: HashSet<String> =
-        ["a", "b", "j", "n", "r", "r2", "rinv", "xb", "ai", "inp", "par", "bnd", "nbrs", "cut2", "cut2_a", "K"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+    let mut names = Names {
+        expr: vec![None; g.nodes.len()],
+    };
+    let mut used_names: HashSet<String> = [
+        "a", "b", "j", "n", "r", "r2", "rinv", "xb", "ai", "inp", "par", "bnd", "nbrs", "cut2",
+        "cut2_a", "K",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
     for k in 0..3 {
         used_names.insert(format!("dx{k}"));
     }
@@ -221,7 +249,11 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
     let mut pre = TokenStream::new();
     let mut pair = TokenStream::new();
     let mut post = TokenStream::new();
-    let e = |names: &Names, id: Id| names.expr[id as usize].clone().expect("node emitted before use");
+    let e = |names: &Names, id: Id| {
+        names.expr[id as usize]
+            .clone()
+            .expect("node emitted before use")
+    };
     for (i, node) in g.nodes.iter().enumerate() {
         if !seen[i] {
             continue;
@@ -233,7 +265,9 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             Node::Dx(k) => Some(format_ident!("dx{}", *k as usize).into_token_stream()),
             Node::R => Some(quote!(r)),
             Node::Rinv => Some(quote!(rinv)),
-            Node::Sum(o, c) => Some(format_ident!("acc_{}_{}", ir.outputs[*o].name, *c as usize).into_token_stream()),
+            Node::Sum(o, c) => Some(
+                format_ident!("acc_{}_{}", ir.outputs[*o].name, *c as usize).into_token_stream(),
+            ),
             Node::KW(c) => {
                 let c = e(&names, *c);
                 Some(quote!(#c.0))
@@ -344,7 +378,11 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             }
             _ => unreachable!("inline node"),
         };
-        let base = g.hints.get(&id).map(|h| sanitize(h)).unwrap_or_else(|| format!("t{i}"));
+        let base = g
+            .hints
+            .get(&id)
+            .map(|h| sanitize(h))
+            .unwrap_or_else(|| format!("t{i}"));
         let mut nm = base.clone();
         if used_names.contains(&nm) {
             nm = format!("{base}_{i}");
@@ -363,8 +401,11 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
     let mut accs = TokenStream::new();
     let mut adds = TokenStream::new();
     for (oi, o) in ir.outputs.iter().enumerate() {
-        let active: Vec<_> =
-            ir.contribs.iter().filter(|c| c.out == oi && mode.active(&g.conds[c.cond]) != Some(false)).collect();
+        let active: Vec<_> = ir
+            .contribs
+            .iter()
+            .filter(|c| c.out == oi && mode.active(&g.conds[c.cond]) != Some(false))
+            .collect();
         for comp in 0..o.ty.stored_len() {
             let acc = format_ident!("acc_{}_{}", o.name, comp);
             if active.is_empty() {
@@ -381,7 +422,11 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
                 }
                 let acc = format_ident!("acc_{}_{}", o.name, comp);
                 let v = e(&names, *v);
-                body.extend(if o.reduce == Reduce::Max { quote!(#acc = #acc.max(#v);) } else { quote!(#acc += #v;) });
+                body.extend(if o.reduce == Reduce::Max {
+                    quote!(#acc = #acc.max(#v);)
+                } else {
+                    quote!(#acc += #v;)
+                });
             }
             match mode.active(&g.conds[c.cond]) {
                 Some(true) => adds.extend(body),
@@ -396,7 +441,11 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
     for o in &ir.outputs {
         let n = format_ident!("{}", o.name);
         let vals: Vec<TokenStream> = o.finals.iter().map(|f| e(&names, *f)).collect();
-        out_fields.extend(if o.ty == Ty::Scalar { quote!(#n: #(#vals)*,) } else { quote!(#n: [#(#vals),*],) });
+        out_fields.extend(if o.ty == Ty::Scalar {
+            quote!(#n: #(#vals)*,)
+        } else {
+            quote!(#n: [#(#vals),*],)
+        });
     }
     let _ = krate;
     if lp.kind == LoopKind::Local {
@@ -442,7 +491,9 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             if r2 >= cut2_a.max(cut2_b) { continue; }
         }
     } else {
-        quote!(if r2 >= cut2_a { continue; })
+        quote!(if r2 >= cut2_a {
+            continue;
+        })
     };
     quote! {
         let n = inp.#xf.len();

@@ -146,7 +146,12 @@ impl Dag {
             Node::Param(_) | Node::FieldA(..) => Level::A,
             Node::FieldB(..) | Node::Dx(_) | Node::R | Node::Rinv => Level::Pair,
             Node::Sum(..) => Level::Post,
-            _ => self.children(&n).iter().map(|c| self.levels[*c as usize]).max().unwrap_or(leaf_level),
+            _ => self
+                .children(&n)
+                .iter()
+                .map(|c| self.levels[*c as usize])
+                .max()
+                .unwrap_or(leaf_level),
         };
         let id = self.nodes.len() as Id;
         self.nodes.push(n.clone());

@@ -89,7 +89,8 @@ enum Ctx {
     Post,
 }
 
-const BUILTIN_FNS: &str = "W, F, gradW, dWdh, W0, dWdh0, dot, cross, outer, norm, norm2, sqrt, abs, min, max, pow";
+const BUILTIN_FNS: &str =
+    "W, F, gradW, dWdh, W0, dWdh0, dot, cross, outer, norm, norm2, sqrt, abs, min, max, pow";
 
 struct Ev<'m> {
     m: &'m Module,
@@ -109,6 +110,10 @@ struct Ev<'m> {
     ctx: Ctx,
     /// a call site to blame when a helper's body breaks a rule
     blame: Option<Span>,
+    /// the `let`s being expanded, innermost last (a `let` that reads itself is an error)
+    expanding: Vec<String>,
+    /// the output whose posts are being built (by its owner or by another operator)
+    building: Option<usize>,
 }
 
 type R<T> = Result<T, syn::Error>;
@@ -135,6 +140,33 @@ impl<'m> Ev<'m> {
         self.blame.unwrap_or(s)
     }
 
+    /// Expand the body of the `let` named `id`, refusing one that reads itself.
+    fn expand_let(&mut self, id: &Ident, body: &Expr) -> R<Val> {
+        let key = id.to_string();
+        if let Some(i) = self.expanding.iter().position(|k| *k == key) {
+            let mut path: Vec<String> = self.expanding[i..]
+                .iter()
+                .map(|k| format!("`{k}`"))
+                .collect();
+            path.push(format!("`{key}`"));
+            let how = if path.len() == 2 {
+                "reads itself".to_string()
+            } else {
+                format!("is recursive: {}", path.join(" reads "))
+            };
+            return err(
+                id.span(),
+                format!(
+                    "`let {key}` {how}; a `let` (or helper) cannot be defined in terms of itself"
+                ),
+            );
+        }
+        self.expanding.push(key);
+        let v = self.eval(body);
+        self.expanding.pop();
+        v
+    }
+
     fn zero(&mut self) -> Id {
         self.g.konst(0.0)
     }
@@ -158,7 +190,10 @@ impl<'m> Ev<'m> {
             };
             return err(
                 name.span(),
-                format!("unknown field `{key}`: declare it in `fields {{ .. }}` (declared: {}){hint}", known.join(", ")),
+                format!(
+                    "unknown field `{key}`: declare it in `fields {{ .. }}` (declared: {}){hint}",
+                    known.join(", ")
+                ),
             );
         };
         if let Some(&oi) = self.outputs.get(&key) {
@@ -190,9 +225,17 @@ impl<'m> Ev<'m> {
         let mut ids = Vec::with_capacity(n);
         let suffix = if side == Side::A { "a" } else { "b" };
         for c in 0..n {
-            let node = if side == Side::A { Node::FieldA(fi, c as u8) } else { Node::FieldB(fi, c as u8) };
+            let node = if side == Side::A {
+                Node::FieldA(fi, c as u8)
+            } else {
+                Node::FieldB(fi, c as u8)
+            };
             let id = self.g.intern(node, Level::A);
-            let hint = if n == 1 { format!("{key}_{suffix}") } else { format!("{key}{c}_{suffix}") };
+            let hint = if n == 1 {
+                format!("{key}_{suffix}")
+            } else {
+                format!("{key}{c}_{suffix}")
+            };
             self.g.hint(id, hint);
             ids.push(id);
         }
@@ -207,11 +250,20 @@ impl<'m> Ev<'m> {
 
     fn outputs_owner(&self, oi: usize) -> usize {
         // owner index of output oi: find the op that declares it
-        let name = self.outputs.iter().find(|(_, &v)| v == oi).map(|(k, _)| k.clone()).unwrap_or_default();
+        let name = self
+            .outputs
+            .iter()
+            .find(|(_, &v)| v == oi)
+            .map(|(k, _)| k.clone())
+            .unwrap_or_default();
         self.lp
             .ops
             .iter()
-            .position(|op| op.stmts.iter().any(|s| matches!(s, Stmt::Out { name: n, .. } if *n == name)))
+            .position(|op| {
+                op.stmts
+                    .iter()
+                    .any(|s| matches!(s, Stmt::Out { name: n, .. } if *n == name))
+            })
             .unwrap_or(0)
     }
 
@@ -227,7 +279,9 @@ impl<'m> Ev<'m> {
             "b" => Ok(Side::B),
             _ => err(
                 side.span(),
-                format!("unknown side `{s}`: a field is read on particle `a` or on its neighbour `b`"),
+                format!(
+                    "unknown side `{s}`: a field is read on particle `a` or on its neighbour `b`"
+                ),
             ),
         }
     }
@@ -236,11 +290,16 @@ impl<'m> Ev<'m> {
         if self.ctx == Ctx::Post {
             return err(
                 self.span(span),
-                format!("`{what}` is a pair quantity, used outside a sum: it exists only inside `sum`"),
+                format!(
+                    "`{what}` is a pair quantity, used outside a sum: it exists only inside `sum`"
+                ),
             );
         }
         if self.lp.kind == LoopKind::Local {
-            return err(self.span(span), format!("`{what}` is a pair quantity, but a `local` loop has no neighbours"));
+            return err(
+                self.span(span),
+                format!("`{what}` is a pair quantity, but a `local` loop has no neighbours"),
+            );
         }
         Ok(())
     }
@@ -259,7 +318,14 @@ impl<'m> Ev<'m> {
     fn kernel(&mut self, side: Side) -> (Id, Id, Id, Id) {
         let sfx = if side == Side::A { "a" } else { "b" };
         let hf = self.fields["h"].0;
-        let h = self.g.intern(if side == Side::A { Node::FieldA(hf, 0) } else { Node::FieldB(hf, 0) }, Level::A);
+        let h = self.g.intern(
+            if side == Side::A {
+                Node::FieldA(hf, 0)
+            } else {
+                Node::FieldB(hf, 0)
+            },
+            Level::A,
+        );
         self.g.hint(h, format!("h_{sfx}"));
         let one = self.g.konst(1.0);
         let hinv = self.g.div(one, h);
@@ -325,7 +391,11 @@ impl<'m> Ev<'m> {
             Val::S(i) => Ok(i),
             v => err(
                 e.span(),
-                format!("expected a scalar here, found a {}{}", v.ty().name(), vec_hint(v.ty())),
+                format!(
+                    "expected a scalar here, found a {}{}",
+                    v.ty().name(),
+                    vec_hint(v.ty())
+                ),
             ),
         }
     }
@@ -334,14 +404,23 @@ impl<'m> Ev<'m> {
         let v = self.eval(e)?;
         match v {
             Val::D(_) | Val::V3(_) => Ok(v),
-            _ => err(e.span(), format!("{what} needs a vector here, found a {}", v.ty().name())),
+            _ => err(
+                e.span(),
+                format!("{what} needs a vector here, found a {}", v.ty().name()),
+            ),
         }
     }
 
     fn boolean(&mut self, e: &Expr) -> R<Id> {
         match self.eval(e)? {
             Val::B(i) => Ok(i),
-            v => err(e.span(), format!("expected a condition (a comparison such as `x < 0`), found a {}", v.ty().name())),
+            v => err(
+                e.span(),
+                format!(
+                    "expected a condition (a comparison such as `x < 0`), found a {}",
+                    v.ty().name()
+                ),
+            ),
         }
     }
 
@@ -363,7 +442,9 @@ impl<'m> Ev<'m> {
                 if sd == Side::B && self.lp.kind == LoopKind::Local {
                     return err(
                         self.span(side.span()),
-                        format!("`{field}[b]`: a `local` loop has no neighbour `b`; read `{field}[a]`"),
+                        format!(
+                            "`{field}[b]`: a `local` loop has no neighbour `b`; read `{field}[a]`"
+                        ),
                     );
                 }
                 self.field(field, sd)
@@ -375,7 +456,12 @@ impl<'m> Ev<'m> {
                     "x" => 0,
                     "y" => 1,
                     "z" => 2,
-                    other => return err(comp.span(), format!("unknown component `.{other}`: use `.x`, `.y` or `.z`")),
+                    other => {
+                        return err(
+                            comp.span(),
+                            format!("unknown component `.{other}`: use `.x`, `.y` or `.z`"),
+                        )
+                    }
                 };
                 match v {
                     Val::D(c) => {
@@ -392,7 +478,13 @@ impl<'m> Ev<'m> {
                         }
                     }
                     Val::V3(c) => Ok(Val::S(c[k])),
-                    v => err(comp.span(), format!("`.{comp}` takes a component of a vector, not of a {}", v.ty().name())),
+                    v => err(
+                        comp.span(),
+                        format!(
+                            "`.{comp}` takes a component of a vector, not of a {}",
+                            v.ty().name()
+                        ),
+                    ),
                 }
             }
             Expr::Neg { value, .. } => {
@@ -407,20 +499,41 @@ impl<'m> Ev<'m> {
                 let b = self.eval(base)?;
                 match b {
                     Val::S(i) => Ok(Val::S(self.g.powi(i, *exp))),
-                    v => err(*span, format!("`^` raises a scalar to a power, not a {}{}", v.ty().name(), vec_hint(v.ty()))),
+                    v => err(
+                        *span,
+                        format!(
+                            "`^` raises a scalar to a power, not a {}{}",
+                            v.ty().name(),
+                            vec_hint(v.ty())
+                        ),
+                    ),
                 }
             }
-            Expr::If { cond, then, other, span } => {
+            Expr::If {
+                cond,
+                then,
+                other,
+                span,
+            } => {
                 let c = self.boolean(cond)?;
                 let t = self.eval(then)?;
                 let o = self.eval(other)?;
                 if t.ty() != o.ty() {
                     return err(
                         *span,
-                        format!("the branches of `if` have different types: {} and {}", t.ty().name(), o.ty().name()),
+                        format!(
+                            "the branches of `if` have different types: {} and {}",
+                            t.ty().name(),
+                            o.ty().name()
+                        ),
                     );
                 }
-                let ids: Vec<Id> = t.ids().into_iter().zip(o.ids()).map(|(a, b)| self.g.select(c, a, b)).collect();
+                let ids: Vec<Id> = t
+                    .ids()
+                    .into_iter()
+                    .zip(o.ids())
+                    .map(|(a, b)| self.g.select(c, a, b))
+                    .collect();
                 Ok(rebuild(&t, ids))
             }
             Expr::Bin { op, lhs, rhs, span } => self.binary(*op, lhs, rhs, *span),
@@ -441,7 +554,11 @@ impl<'m> Ev<'m> {
             BinOp::And | BinOp::Or => {
                 let a = self.boolean(lhs)?;
                 let b = self.boolean(rhs)?;
-                return Ok(Val::B(self.g.unary(if op == BinOp::And { Node::And(a, b) } else { Node::Or(a, b) })));
+                return Ok(Val::B(self.g.unary(if op == BinOp::And {
+                    Node::And(a, b)
+                } else {
+                    Node::Or(a, b)
+                })));
             }
             BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge => {
                 let a = self.scalar(lhs)?;
@@ -531,9 +648,12 @@ impl<'m> Ev<'m> {
         let key = id.to_string();
         if let Some(&(param, body)) = self.lets.get(&key) {
             if param.is_some() {
-                return err(id.span(), format!("`{key}` is a side helper: call it as `{key}(a)` or `{key}({key}(b))`"));
+                return err(
+                    id.span(),
+                    format!("`{key}` is a side helper: call it as `{key}(a)` or `{key}({key}(b))`"),
+                );
             }
-            let v = self.eval(body)?;
+            let v = self.expand_let(id, body)?;
             if let Some(i) = single(&v) {
                 self.g.hint(i, key.clone());
             } else {
@@ -554,14 +674,29 @@ impl<'m> Ev<'m> {
             }
             if self.current == Some(oi) {
                 let n = self.out_tys[oi].stored_len();
-                let ids: Vec<Id> = (0..n).map(|c| self.g.intern(Node::Sum(oi, c as u8), Level::Post)).collect();
+                let ids: Vec<Id> = (0..n)
+                    .map(|c| self.g.intern(Node::Sum(oi, c as u8), Level::Post))
+                    .collect();
                 for (c, i) in ids.iter().enumerate() {
-                    self.g.hint(*i, if n == 1 { format!("sum_{key}") } else { format!("sum_{key}{c}") });
+                    self.g.hint(
+                        *i,
+                        if n == 1 {
+                            format!("sum_{key}")
+                        } else {
+                            format!("sum_{key}{c}")
+                        },
+                    );
                 }
                 return Ok(self.typed_stored(self.out_tys[oi], ids));
             }
             return match self.finals.get(&oi) {
                 Some(v) => Ok(v.clone()),
+                None if self.building == Some(oi) => err(
+                    id.span(),
+                    format!(
+                        "`{key}` is read in a `post {key} += ..` of an operator that does not declare it: its final value includes this very term; only the declaring operator sees its sum, as `{key}`"
+                    ),
+                ),
                 None => err(id.span(), format!("`{key}` is read before its post is defined (a cycle between posts)")),
             };
         }
@@ -594,7 +729,9 @@ impl<'m> Ev<'m> {
                 self.pair_only(id.span(), "rhat")?;
                 let dx = self.dx();
                 let rinv = self.g.intern(Node::Rinv, Level::Pair);
-                Ok(Val::D(dx.into_iter().map(|d| self.g.mul(d, rinv)).collect()))
+                Ok(Val::D(
+                    dx.into_iter().map(|d| self.g.mul(d, rinv)).collect(),
+                ))
             }
             _ => {
                 let hint = if self.fields.contains_key(&key) {
@@ -628,10 +765,18 @@ impl<'m> Ev<'m> {
             return bad();
         }
         match &args[0] {
-            Expr::Index { field, side } if field == "h" => self.resolve_side(side),
-            Expr::Index { field, .. } => err(
+            Expr::Index { field, side } if field == "h" => {
+                if !self.fields.contains_key("h") {
+                    return err(
+                        field.span(),
+                        format!("`{func}` needs the smoothing length: declare `h: scalar` in `fields {{ .. }}`"),
+                    );
+                }
+                self.resolve_side(side)
+            }
+            Expr::Index { field, side } => err(
                 field.span(),
-                format!("`{func}` is evaluated at a smoothing length: pass `h[a]` or `h[b]`, not `{field}`"),
+                format!("`{func}` is evaluated at a smoothing length: pass `h[a]` or `h[b]`, not `{field}[{side}]`"),
             ),
             _ => bad(),
         }
@@ -641,7 +786,11 @@ impl<'m> Ev<'m> {
         if args.len() != n {
             return err(
                 func.span(),
-                format!("`{func}` takes {n} argument{}, found {}", if n == 1 { "" } else { "s" }, args.len()),
+                format!(
+                    "`{func}` takes {n} argument{}, found {}",
+                    if n == 1 { "" } else { "s" },
+                    args.len()
+                ),
             );
         }
         Ok(())
@@ -652,19 +801,27 @@ impl<'m> Ev<'m> {
         // side-generic helpers
         if let Some(&(param, body)) = self.lets.get(&name) {
             let Some(param) = param else {
-                return err(func.span(), format!("`{name}` is a value, not a helper: write `{name}` without arguments"));
+                return err(
+                    func.span(),
+                    format!("`{name}` is a value, not a helper: write `{name}` without arguments"),
+                );
             };
             self.nargs(func, args, 1)?;
             let side = match &args[0] {
                 Expr::Ident(s) => self.resolve_side(s)?,
-                other => return err(other.span(), format!("`{name}` takes a side: `{name}(a)` or `{name}(b)`")),
+                other => {
+                    return err(
+                        other.span(),
+                        format!("`{name}` takes a side: `{name}(a)` or `{name}(b)`"),
+                    )
+                }
             };
             self.subst.push((param.to_string(), side));
             let old = self.blame;
             if self.blame.is_none() {
                 self.blame = Some(span);
             }
-            let v = self.eval(body);
+            let v = self.expand_let(func, body);
             self.blame = old;
             self.subst.pop();
             return v;
@@ -800,7 +957,23 @@ impl<'m> Ev<'m> {
 
 fn vec_hint(t: Ty) -> &'static str {
     match t {
-        Ty::VecD | Ty::Vec3 => " (a vector used as a scalar: take `dot`, `norm` or a component `.x`)",
+        Ty::VecD | Ty::Vec3 => {
+            " (a vector used as a scalar: take `dot`, `norm` or a component `.x`)"
+        }
+        _ => "",
+    }
+}
+
+/// Why a value of type `got` does not fit an output declared `want`.
+fn mismatch_hint(want: Ty, got: Ty) -> &'static str {
+    match (want, got) {
+        (Ty::Scalar, Ty::VecD | Ty::Vec3) => {
+            ": a vector used as a scalar (take `dot`, `norm` or a component `.x`)"
+        }
+        (Ty::VecD | Ty::Vec3, Ty::Scalar) => ": a scalar used as a vector",
+        (Ty::Tensor, Ty::Scalar) => ": a scalar used as a tensor (multiply it by `I`)",
+        (_, Ty::Bool) => ": a condition is not a value; use `if COND { .. } else { .. }`",
+        (Ty::VecD, Ty::Vec3) => ": a 3-vector does not fit a d-vector output; declare it `vec3`",
         _ => "",
     }
 }
@@ -826,7 +999,11 @@ fn rebuild(like: &Val, ids: Vec<Id>) -> Val {
 fn fits(ty: Ty, v: &Val) -> bool {
     matches!(
         (ty, v),
-        (Ty::Scalar, Val::S(_)) | (Ty::VecD, Val::D(_)) | (Ty::Vec3, Val::V3(_)) | (Ty::Vec3, Val::D(_)) | (Ty::Tensor, Val::T(_))
+        (Ty::Scalar, Val::S(_))
+            | (Ty::VecD, Val::D(_))
+            | (Ty::Vec3, Val::V3(_))
+            | (Ty::Vec3, Val::D(_))
+            | (Ty::Tensor, Val::T(_))
     )
 }
 
@@ -838,9 +1015,24 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
         lp,
         dim,
         g: Dag::default(),
-        effects: lp.effects.iter().enumerate().map(|(i, e)| (e.name.to_string(), i)).collect(),
-        fields: m.fields.iter().enumerate().map(|(i, f)| (f.name.to_string(), (i, f.ty))).collect(),
-        params: m.params.iter().enumerate().map(|(i, p)| (p.to_string(), i)).collect(),
+        effects: lp
+            .effects
+            .iter()
+            .enumerate()
+            .map(|(i, e)| (e.name.to_string(), i))
+            .collect(),
+        fields: m
+            .fields
+            .iter()
+            .enumerate()
+            .map(|(i, f)| (f.name.to_string(), (i, f.ty)))
+            .collect(),
+        params: m
+            .params
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (p.to_string(), i))
+            .collect(),
         outputs: HashMap::new(),
         out_tys: Vec::new(),
         finals: HashMap::new(),
@@ -849,6 +1041,8 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
         subst: Vec::new(),
         ctx: Ctx::Sum,
         blame: None,
+        expanding: Vec::new(),
+        building: None,
     };
     // outputs, owners and reductions
     let mut outputs: Vec<OutputIr> = Vec::new();
@@ -887,9 +1081,17 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
             continue;
         }
         for on in &sets {
-            let live: Vec<usize> = o.owners.iter().copied().filter(|&oi| ev.g.conds[op_conds[oi]].eval(on)).collect();
+            let live: Vec<usize> = o
+                .owners
+                .iter()
+                .copied()
+                .filter(|&oi| ev.g.conds[op_conds[oi]].eval(on))
+                .collect();
             if live.len() > 1 {
-                let names: Vec<String> = live.iter().map(|&i| format!("`{}`", lp.ops[i].name)).collect();
+                let names: Vec<String> = live
+                    .iter()
+                    .map(|&i| format!("`{}`", lp.ops[i].name))
+                    .collect();
                 errs.push(
                     lp.ops[live[1]].name.span(),
                     format!(
@@ -908,7 +1110,15 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
         ev.lets = op_lets(op);
         ev.ctx = Ctx::Sum;
         for s in &op.stmts {
-            let Stmt::Sum { out, negate, max, value } = s else { continue };
+            let Stmt::Sum {
+                out,
+                negate,
+                max,
+                value,
+            } = s
+            else {
+                continue;
+            };
             let o = ev.outputs[&out.to_string()];
             let reduce = if *max { Reduce::Max } else { Reduce::Add };
             if contribs.iter().any(|c: &Contrib| c.out == o) && outputs[o].reduce != reduce {
@@ -917,7 +1127,13 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
             }
             outputs[o].reduce = reduce;
             if *max && outputs[o].ty != Ty::Scalar {
-                errs.push(out.span(), format!("`max {out}` needs a scalar output, but `{out}` is declared `{}`", outputs[o].ty.name()));
+                errs.push(
+                    out.span(),
+                    format!(
+                        "`max {out}` needs a scalar output, but `{out}` is declared `{}`",
+                        outputs[o].ty.name()
+                    ),
+                );
                 continue;
             }
             match ev.eval(value) {
@@ -931,7 +1147,7 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
                                 "`sum {out}` adds a {} to an output declared `{}`{}",
                                 v.ty().name(),
                                 ty.name(),
-                                if ty == Ty::Scalar || v.ty() == Ty::Scalar { ": a scalar used as a vector, or the reverse" } else { "" }
+                                mismatch_hint(ty, v.ty())
                             ),
                         );
                         continue;
@@ -941,7 +1157,11 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
                         ids = ids.into_iter().map(|i| ev.g.neg(i)).collect();
                     }
                     let ids = ev.pad3(&ids);
-                    let ids = if ty == Ty::Scalar || ty == Ty::Tensor { v_ids_exact(ids, ty) } else { ids };
+                    let ids = if ty == Ty::Scalar || ty == Ty::Tensor {
+                        v_ids_exact(ids, ty)
+                    } else {
+                        ids
+                    };
                     let c = if outputs[o].owners.contains(&oi) {
                         ev.g.conds[op_conds[oi]].clone()
                     } else {
@@ -949,7 +1169,12 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
                         CondExpr::and(owner_cond, ev.g.conds[op_conds[oi]].clone())
                     };
                     let ci = ev.g.cond(c);
-                    contribs.push(Contrib { out: o, max: *max, cond: ci, values: ids });
+                    contribs.push(Contrib {
+                        out: o,
+                        max: *max,
+                        cond: ci,
+                        values: ids,
+                    });
                 }
             }
         }
@@ -991,7 +1216,18 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
                     _ => None,
                 })
                 .unwrap_or(lp.name.span());
-            errs.push(span, format!("the posts of `{}` and the outputs it reads form a cycle", names[i]));
+            let path: Vec<String> = cycle_through(i, &deps)
+                .iter()
+                .map(|&k| format!("`{}`", names[k]))
+                .collect();
+            errs.push(
+                span,
+                format!(
+                    "the posts of `{}` and the outputs it reads form a cycle: {}; an output's `post` may read only outputs that do not read it back",
+                    names[i],
+                    path.join(" reads ")
+                ),
+            );
             errs.into_result()?;
             unreachable!()
         }
@@ -999,12 +1235,22 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
     ev.ctx = Ctx::Post;
     for o in order {
         ev.current = Some(o);
+        ev.building = Some(o);
         let ty = outputs[o].ty;
         let n = ty.stored_len();
-        let mut value: Vec<Id> = (0..n).map(|c| ev.g.intern(Node::Sum(o, c as u8), Level::Post)).collect();
+        let mut value: Vec<Id> = (0..n)
+            .map(|c| ev.g.intern(Node::Sum(o, c as u8), Level::Post))
+            .collect();
         for (c, i) in value.iter().enumerate() {
             let nm = &outputs[o].name;
-            ev.g.hint(*i, if n == 1 { format!("sum_{nm}") } else { format!("sum_{nm}{c}") });
+            ev.g.hint(
+                *i,
+                if n == 1 {
+                    format!("sum_{nm}")
+                } else {
+                    format!("sum_{nm}{c}")
+                },
+            );
         }
         let raw = value.clone();
         let mut assigns: Vec<(usize, Vec<Id>)> = Vec::new();
@@ -1012,21 +1258,41 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
         for (oi, op) in lp.ops.iter().enumerate() {
             ev.lets = op_lets(op);
             for s in &op.stmts {
-                let Stmt::Post { out, kind, value: e } = s else { continue };
+                let Stmt::Post {
+                    out,
+                    kind,
+                    value: e,
+                } = s
+                else {
+                    continue;
+                };
                 if ev.outputs[&out.to_string()] != o {
                     continue;
                 }
                 // another op's `post out += ..` sees the new value of `out`, not its raw sum
-                ev.current = if outputs[o].owners.contains(&oi) { Some(o) } else { None };
+                ev.current = if outputs[o].owners.contains(&oi) {
+                    Some(o)
+                } else {
+                    None
+                };
                 match ev.eval(e) {
                     Err(er) => errs.add(er),
                     Ok(v) if !fits(ty, &v) => errs.push(
                         e.span(),
-                        format!("`post {out}` gives a {} for an output declared `{}`", v.ty().name(), ty.name()),
+                        format!(
+                            "`post {out}` gives a {} for an output declared `{}`{}",
+                            v.ty().name(),
+                            ty.name(),
+                            mismatch_hint(ty, v.ty())
+                        ),
                     ),
                     Ok(v) => {
                         let ids = ev.pad3(&v.ids());
-                        let ids = if ty == Ty::Scalar || ty == Ty::Tensor { v_ids_exact(ids, ty) } else { ids };
+                        let ids = if ty == Ty::Scalar || ty == Ty::Tensor {
+                            v_ids_exact(ids, ty)
+                        } else {
+                            ids
+                        };
                         match kind {
                             PostKind::Assign => assigns.push((oi, ids)),
                             PostKind::Add | PostKind::Sub => {
@@ -1052,7 +1318,11 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
         } else {
             let mut alt: Vec<Id> = vec![ev.g.konst(0.0); n];
             for &own in &owners {
-                let ids = assigns.iter().find(|(oi, _)| *oi == own).map(|(_, v)| v.clone()).unwrap_or_else(|| raw.clone());
+                let ids = assigns
+                    .iter()
+                    .find(|(oi, _)| *oi == own)
+                    .map(|(_, v)| v.clone())
+                    .unwrap_or_else(|| raw.clone());
                 for c in 0..n {
                     let gated = ev.g.gate(op_conds[own], ids[c]);
                     alt[c] = ev.g.add(alt[c], gated);
@@ -1071,21 +1341,74 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
         let finals: Vec<Id> = value.into_iter().map(|v| ev.g.gate(own, v)).collect();
         for (c, f) in finals.iter().enumerate() {
             let nm = &outputs[o].name;
-            ev.g.hint(*f, if n == 1 { nm.clone() } else { format!("{nm}{c}") });
+            ev.g.hint(
+                *f,
+                if n == 1 {
+                    nm.clone()
+                } else {
+                    format!("{nm}{c}")
+                },
+            );
         }
         let v = ev.typed_stored(ty, finals.clone());
         ev.finals.insert(o, v);
         outputs[o].finals = finals;
         ev.current = None;
+        ev.building = None;
     }
     errs.into_result()?;
-    Ok(LoopIr { dim, dag: ev.g, outputs, contribs, op_conds })
+    Ok(LoopIr {
+        dim,
+        dag: ev.g,
+        outputs,
+        contribs,
+        op_conds,
+    })
+}
+
+/// A dependency cycle through `start`, as `[start, .., start]` (`start` is known to be on one).
+fn cycle_through(start: usize, deps: &[Vec<usize>]) -> Vec<usize> {
+    fn walk(
+        i: usize,
+        start: usize,
+        deps: &[Vec<usize>],
+        seen: &mut Vec<bool>,
+        path: &mut Vec<usize>,
+    ) -> bool {
+        for &d in &deps[i] {
+            if d == start {
+                path.push(d);
+                return true;
+            }
+            if !seen[d] {
+                seen[d] = true;
+                path.push(d);
+                if walk(d, start, deps, seen, path) {
+                    return true;
+                }
+                path.pop();
+            }
+        }
+        false
+    }
+    let mut path = vec![start];
+    let mut seen = vec![false; deps.len()];
+    if !walk(start, start, deps, &mut seen, &mut path) {
+        path.push(start);
+    }
+    path
 }
 
 fn any_owner(g: &Dag, owners: &[usize], op_conds: &[usize]) -> CondExpr {
     let mut it = owners.iter().map(|&o| g.conds[op_conds[o]].clone());
     let first = it.next().unwrap_or(CondExpr::True);
-    it.fold(first, |acc, c| if acc == CondExpr::True || c == CondExpr::True { CondExpr::True } else { CondExpr::Or(Box::new(acc), Box::new(c)) })
+    it.fold(first, |acc, c| {
+        if acc == CondExpr::True || c == CondExpr::True {
+            CondExpr::True
+        } else {
+            CondExpr::Or(Box::new(acc), Box::new(c))
+        }
+    })
 }
 
 fn v_ids_exact(ids: Vec<Id>, ty: Ty) -> Vec<Id> {
@@ -1096,7 +1419,11 @@ fn op_lets(op: &Op) -> HashMap<String, (&Option<Ident>, &Expr)> {
     op.stmts
         .iter()
         .filter_map(|s| match s {
-            Stmt::Let { name, side_param, value } => Some((name.to_string(), (side_param, value))),
+            Stmt::Let {
+                name,
+                side_param,
+                value,
+            } => Some((name.to_string(), (side_param, value))),
             _ => None,
         })
         .collect()

@@ -13,7 +13,11 @@ fn docs(attrs: &[Attribute]) -> Result<Vec<String>> {
             ));
         }
         if let syn::Meta::NameValue(nv) = &a.meta {
-            if let syn::Expr::Lit(syn::ExprLit { lit: syn::Lit::Str(s), .. }) = &nv.value {
+            if let syn::Expr::Lit(syn::ExprLit {
+                lit: syn::Lit::Str(s),
+                ..
+            }) = &nv.value
+            {
                 out.push(s.value().trim().to_string());
             }
         }
@@ -32,9 +36,9 @@ fn parse_ty(input: ParseStream) -> Result<(Ty, proc_macro2::Span)> {
             return Err(syn::Error::new(
                 id.span(),
                 format!(
-                    "unknown type `{other}`: expected `scalar`, `vecd` (d components, as positions), \
+                "unknown type `{other}`: expected `scalar`, `vecd` (d components, as positions), \
                      `vec3` (three components, as v and B) or `tensor`"
-                ),
+            ),
             ))
         }
     };
@@ -42,7 +46,12 @@ fn parse_ty(input: ParseStream) -> Result<(Ty, proc_macro2::Span)> {
 }
 
 fn keyword(input: ParseStream, kw: &str) -> bool {
-    input.peek(Ident) && input.fork().parse::<Ident>().map(|i| i == kw).unwrap_or(false)
+    input.peek(Ident)
+        && input
+            .fork()
+            .parse::<Ident>()
+            .map(|i| i == kw)
+            .unwrap_or(false)
 }
 
 fn expect_keyword(input: ParseStream, kw: &str, what: &str) -> Result<Ident> {
@@ -50,7 +59,10 @@ fn expect_keyword(input: ParseStream, kw: &str, what: &str) -> Result<Ident> {
         .parse()
         .map_err(|e| syn::Error::new(e.span(), format!("expected `{kw}` {what}")))?;
     if id != kw {
-        return Err(syn::Error::new(id.span(), format!("expected `{kw}` {what}, found `{id}`")));
+        return Err(syn::Error::new(
+            id.span(),
+            format!("expected `{kw}` {what}, found `{id}`"),
+        ));
     }
     Ok(id)
 }
@@ -96,7 +108,12 @@ impl Parse for Module {
                 ));
             }
         }
-        Ok(Module { krate, fields, params, loops })
+        Ok(Module {
+            krate,
+            fields,
+            params,
+            loops,
+        })
     }
 }
 
@@ -127,12 +144,18 @@ fn parse_loop(input: ParseStream, doc: Vec<String>) -> Result<Loop> {
                 return Err(syn::Error::new(l.span(), "a dimension must be 1, 2 or 3"));
             }
             if dims.contains(&d) {
-                return Err(syn::Error::new(l.span(), format!("dimension {d} is listed twice")));
+                return Err(syn::Error::new(
+                    l.span(),
+                    format!("dimension {d} is listed twice"),
+                ));
             }
             dims.push(d);
         }
         if dims.is_empty() {
-            return Err(syn::Error::new(dims_span, "a loop needs at least one dimension"));
+            return Err(syn::Error::new(
+                dims_span,
+                "a loop needs at least one dimension",
+            ));
         }
     }
     let body;
@@ -168,7 +191,12 @@ fn parse_loop(input: ParseStream, doc: Vec<String>) -> Result<Loop> {
                 }
             }
             body.parse::<Token![;]>()?;
-            effects.push(EffectDecl { doc, name, requires, conflicts });
+            effects.push(EffectDecl {
+                doc,
+                name,
+                requires,
+                conflicts,
+            });
         } else if keyword(&body, "op") {
             body.parse::<Ident>()?;
             ops.push(parse_op(&body, doc)?);
@@ -182,10 +210,21 @@ fn parse_loop(input: ParseStream, doc: Vec<String>) -> Result<Loop> {
             body.parse::<Token![;]>()?;
             conjugates.push((a, b));
         } else {
-            return Err(body.error("expected `effect NAME;`, `op NAME { .. }` or `conjugate(OP, OP);`"));
+            return Err(
+                body.error("expected `effect NAME;`, `op NAME { .. }` or `conjugate(OP, OP);`")
+            );
         }
     }
-    Ok(Loop { doc, name, kind, dims, dims_span, effects, ops, conjugates })
+    Ok(Loop {
+        doc,
+        name,
+        kind,
+        dims,
+        dims_span,
+        effects,
+        ops,
+        conjugates,
+    })
 }
 
 fn parse_cond(input: ParseStream) -> Result<Cond> {
@@ -233,7 +272,12 @@ fn parse_op(input: ParseStream, doc: Vec<String>) -> Result<Op> {
     while !body.is_empty() {
         stmts.push(parse_stmt(&body)?);
     }
-    Ok(Op { doc, name, cond, stmts })
+    Ok(Op {
+        doc,
+        name,
+        cond,
+        stmts,
+    })
 }
 
 fn parse_stmt(input: ParseStream) -> Result<Stmt> {
@@ -250,10 +294,17 @@ fn parse_stmt(input: ParseStream) -> Result<Stmt> {
         input.parse::<Token![=]>()?;
         let value = parse_expr(input)?;
         input.parse::<Token![;]>()?;
-        return Ok(Stmt::Let { name, side_param, value });
+        return Ok(Stmt::Let {
+            name,
+            side_param,
+            value,
+        });
     }
     let kw: Ident = input.parse().map_err(|e| {
-        syn::Error::new(e.span(), "expected a statement: `out`, `let`, `sum`, `max` or `post`")
+        syn::Error::new(
+            e.span(),
+            "expected a statement: `out`, `let`, `sum`, `max` or `post`",
+        )
     })?;
     let stmt = match kw.to_string().as_str() {
         "out" => {
@@ -271,16 +322,30 @@ fn parse_stmt(input: ParseStream) -> Result<Stmt> {
                 input.parse::<Token![-=]>()?;
                 true
             } else {
-                return Err(input.error("a sum accumulates: write `sum OUT += expr;` or `sum OUT -= expr;`"));
+                return Err(input
+                    .error("a sum accumulates: write `sum OUT += expr;` or `sum OUT -= expr;`"));
             };
-            Stmt::Sum { out, negate, max: false, value: parse_expr(input)? }
+            Stmt::Sum {
+                out,
+                negate,
+                max: false,
+                value: parse_expr(input)?,
+            }
         }
         "max" => {
             let out: Ident = input.parse()?;
-            input
-                .parse::<Token![=]>()
-                .map_err(|e| syn::Error::new(e.span(), "a maximum over neighbours is written `max OUT = expr;`"))?;
-            Stmt::Sum { out, negate: false, max: true, value: parse_expr(input)? }
+            input.parse::<Token![=]>().map_err(|e| {
+                syn::Error::new(
+                    e.span(),
+                    "a maximum over neighbours is written `max OUT = expr;`",
+                )
+            })?;
+            Stmt::Sum {
+                out,
+                negate: false,
+                max: true,
+                value: parse_expr(input)?,
+            }
         }
         "post" => {
             let out: Ident = input.parse()?;
@@ -296,12 +361,18 @@ fn parse_stmt(input: ParseStream) -> Result<Stmt> {
             } else {
                 return Err(input.error("expected `=`, `+=` or `-=` after `post OUT`"));
             };
-            Stmt::Post { out, kind, value: parse_expr(input)? }
+            Stmt::Post {
+                out,
+                kind,
+                value: parse_expr(input)?,
+            }
         }
         other => {
             return Err(syn::Error::new(
                 kw.span(),
-                format!("unknown statement `{other}`: expected `out`, `let`, `sum`, `max` or `post`"),
+                format!(
+                    "unknown statement `{other}`: expected `out`, `let`, `sum`, `max` or `post`"
+                ),
             ))
         }
     };
@@ -316,7 +387,11 @@ pub fn parse_expr(input: ParseStream) -> Result<Expr> {
 
 fn peek_binop(input: ParseStream) -> Option<(BinOp, u8)> {
     // compound assignment tokens are not operators here
-    if input.peek(Token![+=]) || input.peek(Token![-=]) || input.peek(Token![*=]) || input.peek(Token![/=]) {
+    if input.peek(Token![+=])
+        || input.peek(Token![-=])
+        || input.peek(Token![*=])
+        || input.peek(Token![/=])
+    {
         return None;
     }
     if input.peek(Token![||]) {
@@ -367,7 +442,12 @@ fn parse_bin(input: ParseStream, min_prec: u8) -> Result<Expr> {
         }
         let span = eat_binop(input, op)?;
         let rhs = parse_bin(input, prec + 1)?;
-        lhs = Expr::Bin { op, lhs: Box::new(lhs), rhs: Box::new(rhs), span };
+        lhs = Expr::Bin {
+            op,
+            lhs: Box::new(lhs),
+            rhs: Box::new(rhs),
+            span,
+        };
     }
     Ok(lhs)
 }
@@ -376,12 +456,18 @@ fn parse_unary(input: ParseStream) -> Result<Expr> {
     if input.peek(Token![-]) {
         let t = input.parse::<Token![-]>()?;
         let value = parse_unary(input)?;
-        return Ok(Expr::Neg { value: Box::new(value), span: t.span });
+        return Ok(Expr::Neg {
+            value: Box::new(value),
+            span: t.span,
+        });
     }
     if input.peek(Token![!]) {
         let t = input.parse::<Token![!]>()?;
         let value = parse_unary(input)?;
-        return Ok(Expr::Not { value: Box::new(value), span: t.span });
+        return Ok(Expr::Not {
+            value: Box::new(value),
+            span: t.span,
+        });
     }
     let base = parse_postfix(input)?;
     if input.peek(Token![^]) {
@@ -393,10 +479,17 @@ fn parse_unary(input: ParseStream) -> Result<Expr> {
             false
         };
         let lit: LitInt = input.parse().map_err(|e| {
-            syn::Error::new(e.span(), "an exponent after `^` must be an integer literal, as in `rho[a]^2`")
+            syn::Error::new(
+                e.span(),
+                "an exponent after `^` must be an integer literal, as in `rho[a]^2`",
+            )
         })?;
         let n: i32 = lit.base10_parse()?;
-        return Ok(Expr::Pow { base: Box::new(base), exp: if neg { -n } else { n }, span: t.span });
+        return Ok(Expr::Pow {
+            base: Box::new(base),
+            exp: if neg { -n } else { n },
+            span: t.span,
+        });
     }
     Ok(base)
 }
@@ -406,7 +499,10 @@ fn parse_postfix(input: ParseStream) -> Result<Expr> {
     while input.peek(Token![.]) {
         input.parse::<Token![.]>()?;
         let comp: Ident = input.parse()?;
-        e = Expr::Comp { base: Box::new(e), comp };
+        e = Expr::Comp {
+            base: Box::new(e),
+            comp,
+        };
     }
     Ok(e)
 }
@@ -423,11 +519,17 @@ fn parse_primary(input: ParseStream) -> Result<Expr> {
     }
     if input.peek(LitFloat) {
         let l: LitFloat = input.parse()?;
-        return Ok(Expr::Num { value: l.base10_parse()?, span: l.span() });
+        return Ok(Expr::Num {
+            value: l.base10_parse()?,
+            span: l.span(),
+        });
     }
     if input.peek(LitInt) {
         let l: LitInt = input.parse()?;
-        return Ok(Expr::Num { value: l.base10_parse::<i64>()? as f64, span: l.span() });
+        return Ok(Expr::Num {
+            value: l.base10_parse::<i64>()? as f64,
+            span: l.span(),
+        });
     }
     if input.peek(Token![if]) {
         let t = input.parse::<Token![if]>()?;
@@ -435,20 +537,30 @@ fn parse_primary(input: ParseStream) -> Result<Expr> {
         let then;
         braced!(then in input);
         let then = parse_expr(&then)?;
-        input
-            .parse::<Token![else]>()
-            .map_err(|e| syn::Error::new(e.span(), "an `if` expression needs an `else { .. }` branch"))?;
+        input.parse::<Token![else]>().map_err(|e| {
+            syn::Error::new(e.span(), "an `if` expression needs an `else { .. }` branch")
+        })?;
         let other;
         braced!(other in input);
         let other = parse_expr(&other)?;
-        return Ok(Expr::If { cond: Box::new(cond), then: Box::new(then), other: Box::new(other), span: t.span });
+        return Ok(Expr::If {
+            cond: Box::new(cond),
+            then: Box::new(then),
+            other: Box::new(other),
+            span: t.span,
+        });
     }
-    let id: Ident = input.parse().map_err(|e| syn::Error::new(e.span(), "expected an expression"))?;
+    let id: Ident = input
+        .parse()
+        .map_err(|e| syn::Error::new(e.span(), "expected an expression"))?;
     if input.peek(syn::token::Bracket) {
         let inner;
         bracketed!(inner in input);
         let side: Ident = inner.parse().map_err(|e| {
-            syn::Error::new(e.span(), "a field is indexed by its side: `name[a]` or `name[b]`")
+            syn::Error::new(
+                e.span(),
+                "a field is indexed by its side: `name[a]` or `name[b]`",
+            )
         })?;
         if !inner.is_empty() {
             return Err(inner.error("a field is indexed by its side only: `name[a]` or `name[b]`"));
@@ -466,7 +578,11 @@ fn parse_primary(input: ParseStream) -> Result<Expr> {
             }
         }
         let span = id.span();
-        return Ok(Expr::Call { func: id, args, span });
+        return Ok(Expr::Call {
+            func: id,
+            args,
+            span,
+        });
     }
     Ok(Expr::Ident(id))
 }

@@ -3,6 +3,14 @@
 //! from kernels that the `sph_ops!` DSL generates.
 extern crate self as spmhd;
 
+pub mod config;
+pub mod derivs;
+pub mod diagnostics;
+pub mod handwritten;
+pub mod integrate;
 pub mod kernels;
+pub mod neighbours;
 pub mod ops;
+pub mod particles;
 pub mod rt;
+pub mod setups;

@@ -131,11 +131,17 @@ impl Kernel for WendlandC4 {
         if dim == 1 {
             // (1 - q/2)^5 (1 + 5q/2 + 2q^2)
             let t4 = t * t * t * t;
-            (t4 * t * (1.0 + 2.5 * q + 2.0 * q * q), -3.5 * q * t4 * (1.0 + 2.0 * q))
+            (
+                t4 * t * (1.0 + 2.5 * q + 2.0 * q * q),
+                -3.5 * q * t4 * (1.0 + 2.0 * q),
+            )
         } else {
             // (1 - q/2)^6 (1 + 3q + 35q^2/12)
             let t5 = t * t * t * t * t;
-            (t5 * t * (1.0 + 3.0 * q + 35.0 / 12.0 * q * q), -(14.0 / 3.0) * q * t5 * (1.0 + 2.5 * q))
+            (
+                t5 * t * (1.0 + 3.0 * q + 35.0 / 12.0 * q * q),
+                -(14.0 / 3.0) * q * t5 * (1.0 + 2.5 * q),
+            )
         }
     }
 }
@@ -150,7 +156,12 @@ pub enum KernelKind {
 }
 
 impl KernelKind {
-    pub const ALL: [KernelKind; 4] = [KernelKind::M4, KernelKind::M6, KernelKind::WendlandC2, KernelKind::WendlandC4];
+    pub const ALL: [KernelKind; 4] = [
+        KernelKind::M4,
+        KernelKind::M6,
+        KernelKind::WendlandC2,
+        KernelKind::WendlandC4,
+    ];
     pub fn name(self) -> &'static str {
         match self {
             KernelKind::M4 => M4::NAME,
@@ -176,7 +187,9 @@ impl KernelKind {
         }
     }
     pub fn parse(s: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|k| k.name().eq_ignore_ascii_case(s))
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name().eq_ignore_ascii_case(s))
     }
 }
 
@@ -185,10 +198,22 @@ impl KernelKind {
 macro_rules! with_kernel {
     ($kind:expr, $K:ident => $body:expr) => {
         match $kind {
-            $crate::kernels::KernelKind::M4 => { type $K = $crate::kernels::M4; $body }
-            $crate::kernels::KernelKind::M6 => { type $K = $crate::kernels::M6; $body }
-            $crate::kernels::KernelKind::WendlandC2 => { type $K = $crate::kernels::WendlandC2; $body }
-            $crate::kernels::KernelKind::WendlandC4 => { type $K = $crate::kernels::WendlandC4; $body }
+            $crate::kernels::KernelKind::M4 => {
+                type $K = $crate::kernels::M4;
+                $body
+            }
+            $crate::kernels::KernelKind::M6 => {
+                type $K = $crate::kernels::M6;
+                $body
+            }
+            $crate::kernels::KernelKind::WendlandC2 => {
+                type $K = $crate::kernels::WendlandC2;
+                $body
+            }
+            $crate::kernels::KernelKind::WendlandC4 => {
+                type $K = $crate::kernels::WendlandC4;
+                $body
+            }
         }
     };
 }

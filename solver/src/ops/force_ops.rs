@@ -22,8 +22,9 @@ sph_ops! {
         effect cleaning requires mhd;
         /// non-conjugate option: difference grad psi instead of the symmetric (conjugate) one
         effect grad_psi_diff requires cleaning;
-        /// the symmetric div B (always with Borve; also for cleaning with the symmetric operator)
-        effect div_b_sym requires mhd;
+        /// cleaning with the symmetric div B in the psi equation, paired with its conjugate,
+        /// the difference grad psi
+        effect sym_div_clean requires grad_psi_diff;
         /// artificial viscosity (Monaghan 1997 signal-velocity form, Phantom's pairing)
         effect viscosity;
         /// artificial resistivity (Price & Monaghan 2005 form), v_sig,B = |v_ab x rhat|
@@ -33,7 +34,7 @@ sph_ops! {
         /// artificial thermal conductivity
         effect conductivity requires energy;
         /// the grad B tensor for the Tricco & Price 2013 resistivity switch
-        effect grad_b requires mhd;
+        effect grad_b requires resistivity;
 
         /// \frac{dv_a}{dt} = -\sum_b m_b\left[\frac{P_a}{\Omega_a\rho_a^2}\nabla_a W_{ab}(h_a) + \frac{P_b}{\Omega_b\rho_b^2}\nabla_a W_{ab}(h_b)\right]
         op pressure_force {
@@ -47,7 +48,7 @@ sph_ops! {
             sum dvdt += m[b] * (stress(a) * gradW(h[a]) + stress(b) * gradW(h[b]));
         }
         /// (\nabla\cdot B)^{sym}_a = \rho_a\sum_b m_b\left[\frac{B_a\cdot\nabla_a W_{ab}(h_a)}{\Omega_a\rho_a^2} + \frac{B_b\cdot\nabla_a W_{ab}(h_b)}{\Omega_b\rho_b^2}\right]
-        op div_b_symmetric if div_b_sym || borve {
+        op div_b_symmetric if borve || sym_div_clean {
             out div_b_sym: scalar;
             let bw(s) = dot(B[s], gradW(h[s])) / (omega[s] * rho[s]^2);
             sum div_b_sym += m[b] * (bw(a) + bw(b));

@@ -19,6 +19,8 @@ sph_ops! {
         effect psi_form requires mhd;
         /// one global cleaning speed (the TP12 choice) instead of per-particle c_h
         effect global_c_h requires mhd;
+        /// Phantom's plasma-beta ramp of the Borve correction (else f = 1)
+        effect borve_ramp requires mhd;
 
         /// P_a = (\gamma - 1)\rho_a u_a,\ c_{s,a} = \sqrt{\gamma P_a/\rho_a}
         op adiabatic_eos if !isothermal {
@@ -66,6 +68,18 @@ sph_ops! {
         op psi_direct if psi_form {
             out psi: scalar;
             post psi = psi_ev[a];
+        }
+        /// f_a = 1 (pure Borve et al. 2001)
+        op borve_factor_one if mhd && !borve_ramp {
+            out f_borve: scalar;
+            post f_borve = 1;
+        }
+        /// f_a = 1 for eta < 2,\ (10 - eta)/8 for 2 \le eta < 10,\ 0 for eta \ge 10 or B = 0;\ eta = 2P/B^2
+        op borve_factor_ramp if borve_ramp {
+            out f_borve: scalar;
+            let b2 = norm2(B);
+            let beta = 2 * P / b2;
+            post f_borve = if b2 > 0 { if beta < 2 { 1 } else { if beta < 10 { (10 - beta) / 8 } else { 0 } } } else { 0 };
         }
     }
 

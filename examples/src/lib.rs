@@ -1,0 +1,1 @@
+//! Examples live beside this crate: see Cargo.toml.

@@ -1,0 +1,18 @@
+use sphdsl_macros::sph_ops;
+
+sph_ops! {
+    fields { x: vecd, h: scalar, m: scalar }
+
+    loop density {
+        op density {
+            out rho: scalar;
+            sum rho += m[b] * W(h[a]);
+        }
+        op density_again {
+            out rho: scalar;
+            sum rho += m[b] * W(h[b]);
+        }
+    }
+}
+
+fn main() {}

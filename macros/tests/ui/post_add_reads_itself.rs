@@ -1,0 +1,17 @@
+use sphdsl_macros::sph_ops;
+
+sph_ops! {
+    fields { x: vecd, h: scalar, m: scalar }
+
+    loop density {
+        op density {
+            out rho: scalar;
+            sum rho += m[b] * W(h[a]);
+        }
+        op self_term {
+            post rho += 0.01 * rho;
+        }
+    }
+}
+
+fn main() {}

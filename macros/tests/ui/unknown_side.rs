@@ -1,0 +1,14 @@
+use sphdsl_macros::sph_ops;
+
+sph_ops! {
+    fields { x: vecd, h: scalar, m: scalar }
+
+    loop density {
+        op density {
+            out rho: scalar;
+            sum rho += m[c] * W(h[a]);
+        }
+    }
+}
+
+fn main() {}

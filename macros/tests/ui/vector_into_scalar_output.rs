@@ -1,0 +1,14 @@
+use sphdsl_macros::sph_ops;
+
+sph_ops! {
+    fields { x: vecd, h: scalar, m: scalar, v: vec3 }
+
+    loop force {
+        op bad {
+            out s: scalar;
+            sum s += m[b] * v[b];
+        }
+    }
+}
+
+fn main() {}

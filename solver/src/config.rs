@@ -1,0 +1,201 @@
+//! What a run simulates: the physics switches and numerical parameters, in code units
+//! (mu0 = 1, magnetic pressure B^2/2). Every effect is opt-in; `Physics::default()` is pure
+//! adiabatic hydrodynamics with no dissipation.
+use crate::kernels::KernelKind;
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Eos {
+    /// P = (gamma - 1) rho u
+    Adiabatic { gamma: f64 },
+    /// P = cs^2 rho
+    Isothermal { cs: f64 },
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum ViscositySwitch {
+    /// alpha fixed
+    Constant,
+    /// Morris & Monaghan 1997: d alpha/dt = -(alpha - alpha_min)/tau + max(-div v, 0)
+    MorrisMonaghan { alpha_min: f64, alpha_max: f64 },
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Viscosity {
+    pub alpha: f64,
+    pub beta: f64,
+    pub switch: ViscositySwitch,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum ResistivitySwitch {
+    Constant,
+    /// Tricco & Price 2013: alpha_B = min(h |grad B| / |B|, 1)
+    TriccoPrice,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Resistivity {
+    pub alpha_b: f64,
+    pub switch: ResistivitySwitch,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Borve {
+    /// f = 1 everywhere (Borve et al. 2001, ndspmhd imagforce = 6)
+    Always,
+    /// Phantom's plasma-beta ramp
+    BetaRamp,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CleaningForm {
+    /// evolve psi/c_h (Tricco, Price & Bate 2016): per-particle c_h creates no energy
+    PsiOverCh,
+    /// evolve psi (Tricco & Price 2012)
+    Psi,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CleaningSpeed {
+    /// c_h,a = f_over v_wave,a
+    PerParticle,
+    /// c_h = f_over max_a v_wave,a
+    Global,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DivBOperator {
+    /// difference div B in the psi equation, symmetric grad psi in the induction (default)
+    Difference,
+    /// symmetric div B with its conjugate, the difference grad psi
+    Symmetric,
+    /// difference div B with difference grad psi: NOT conjugate (Price & Monaghan 2005)
+    NonConjugate,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cleaning {
+    pub sigma: f64,
+    pub over_clean: f64,
+    pub form: CleaningForm,
+    pub speed: CleaningSpeed,
+    pub div_b: DivBOperator,
+}
+
+impl Default for Cleaning {
+    fn default() -> Self {
+        Cleaning {
+            sigma: 1.0,
+            over_clean: 1.0,
+            form: CleaningForm::PsiOverCh,
+            speed: CleaningSpeed::PerParticle,
+            div_b: DivBOperator::Difference,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Physics {
+    pub eos: Eos,
+    pub mhd: bool,
+    pub borve: Option<Borve>,
+    pub cleaning: Option<Cleaning>,
+    pub viscosity: Option<Viscosity>,
+    pub resistivity: Option<Resistivity>,
+    /// alpha_u of the artificial conductivity
+    pub conductivity: Option<f64>,
+}
+
+impl Default for Physics {
+    fn default() -> Self {
+        Physics {
+            eos: Eos::Adiabatic { gamma: 5.0 / 3.0 },
+            mhd: false,
+            borve: None,
+            cleaning: None,
+            viscosity: None,
+            resistivity: None,
+            conductivity: None,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Numerics {
+    pub kernel: KernelKind,
+    pub hfact: f64,
+    /// relative tolerance of the h iteration
+    pub h_tol: f64,
+    pub courant: f64,
+    pub force_factor: f64,
+}
+
+impl Default for Numerics {
+    fn default() -> Self {
+        Numerics {
+            kernel: KernelKind::M4,
+            hfact: 1.2,
+            h_tol: 1e-4,
+            courant: 0.3,
+            force_factor: 0.25,
+        }
+    }
+}
+
+impl Physics {
+    /// Full MHD with constrained cleaning and the usual dissipation, as in Phantom's defaults.
+    pub fn mhd_default() -> Self {
+        Physics {
+            eos: Eos::Adiabatic { gamma: 5.0 / 3.0 },
+            mhd: true,
+            borve: Some(Borve::BetaRamp),
+            cleaning: Some(Cleaning::default()),
+            viscosity: Some(Viscosity {
+                alpha: 1.0,
+                beta: 2.0,
+                switch: ViscositySwitch::Constant,
+            }),
+            resistivity: Some(Resistivity {
+                alpha_b: 1.0,
+                switch: ResistivitySwitch::Constant,
+            }),
+            conductivity: Some(1.0),
+        }
+    }
+
+    /// Names of the effects this physics simulates, for the start-of-run summary.
+    pub fn effect_names(&self) -> Vec<String> {
+        let mut v = vec![match self.eos {
+            Eos::Adiabatic { gamma } => format!("adiabatic EOS (gamma = {gamma})"),
+            Eos::Isothermal { cs } => format!("isothermal EOS (cs = {cs})"),
+        }];
+        if self.mhd {
+            v.push("ideal MHD (B/rho evolved)".into());
+        }
+        if let Some(b) = self.borve {
+            v.push(format!("Borve B(div B) correction ({:?})", b));
+        }
+        if let Some(c) = &self.cleaning {
+            v.push(format!(
+                "divergence cleaning ({:?}, sigma = {}, over-cleaning = {}, c_h {:?}, div B {:?})",
+                c.form, c.sigma, c.over_clean, c.speed, c.div_b
+            ));
+        }
+        if let Some(vi) = &self.viscosity {
+            v.push(format!(
+                "artificial viscosity (alpha = {}, beta = {}, {:?})",
+                vi.alpha, vi.beta, vi.switch
+            ));
+        }
+        if let Some(r) = &self.resistivity {
+            v.push(format!(
+                "artificial resistivity (alpha_B = {}, {:?})",
+                r.alpha_b, r.switch
+            ));
+        }
+        if let Some(a) = self.conductivity {
+            v.push(format!("artificial conductivity (alpha_u = {a})"));
+        }
+        v
+    }
+}

@@ -1,0 +1,573 @@
+//! One evaluation of all time derivatives: the loop driver. It owns no physics: it runs the
+//! generated loops in order (h iteration with the density loop, primitives, force loop,
+//! local rates) and moves their outputs into particle storage.
+use crate::config::*;
+use crate::neighbours::{CellGrid, PairRule};
+use crate::ops::{cleaning_rate, density, force, primitives, switches};
+use crate::particles::Particles;
+use crate::rt::{Boundary, Kernel, NeighbourList};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Where a run is, for error messages and the cost line.
+#[derive(Clone, Debug, Default)]
+pub struct PhaseTimes {
+    pub neighbours: f64,
+    pub density: f64,
+    pub force: f64,
+    pub local: f64,
+    pub integrate: f64,
+    pub diagnostics: f64,
+    pub output: f64,
+}
+
+impl PhaseTimes {
+    pub fn total(&self) -> f64 {
+        self.neighbours
+            + self.density
+            + self.force
+            + self.local
+            + self.integrate
+            + self.diagnostics
+            + self.output
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum SolverError {
+    /// the h iteration failed for a particle
+    SmoothingLength {
+        particle: usize,
+        h: f64,
+        detail: String,
+    },
+    /// a quantity became NaN or infinite
+    NonFinite {
+        particle: usize,
+        quantity: &'static str,
+        value: f64,
+    },
+    /// an impossible loop variant
+    Variant(String),
+}
+
+impl std::fmt::Display for SolverError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SolverError::SmoothingLength {
+                particle,
+                h,
+                detail,
+            } => {
+                write!(f, "smoothing length iteration failed for particle {particle} (h = {h:e}): {detail}")
+            }
+            SolverError::NonFinite {
+                particle,
+                quantity,
+                value,
+            } => {
+                write!(f, "non-finite {quantity} = {value} at particle {particle}")
+            }
+            SolverError::Variant(s) => write!(f, "{s}"),
+        }
+    }
+}
+impl std::error::Error for SolverError {}
+
+impl From<crate::rt::EffectError> for SolverError {
+    fn from(e: crate::rt::EffectError) -> Self {
+        SolverError::Variant(e.0)
+    }
+}
+
+/// The geometry of a run: boundary and box.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Domain {
+    pub bnd: Boundary,
+    pub lo: [f64; 3],
+    pub hi: [f64; 3],
+}
+
+impl Domain {
+    pub fn periodic_box(lo: [f64; 3], hi: [f64; 3], dim: usize) -> Self {
+        let mut l = [None; 3];
+        for k in 0..dim {
+            l[k] = Some(hi[k] - lo[k]);
+        }
+        Domain {
+            bnd: Boundary::new(l),
+            lo,
+            hi,
+        }
+    }
+    pub fn open(lo: [f64; 3], hi: [f64; 3]) -> Self {
+        Domain {
+            bnd: Boundary::open(),
+            lo,
+            hi,
+        }
+    }
+    /// Put positions on periodic axes back in the box.
+    pub fn wrap_positions(&self, x: &mut [[f64; 3]]) {
+        for k in 0..3 {
+            let l = self.bnd.period[k];
+            if l > 0.0 {
+                for p in x.iter_mut() {
+                    p[k] = self.lo[k] + (p[k] - self.lo[k]).rem_euclid(l);
+                    if p[k] >= self.hi[k] {
+                        p[k] = self.lo[k];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The effects of each generated loop implied by a `Physics`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Variants {
+    pub density: density::Effects,
+    pub primitives: primitives::Effects,
+    pub force: force::Effects,
+    pub cleaning_rate: cleaning_rate::Effects,
+    pub switches: switches::Effects,
+}
+
+impl Variants {
+    pub fn of(ph: &Physics) -> Self {
+        let cl = ph.cleaning.as_ref();
+        let mm = matches!(
+            ph.viscosity,
+            Some(Viscosity {
+                switch: ViscositySwitch::MorrisMonaghan { .. },
+                ..
+            })
+        );
+        let tp = matches!(
+            ph.resistivity,
+            Some(Resistivity {
+                switch: ResistivitySwitch::TriccoPrice,
+                ..
+            })
+        );
+        let energy = matches!(ph.eos, Eos::Adiabatic { .. });
+        Variants {
+            density: density::Effects {
+                velocity_gradients: mm,
+            },
+            primitives: primitives::Effects {
+                isothermal: !energy,
+                mhd: ph.mhd,
+                psi_form: cl.map(|c| c.form == CleaningForm::Psi).unwrap_or(false),
+                global_c_h: cl
+                    .map(|c| c.speed == CleaningSpeed::Global)
+                    .unwrap_or(false),
+                borve_ramp: ph.borve == Some(Borve::BetaRamp),
+            },
+            force: force::Effects {
+                mhd: ph.mhd,
+                borve: ph.borve.is_some(),
+                cleaning: cl.is_some(),
+                grad_psi_diff: cl
+                    .map(|c| c.div_b != DivBOperator::Difference)
+                    .unwrap_or(false),
+                sym_div_clean: cl
+                    .map(|c| c.div_b == DivBOperator::Symmetric)
+                    .unwrap_or(false),
+                viscosity: ph.viscosity.is_some(),
+                resistivity: ph.resistivity.is_some(),
+                energy,
+                conductivity: ph.conductivity.is_some() && energy,
+                grad_b: tp,
+            },
+            cleaning_rate: cleaning_rate::Effects {
+                psi_form: cl.map(|c| c.form == CleaningForm::Psi).unwrap_or(false),
+            },
+            switches: switches::Effects {
+                tricco_price: tp,
+                morris_monaghan: mm,
+            },
+        }
+    }
+
+    /// The fused loops a run uses, with the effects on in each.
+    pub fn describe(&self) -> Vec<String> {
+        vec![
+            format!("density (h iteration): {:?}", self.density.enabled()),
+            format!("primitives: {:?}", self.primitives.enabled()),
+            format!("force: {:?}", self.force.enabled()),
+            format!(
+                "cleaning_rate: {:?}",
+                if self.force.cleaning {
+                    self.cleaning_rate.enabled()
+                } else {
+                    vec!["(not run)"]
+                }
+            ),
+            format!("switches: {:?}", self.switches.enabled()),
+        ]
+    }
+}
+
+/// Work space kept between evaluations (neighbour lists, output buffers, timers).
+#[derive(Default)]
+pub struct Workspace {
+    pub force_list: NeighbourList,
+    pub dens_out: Vec<density::Out>,
+    pub force_out: Vec<force::Out>,
+    pub times: PhaseTimes,
+    pub h_iterations: usize,
+    pub evaluations: usize,
+}
+
+/// Evaluate every derivative for the current state.
+pub fn evaluate<K: Kernel, const D: usize>(
+    p: &mut Particles,
+    ph: &Physics,
+    num: &Numerics,
+    dom: &Domain,
+    ws: &mut Workspace,
+) -> Result<(), SolverError> {
+    let var = Variants::of(ph);
+    let n = p.len();
+    ws.evaluations += 1;
+    // --- h iteration with the density loop
+    let t0 = Instant::now();
+    let hmax0 = p.h.iter().cloned().fold(0.0, f64::max);
+    let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmax0 * 1.25);
+    ws.times.neighbours += t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let dens_eval = density::select::<K, D>(&var.density)?;
+    let inp = density::Inputs {
+        x: &p.x,
+        h: &p.h,
+        m: &p.m,
+        v: &p.v,
+    };
+    let hfact = num.hfact;
+    let tol = num.h_tol;
+    let results: Vec<Result<(f64, density::Out, usize), SolverError>> = (0..n)
+        .into_par_iter()
+        .with_min_len(64)
+        .map(|a| solve_h::<K, D>(a, &inp, &dom.bnd, &grid, dens_eval, hfact, tol))
+        .collect();
+    ws.dens_out.resize(n, Default::default());
+    let mut iters = 0;
+    for (a, r) in results.into_iter().enumerate() {
+        let (h, out, it) = r?;
+        p.h[a] = h;
+        ws.dens_out[a] = out;
+        iters += it;
+    }
+    ws.h_iterations += iters;
+    for (a, o) in ws.dens_out.iter().enumerate() {
+        p.rho[a] = o.rho;
+        p.omega[a] = o.omega;
+        if var.density.velocity_gradients {
+            p.div_v[a] = o.div_v;
+            p.curl_v[a] = o.curl_v;
+        }
+    }
+    ws.times.density += t1.elapsed().as_secs_f64();
+    // --- primitives (EOS, B, wave and cleaning speeds)
+    let t2 = Instant::now();
+    let (gamma, cs_iso) = match ph.eos {
+        Eos::Adiabatic { gamma } => (gamma, 0.0),
+        Eos::Isothermal { cs } => (1.0, cs),
+    };
+    let cl = ph.cleaning.clone().unwrap_or_default();
+    let mut prim_out = vec![primitives::Out::default(); n];
+    let c_h_global = if var.primitives.global_c_h {
+        // the wave speed first, without the global speed, to take its maximum
+        let mut e = var.primitives;
+        e.global_c_h = false;
+        let par = primitives::Params {
+            gamma,
+            cs_iso,
+            over_clean: cl.over_clean,
+            c_h_global: 0.0,
+        };
+        primitives::run::<D>(
+            &e,
+            &primitives::Inputs {
+                rho: &p.rho,
+                u: &p.u,
+                bevol: &p.bevol,
+                psi_ev: &p.psi_ev,
+            },
+            &par,
+            &mut prim_out,
+        )?;
+        cl.over_clean * prim_out.iter().map(|o| o.vwave).fold(0.0, f64::max)
+    } else {
+        0.0
+    };
+    let par = primitives::Params {
+        gamma,
+        cs_iso,
+        over_clean: cl.over_clean,
+        c_h_global,
+    };
+    primitives::run::<D>(
+        &var.primitives,
+        &primitives::Inputs {
+            rho: &p.rho,
+            u: &p.u,
+            bevol: &p.bevol,
+            psi_ev: &p.psi_ev,
+        },
+        &par,
+        &mut prim_out,
+    )?;
+    for (a, o) in prim_out.iter().enumerate() {
+        p.p[a] = o.P;
+        p.cs[a] = o.cs;
+        p.vwave[a] = o.vwave;
+        if ph.mhd {
+            p.b[a] = o.B;
+            p.c_h[a] = o.c_h;
+            p.psi[a] = o.psi;
+            p.f_borve[a] = o.f_borve;
+        }
+    }
+    // switches that the force loop reads (alpha_B from the latest grad B)
+    let mut sw_out = vec![switches::Out::default(); n];
+    if var.switches.tricco_price || var.switches.morris_monaghan {
+        let alpha_min = match ph.viscosity {
+            Some(Viscosity {
+                switch: ViscositySwitch::MorrisMonaghan { alpha_min, .. },
+                ..
+            }) => alpha_min,
+            _ => 0.0,
+        };
+        switches::run::<D>(
+            &var.switches,
+            &switches::Inputs {
+                h: &p.h,
+                div_v: &p.div_v,
+                grad_b: &p.grad_b,
+                alpha: &p.alpha,
+                vwave: &p.vwave,
+                B: &p.b,
+            },
+            &switches::Params { alpha_min },
+            &mut sw_out,
+        )?;
+    }
+    match &ph.resistivity {
+        Some(Resistivity {
+            switch: ResistivitySwitch::TriccoPrice,
+            ..
+        }) => {
+            for (a, o) in sw_out.iter().enumerate() {
+                p.alpha_b[a] = o.alpha_b;
+            }
+        }
+        Some(Resistivity { alpha_b, .. }) => p.alpha_b.iter_mut().for_each(|x| *x = *alpha_b),
+        None => {}
+    }
+    if var.switches.morris_monaghan {
+        for (a, o) in sw_out.iter().enumerate() {
+            p.dalpha[a] = o.dalpha;
+        }
+    }
+    ws.times.local += t2.elapsed().as_secs_f64();
+    // --- force loop
+    let t3 = Instant::now();
+    let hmax = p.h.iter().cloned().fold(0.0, f64::max);
+    let grid = if hmax > hmax0 * 1.25 {
+        CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmax)
+    } else {
+        grid
+    };
+    ws.force_list = grid.list(&p.x, &p.h, K::RADIUS, &dom.bnd, PairRule::MaxH);
+    ws.times.neighbours += t3.elapsed().as_secs_f64();
+    let t4 = Instant::now();
+    let (beta_av, alpha_u) = (
+        ph.viscosity.as_ref().map(|v| v.beta).unwrap_or(2.0),
+        ph.conductivity.unwrap_or(0.0),
+    );
+    let finp = force::Inputs {
+        x: &p.x,
+        h: &p.h,
+        m: &p.m,
+        v: &p.v,
+        B: &p.b,
+        rho: &p.rho,
+        omega: &p.omega,
+        P: &p.p,
+        vwave: &p.vwave,
+        u: &p.u,
+        psi: &p.psi,
+        alpha: &p.alpha,
+        alpha_b: &p.alpha_b,
+        f_borve: &p.f_borve,
+    };
+    ws.force_out.resize(n, Default::default());
+    force::run::<K, D>(
+        &var.force,
+        &finp,
+        &force::Params { beta_av, alpha_u },
+        &dom.bnd,
+        &ws.force_list,
+        &mut ws.force_out,
+    )?;
+    for (a, o) in ws.force_out.iter().enumerate() {
+        p.dvdt[a] = o.dvdt;
+        p.dudt[a] = o.dudt;
+        p.drhodt[a] = o.drhodt;
+        p.vsig_max[a] = o.vsig_max;
+        if ph.mhd {
+            p.dbevol[a] = o.dbevol;
+            p.div_b[a] = o.div_b;
+            p.div_b_sym[a] = o.div_b_sym;
+            p.grad_b[a] = o.grad_b;
+        }
+    }
+    ws.times.force += t4.elapsed().as_secs_f64();
+    // --- cleaning field rate
+    let t5 = Instant::now();
+    if let Some(c) = &ph.cleaning {
+        let div_b_clean: &[f64] = if c.div_b == DivBOperator::Symmetric {
+            &p.div_b_sym
+        } else {
+            &p.div_b
+        };
+        // div v from the force loop's continuity sum, as Phantom does
+        let div_v: Vec<f64> = p.drhodt.iter().zip(&p.rho).map(|(d, r)| -d / r).collect();
+        let mut out = vec![cleaning_rate::Out::default(); n];
+        cleaning_rate::run::<D>(
+            &var.cleaning_rate,
+            &cleaning_rate::Inputs {
+                psi_ev: &p.psi_ev,
+                h: &p.h,
+                div_b_clean,
+                div_v: &div_v,
+                c_h: &p.c_h,
+            },
+            &cleaning_rate::Params { sigma: c.sigma },
+            &mut out,
+        )?;
+        for (a, o) in out.iter().enumerate() {
+            p.dpsi[a] = o.dpsi;
+        }
+    }
+    ws.times.local += t5.elapsed().as_secs_f64();
+    check_finite(p)?;
+    Ok(())
+}
+
+/// Newton-Raphson on rho_sum(h) = m (hfact/h)^d, steps limited to [0.8 h, 1.2 h] (Phantom),
+/// with a bisection fallback; returns (h, density outputs at h, iterations).
+fn solve_h<K: Kernel, const D: usize>(
+    a: usize,
+    inp: &density::Inputs,
+    bnd: &Boundary,
+    grid: &CellGrid<D>,
+    eval: density::EvalFn,
+    hfact: f64,
+    tol: f64,
+) -> Result<(f64, density::Out, usize), SolverError> {
+    let mut ai = inp.load_a(a);
+    let m = inp.m[a];
+    let h0 = ai.h;
+    let mut cand = Vec::with_capacity(64);
+    let mut cand_h = 0.0;
+    let gather = |h: f64, cand: &mut Vec<u32>, cand_h: &mut f64| {
+        cand.clear();
+        *cand_h = 1.25 * h;
+        let r2max = (K::RADIUS * *cand_h).powi(2);
+        grid.gather(inp.x, bnd, a, K::RADIUS * *cand_h, |_, r2| r2 < r2max, cand);
+    };
+    let rhoh = |h: f64| m * (hfact / h).powi(D as i32);
+    let mut h = h0;
+    for it in 0..60 {
+        if h > cand_h || h < 0.5 * cand_h {
+            gather(h, &mut cand, &mut cand_h);
+        }
+        ai.h = h;
+        let out = eval(inp, &density::Params {}, bnd, &ai, &cand);
+        let f = out.rho - rhoh(h);
+        let fp = out.drhodh + D as f64 * rhoh(h) / h;
+        if !(fp > 0.0) || !f.is_finite() {
+            break;
+        }
+        let hn = (h - f / fp).clamp(0.8 * h, 1.2 * h);
+        if (hn - h).abs() < tol * h0 && out.omega > 0.0 {
+            return Ok((h, out, it + 1));
+        }
+        h = hn;
+    }
+    // bisection on f(h) = rho_sum(h) - rho(h): negative for small h, positive for large h
+    let f_at = |h: f64, cand: &mut Vec<u32>, cand_h: &mut f64| {
+        if h > *cand_h || h < 0.5 * *cand_h {
+            gather(h, cand, cand_h);
+        }
+        let mut ai2 = ai;
+        ai2.h = h;
+        let out = eval(inp, &density::Params {}, bnd, &ai2, cand);
+        (out.rho - rhoh(h), out)
+    };
+    let (mut lo, mut hi) = (h0, h0);
+    let mut k = 0;
+    while f_at(lo, &mut cand, &mut cand_h).0 > 0.0 && k < 60 {
+        lo *= 0.7;
+        k += 1;
+    }
+    while f_at(hi, &mut cand, &mut cand_h).0 < 0.0 && k < 120 {
+        hi *= 1.4;
+        k += 1;
+    }
+    if k >= 120 {
+        return Err(SolverError::SmoothingLength {
+            particle: a,
+            h: h0,
+            detail: "no bracket for the root of rho(h)".into(),
+        });
+    }
+    for it in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        let (f, out) = f_at(mid, &mut cand, &mut cand_h);
+        if (hi - lo) < tol * h0 {
+            if out.omega > 0.0 && out.rho > 0.0 {
+                return Ok((mid, out, 60 + it));
+            }
+            break;
+        }
+        if f > 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Err(SolverError::SmoothingLength {
+        particle: a,
+        h: h0,
+        detail: "neither Newton-Raphson nor bisection converged".into(),
+    })
+}
+
+fn check_finite(p: &Particles) -> Result<(), SolverError> {
+    for a in 0..p.len() {
+        let checks: [(&'static str, f64); 5] = [
+            ("density", p.rho[a]),
+            ("acceleration", p.dvdt[a][0] + p.dvdt[a][1] + p.dvdt[a][2]),
+            ("du/dt", p.dudt[a]),
+            (
+                "d(B/rho)/dt",
+                p.dbevol[a][0] + p.dbevol[a][1] + p.dbevol[a][2],
+            ),
+            ("d(psi)/dt", p.dpsi[a]),
+        ];
+        for (q, v) in checks {
+            if !v.is_finite() {
+                return Err(SolverError::NonFinite {
+                    particle: a,
+                    quantity: q,
+                    value: v,
+                });
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,85 @@
+//! Particle storage, structure of arrays: one contiguous array per field. Vectors are stored
+//! with three components whatever the dimension (v and B always have three, SPEC.md 8;
+//! positions use the first d). Every field the generated loops read is a plain slice.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Particles {
+    // evolved
+    pub x: Vec<[f64; 3]>,
+    pub v: Vec<[f64; 3]>,
+    /// specific thermal energy
+    pub u: Vec<f64>,
+    /// B/rho, the evolved magnetic variable (Phantom's choice)
+    pub bevol: Vec<[f64; 3]>,
+    /// the cleaning variable: psi/c_h (TPB16, default) or psi (TP12 form)
+    pub psi_ev: Vec<f64>,
+    /// artificial viscosity parameter per particle
+    pub alpha: Vec<f64>,
+    pub m: Vec<f64>,
+    pub h: Vec<f64>,
+    // from the density loop
+    pub rho: Vec<f64>,
+    pub omega: Vec<f64>,
+    pub div_v: Vec<f64>,
+    pub curl_v: Vec<[f64; 3]>,
+    // primitives
+    pub p: Vec<f64>,
+    pub cs: Vec<f64>,
+    pub b: Vec<[f64; 3]>,
+    pub vwave: Vec<f64>,
+    pub c_h: Vec<f64>,
+    pub psi: Vec<f64>,
+    pub f_borve: Vec<f64>,
+    pub alpha_b: Vec<f64>,
+    // from the force loop
+    pub dvdt: Vec<[f64; 3]>,
+    pub dudt: Vec<f64>,
+    pub dbevol: Vec<[f64; 3]>,
+    pub div_b: Vec<f64>,
+    pub div_b_sym: Vec<f64>,
+    pub grad_b: Vec<[f64; 9]>,
+    pub drhodt: Vec<f64>,
+    pub vsig_max: Vec<f64>,
+    // local rates
+    pub dpsi: Vec<f64>,
+    pub dalpha: Vec<f64>,
+}
+
+impl Particles {
+    /// Particles with the evolved fields given and every derived field zero-sized to n.
+    pub fn new(x: Vec<[f64; 3]>, m: Vec<f64>, h: Vec<f64>) -> Self {
+        let n = x.len();
+        let mut p = Particles {
+            x,
+            m,
+            h,
+            ..Default::default()
+        };
+        p.resize(n);
+        p
+    }
+
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// Give every field n entries (new entries zero; alpha defaults set by the caller).
+    pub fn resize(&mut self, n: usize) {
+        macro_rules! rs {
+            ($($f:ident),*) => { $( self.$f.resize(n, Default::default()); )* };
+        }
+        rs!(
+            x, v, u, bevol, psi_ev, alpha, m, h, rho, omega, div_v, curl_v, p, cs, b, vwave, c_h,
+            psi, f_borve, alpha_b
+        );
+        rs!(dvdt, dudt, dbevol, div_b, div_b_sym, grad_b, drhodt, vsig_max, dpsi, dalpha);
+    }
+
+    /// Bytes held in arrays per particle.
+    pub fn bytes_per_particle(&self) -> usize {
+        // 3-vectors: x v bevol curl_v b dvdt dbevol; scalars: the rest; grad_b: 9
+        7 * 24 + 23 * 8 + 72
+    }
+}

@@ -1,0 +1,36 @@
+//! Initial conditions: lattices and the test problems of SPEC.md 6 and 8.
+pub mod lattice;
+pub mod problems;
+
+use crate::config::{Numerics, Physics};
+use crate::derivs::Domain;
+use crate::particles::Particles;
+
+/// Everything a run starts from.
+#[derive(Clone, Debug)]
+pub struct Setup {
+    pub name: String,
+    pub dim: usize,
+    pub particles: Particles,
+    pub domain: Domain,
+    pub physics: Physics,
+    pub numerics: Numerics,
+    pub t_end: f64,
+}
+
+/// Equal-mass particles at positions `x`, with density rho(x) set through the mass
+/// (uniform lattices) and h = hfact (m/rho)^(1/d).
+pub fn particles_from(
+    x: Vec<[f64; 3]>,
+    mass: f64,
+    rho: impl Fn(&[f64; 3]) -> f64,
+    hfact: f64,
+    dim: usize,
+) -> Particles {
+    let n = x.len();
+    let h: Vec<f64> = x
+        .iter()
+        .map(|p| hfact * (mass / rho(p)).powf(1.0 / dim as f64))
+        .collect();
+    Particles::new(x, vec![mass; n], h)
+}

@@ -1,0 +1,333 @@
+//! The test problems, as the reference codes set them up (SPEC.md 6 and 8). Code units,
+//! mu0 = 1 (B values of Gaussian-unit setups are already converted).
+use super::{lattice, particles_from, Setup};
+use crate::config::*;
+use crate::derivs::Domain;
+use std::f64::consts::PI;
+
+fn set_u(
+    s: &mut Setup,
+    gamma: f64,
+    pressure: impl Fn(&[f64; 3]) -> f64,
+    rho: impl Fn(&[f64; 3]) -> f64,
+) {
+    for a in 0..s.particles.len() {
+        let x = s.particles.x[a];
+        s.particles.u[a] = pressure(&x) / ((gamma - 1.0) * rho(&x));
+    }
+}
+
+fn set_b(s: &mut Setup, b: impl Fn(&[f64; 3]) -> [f64; 3], rho: impl Fn(&[f64; 3]) -> f64) {
+    for a in 0..s.particles.len() {
+        let x = s.particles.x[a];
+        let bb = b(&x);
+        let r = rho(&x);
+        s.particles.bevol[a] = [bb[0] / r, bb[1] / r, bb[2] / r];
+    }
+}
+
+/// 2D Orszag-Tang vortex on [0,1]^2, hexagonal lattice with nx per row (128 -> 128 x 148).
+pub fn orszag_tang_2d(nx: usize) -> Setup {
+    let gamma = 5.0 / 3.0;
+    let rho0 = 25.0 / (36.0 * PI);
+    let p0 = 5.0 / (12.0 * PI);
+    let b0 = 1.0 / (4.0 * PI).sqrt();
+    let (x, _) = lattice::hexagonal(0.0, 1.0, 0.0, 1.0, nx);
+    let n = x.len();
+    let m = rho0 / n as f64;
+    let num = Numerics::default();
+    let mut s = Setup {
+        name: "orszag_tang_2d".into(),
+        dim: 2,
+        particles: particles_from(x, m, |_| rho0, num.hfact, 2),
+        domain: Domain::periodic_box([0.0; 3], [1.0, 1.0, 0.0], 2),
+        physics: Physics::mhd_default(),
+        numerics: num,
+        t_end: 0.5,
+    };
+    for a in 0..n {
+        let [x, y, _] = s.particles.x[a];
+        s.particles.v[a] = [-(2.0 * PI * y).sin(), (2.0 * PI * x).sin(), 0.0];
+    }
+    set_u(&mut s, gamma, |_| p0, |_| rho0);
+    set_b(
+        &mut s,
+        |p| {
+            [
+                -b0 * (2.0 * PI * p[1]).sin(),
+                b0 * (4.0 * PI * p[0]).sin(),
+                0.0,
+            ]
+        },
+        |_| rho0,
+    );
+    s
+}
+
+/// 3D Orszag-Tang in a thin periodic slab (Phantom `orstang`): x, y in [-0.5, 0.5], 24
+/// close-packed layers in z (nx = 64 gives 64 x 74 x 24 = 113,664 particles).
+pub fn orszag_tang_3d(nx: usize) -> Setup {
+    let gamma = 5.0 / 3.0;
+    let rho0 = 25.0 / (36.0 * PI);
+    let p0 = 5.0 / (12.0 * PI);
+    let b0 = 1.0 / (4.0 * PI).sqrt();
+    let zmax = 4.0 * 6f64.sqrt() / nx as f64;
+    let lo = [-0.5, -0.5, -zmax];
+    let hi = [0.5, 0.5, zmax];
+    let x = lattice::close_packed(lo, hi, nx);
+    let n = x.len();
+    let m = rho0 * (2.0 * zmax) / n as f64;
+    let num = Numerics::default();
+    let mut s = Setup {
+        name: "orszag_tang_3d".into(),
+        dim: 3,
+        particles: particles_from(x, m, |_| rho0, num.hfact, 3),
+        domain: Domain::periodic_box(lo, hi, 3),
+        physics: Physics::mhd_default(),
+        numerics: num,
+        t_end: 0.5,
+    };
+    for a in 0..n {
+        let [x, y, _] = s.particles.x[a];
+        s.particles.v[a] = [
+            -(2.0 * PI * (y + 0.5)).sin(),
+            (2.0 * PI * (x + 0.5)).sin(),
+            0.0,
+        ];
+    }
+    set_u(&mut s, gamma, |_| p0, |_| rho0);
+    set_b(
+        &mut s,
+        |p| {
+            [
+                -b0 * (2.0 * PI * (p[1] + 0.5)).sin(),
+                b0 * (4.0 * PI * (p[0] + 0.5)).sin(),
+                0.0,
+            ]
+        },
+        |_| rho0,
+    );
+    s
+}
+
+/// Brio & Wu shock tube (gamma = 2, B_x = 0.75). `n` is the number of particles in
+/// [-0.5, 0.5] (equal masses, density ratio 8). The tube is mirrored into a periodic
+/// [-0.5, 1.5) so that no boundary particles are needed; the second interface at x = 1
+/// cannot reach [-0.5, 0.5] by t = 0.1.
+pub fn brio_wu(n: usize) -> Setup {
+    let gamma = 2.0;
+    let dxl = 0.5 * 1.125 / n as f64;
+    let dxr = 8.0 * dxl;
+    let left = |x: f64| !(0.0..1.0).contains(&x);
+    let nl = (0.5 / dxl).round() as usize;
+    let nr = (1.0 / dxr).round() as usize;
+    let mut x = Vec::with_capacity(2 * nl + nr);
+    x.extend((0..nl).map(|i| [-0.5 + (i as f64 + 0.5) * dxl, 0.0, 0.0]));
+    x.extend((0..nr).map(|i| [(i as f64 + 0.5) * dxr, 0.0, 0.0]));
+    x.extend((0..nl).map(|i| [1.0 + (i as f64 + 0.5) * dxl, 0.0, 0.0]));
+    let rho = move |q: &[f64; 3]| if left(q[0]) { 1.0 } else { 0.125 };
+    let m = dxl;
+    let num = Numerics::default();
+    let mut s = Setup {
+        name: "brio_wu".into(),
+        dim: 1,
+        particles: particles_from(x, m, rho, num.hfact, 1),
+        domain: Domain::periodic_box([-0.5, 0.0, 0.0], [1.5, 0.0, 0.0], 1),
+        physics: Physics {
+            eos: Eos::Adiabatic { gamma },
+            mhd: true,
+            borve: Some(Borve::Always),
+            cleaning: None,
+            viscosity: Some(Viscosity {
+                alpha: 1.0,
+                beta: 2.0,
+                switch: ViscositySwitch::Constant,
+            }),
+            resistivity: Some(Resistivity {
+                alpha_b: 1.0,
+                switch: ResistivitySwitch::Constant,
+            }),
+            conductivity: Some(1.0),
+        },
+        numerics: num,
+        t_end: 0.1,
+    };
+    set_u(
+        &mut s,
+        gamma,
+        move |q| if left(q[0]) { 1.0 } else { 0.1 },
+        rho,
+    );
+    set_b(
+        &mut s,
+        move |q| [0.75, if left(q[0]) { 1.0 } else { -1.0 }, 0.0],
+        rho,
+    );
+    s
+}
+
+/// Circularly polarised Alfven wave (Toth 2000) in 2D, at 30 degrees to the x axis, on the
+/// box [0, 1/cos 30] x [0, 1/sin 30]; `nx` particles across x. One period at t = 1.
+pub fn alfven_wave_2d(nx: usize) -> Setup {
+    let gamma = 5.0 / 3.0;
+    let ang = PI / 6.0;
+    let (lx, ly) = (1.0 / ang.cos(), 1.0 / ang.sin());
+    let (x, _) = lattice::hexagonal(0.0, lx, 0.0, ly, nx);
+    let n = x.len();
+    let m = lx * ly / n as f64;
+    let num = Numerics::default();
+    let mut s = Setup {
+        name: "alfven_wave_2d".into(),
+        dim: 2,
+        particles: particles_from(x, m, |_| 1.0, num.hfact, 2),
+        domain: Domain::periodic_box([0.0; 3], [lx, ly, 0.0], 2),
+        physics: Physics {
+            eos: Eos::Adiabatic { gamma },
+            mhd: true,
+            borve: None,
+            cleaning: None,
+            viscosity: None,
+            resistivity: None,
+            conductivity: None,
+        },
+        numerics: num,
+        t_end: 1.0,
+    };
+    for a in 0..n {
+        let (v, b) = alfven_exact(&s.particles.x[a], 0.0);
+        s.particles.v[a] = v;
+        s.particles.bevol[a] = b;
+    }
+    set_u(&mut s, gamma, |_| 0.1, |_| 1.0);
+    s
+}
+
+/// The exact (v, B) of the 2D Alfven wave at time t (rho = 1, travelling along -x_par).
+pub fn alfven_exact(p: &[f64; 3], t: f64) -> ([f64; 3], [f64; 3]) {
+    let ang = PI / 6.0;
+    let (c, s) = (ang.cos(), ang.sin());
+    let xp = p[0] * c + p[1] * s + t;
+    let perp = 0.1 * (2.0 * PI * xp).sin();
+    let z = 0.1 * (2.0 * PI * xp).cos();
+    let v = [-perp * s, perp * c, z];
+    let b = [c - perp * s, s + perp * c, z];
+    (v, b)
+}
+
+/// Divergence advection (Dedner et al. 2002): [-0.5, 1.5]^2, rho = 1, P = 6, B_x bump of
+/// radius 1/sqrt(8) at (0.5, 0.5), B_z = 1/sqrt(4 pi); v = (1, 1) if `moving`, else 0.
+/// With `density_jump`, rho = 2 for x >= 0.5 (equal masses: spacing / sqrt(2)), P = 6.
+pub fn divergence_advection(nx: usize, moving: bool, density_jump: bool) -> Setup {
+    let gamma = 5.0 / 3.0;
+    let (lo, hi) = (-0.5, 1.5);
+    let rho = move |q: &[f64; 3]| {
+        if density_jump && q[0] >= 0.5 {
+            2.0
+        } else {
+            1.0
+        }
+    };
+    let x = if density_jump {
+        // the dense half has sqrt(2) more particles per row: two lattices, glued at x = 0.5
+        // (and at the periodic edge)
+        let (a, _) = lattice::hexagonal(lo, 0.5, lo, hi, nx / 2);
+        let nxd = ((nx as f64 / 2.0) * 2f64.sqrt()).round() as usize;
+        let (b, _) = lattice::hexagonal(0.5, hi, lo, hi, nxd);
+        a.into_iter().chain(b).collect::<Vec<_>>()
+    } else {
+        lattice::hexagonal(lo, hi, lo, hi, nx).0
+    };
+    let n = x.len();
+    let m = if density_jump {
+        // equal masses: the total mass over the number of particles
+        (1.0 * 2.0 * 2.0 / 2.0 + 2.0 * 2.0 * 2.0 / 2.0) / n as f64
+    } else {
+        4.0 / n as f64
+    };
+    let num = Numerics::default();
+    let mut s = Setup {
+        name: if density_jump {
+            "density_jump".into()
+        } else {
+            "divergence_advection".into()
+        },
+        dim: 2,
+        particles: particles_from(x, m, rho, num.hfact, 2),
+        domain: Domain::periodic_box([lo, lo, 0.0], [hi, hi, 0.0], 2),
+        physics: Physics {
+            eos: Eos::Adiabatic { gamma },
+            mhd: true,
+            borve: None,
+            cleaning: Some(Cleaning {
+                sigma: 0.2,
+                ..Default::default()
+            }),
+            viscosity: None,
+            resistivity: None,
+            conductivity: None,
+        },
+        numerics: num,
+        t_end: 1.0,
+    };
+    let r0 = 1.0 / 8f64.sqrt();
+    let c = 1.0 / (4.0 * PI).sqrt();
+    for a in 0..n {
+        if moving {
+            s.particles.v[a] = [1.0, 1.0, 0.0];
+        }
+    }
+    set_u(&mut s, gamma, |_| 6.0, rho);
+    set_b(
+        &mut s,
+        move |q| {
+            let r = ((q[0] - 0.5).powi(2) + (q[1] - 0.5).powi(2)).sqrt();
+            let bx = if r < r0 {
+                ((r / r0).powi(8) - 2.0 * (r / r0).powi(4) + 1.0) * c
+            } else {
+                0.0
+            };
+            [bx, 0.0, c]
+        },
+        rho,
+    );
+    s
+}
+
+/// 2D MHD blast wave (ndspmhd default branch): [-0.5, 0.5] x [-0.75, 0.75], rho = 1,
+/// P = 10 inside r < 0.1 and 0.1 outside (smoothed over about one spacing), B = (b0, 0, 0).
+/// `b0 = 3` gives plasma beta 0.022 outside.
+pub fn mhd_blast_2d(nx: usize, b0: f64) -> Setup {
+    let gamma = 5.0 / 3.0;
+    let (x, _) = lattice::hexagonal(-0.5, 0.5, -0.75, 0.75, nx);
+    let n = x.len();
+    let m = 1.5 / n as f64;
+    let num = Numerics::default();
+    let dx = 1.0 / nx as f64;
+    let mut s = Setup {
+        name: "mhd_blast_2d".into(),
+        dim: 2,
+        particles: particles_from(x, m, |_| 1.0, num.hfact, 2),
+        domain: Domain::periodic_box([-0.5, -0.75, 0.0], [0.5, 0.75, 0.0], 2),
+        physics: Physics {
+            viscosity: Some(Viscosity {
+                alpha: 1.0,
+                beta: 2.0,
+                switch: ViscositySwitch::Constant,
+            }),
+            ..Physics::mhd_default()
+        },
+        numerics: num,
+        t_end: 0.2,
+    };
+    set_u(
+        &mut s,
+        gamma,
+        move |q| {
+            let r = (q[0] * q[0] + q[1] * q[1]).sqrt();
+            0.1 + 9.9 / (1.0 + ((r - 0.1) / dx).exp())
+        },
+        |_| 1.0,
+    );
+    set_b(&mut s, move |_| [b0, 0.0, 0.0], |_| 1.0);
+    s
+}

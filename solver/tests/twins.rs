@@ -1,0 +1,879 @@
+//! Twin tests: the generated fused loops (`ops::density`, `ops::force`, through
+//! `select::<K, D>(&effects)`) against the hand-written twins in `spmhd::handwritten`, on random,
+//! disordered particle sets in 1D, 2D and 3D with non-uniform h, in open and periodic boxes.
+//!
+//! **Tolerance.** For every particle and every output component c we require
+//! `|gen_c - hand_c| <= 1e-12 * S_c`, where S_c is the sum over the particle's pairs of the
+//! magnitudes of the pair terms that make up output c, computed here by an absolute-value
+//! version of each accumulation (every factor replaced by its magnitude, every kernel-gradient
+//! component by F |r̂_k|), then carried through the post-loop operations (the post terms add
+//! their own magnitudes, e.g. |f_borve B_a,k| S_{div B sym} for dv/dt and |P_a/ρ_a²| S_{dρ/dt}
+//! for du/dt). For the density loop, ρ and ∂ρ/∂h are outputs rather than inputs, so their
+//! scales are propagated to first order into Ω, ∇·v and ∇×v. Two independent summation orders
+//! of the same terms differ by at most ~N_nb ε S_c, i.e. ~1e-14 S_c here, so 1e-12 leaves a
+//! margin of ~100 while still resolving a 1e-7 relative change in a single neighbour's field
+//! (the negative controls check exactly that). For the resistive signal speed the scale uses
+//! |v_ab| (an upper bound of |v_ab × r̂|), so that a nearly radial v_ab cannot make S_c
+//! vanish while the rounding of v_sig,B does not.
+//!
+//! Components that are structurally zero (e.g. the MHD outputs in the hydro variant, or
+//! ∂_j B_i for j >= D) have S_c = 0 and must agree exactly.
+use spmhd::handwritten;
+use spmhd::kernels::{WendlandC2, WendlandC4, M4, M6};
+use spmhd::ops::{density, force};
+use spmhd::rt::{Boundary, Kernel, NeighbourList};
+
+const TOL: f64 = 1e-12;
+
+// ---------------------------------------------------------------------------------------------
+// random particle sets
+
+/// xorshift64* (Vigna 2016): tiny, deterministic, good enough for test data.
+struct Rng(u64);
+
+impl Rng {
+    fn new(seed: u64) -> Self {
+        // never zero; mix the seed a little
+        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
+    }
+    fn next_u64(&mut self) -> u64 {
+        let mut x = self.0;
+        x ^= x >> 12;
+        x ^= x << 25;
+        x ^= x >> 27;
+        self.0 = x;
+        x.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+    /// uniform in [0, 1)
+    fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.uniform()
+    }
+    fn vec3(&mut self, lo: f64, hi: f64) -> [f64; 3] {
+        [self.range(lo, hi), self.range(lo, hi), self.range(lo, hi)]
+    }
+}
+
+#[derive(Clone)]
+struct Set {
+    dim: usize,
+    periodic: bool,
+    bnd: Boundary,
+    x: Vec<[f64; 3]>,
+    h: Vec<f64>,
+    m: Vec<f64>,
+    v: Vec<[f64; 3]>,
+    b: Vec<[f64; 3]>,
+    rho: Vec<f64>,
+    omega: Vec<f64>,
+    p: Vec<f64>,
+    vwave: Vec<f64>,
+    u: Vec<f64>,
+    psi: Vec<f64>,
+    alpha: Vec<f64>,
+    alpha_b: Vec<f64>,
+    f_borve: Vec<f64>,
+    nl: NeighbourList,
+    par: force::Params,
+}
+
+impl Set {
+    fn density_inputs(&self) -> density::Inputs<'_> {
+        density::Inputs {
+            x: &self.x,
+            h: &self.h,
+            m: &self.m,
+            v: &self.v,
+        }
+    }
+    fn force_inputs(&self) -> force::Inputs<'_> {
+        force::Inputs {
+            x: &self.x,
+            h: &self.h,
+            m: &self.m,
+            v: &self.v,
+            B: &self.b,
+            rho: &self.rho,
+            omega: &self.omega,
+            P: &self.p,
+            vwave: &self.vwave,
+            u: &self.u,
+            psi: &self.psi,
+            alpha: &self.alpha,
+            alpha_b: &self.alpha_b,
+            f_borve: &self.f_borve,
+        }
+    }
+    fn n(&self) -> usize {
+        self.x.len()
+    }
+    fn sep(&self, a: usize, b: usize) -> ([f64; 3], f64) {
+        let mut dx = [0.0; 3];
+        let mut r2 = 0.0;
+        for k in 0..self.dim {
+            dx[k] = self.bnd.wrap(k, self.x[a][k] - self.x[b][k]);
+            r2 += dx[k] * dx[k];
+        }
+        (dx, r2)
+    }
+}
+
+/// A random (Poisson) particle set of `n` particles in the unit box in D dimensions, with h
+/// varying by a factor 1.5 between particles, random fields, and an O(N^2) neighbour search
+/// with the pair rule r < R max(h_a, h_b).
+fn make_set<K: Kernel, const D: usize>(n: usize, periodic: bool, seed: u64) -> Set {
+    let mut rng = Rng::new(seed ^ ((D as u64) << 40) ^ ((periodic as u64) << 48));
+    let len = 1.0;
+    let spacing = len / (n as f64).powf(1.0 / D as f64);
+    let h0 = K::DEFAULT_HFACT * spacing;
+    let vol = len.powi(D as i32);
+
+    let mut s = Set {
+        dim: D,
+        periodic,
+        bnd: if periodic {
+            let mut l = [None; 3];
+            for lk in l.iter_mut().take(D) {
+                *lk = Some(len);
+            }
+            Boundary::new(l)
+        } else {
+            Boundary::open()
+        },
+        x: Vec::with_capacity(n),
+        h: Vec::with_capacity(n),
+        m: Vec::with_capacity(n),
+        v: Vec::with_capacity(n),
+        b: Vec::with_capacity(n),
+        rho: Vec::with_capacity(n),
+        omega: Vec::with_capacity(n),
+        p: Vec::with_capacity(n),
+        vwave: Vec::with_capacity(n),
+        u: Vec::with_capacity(n),
+        psi: Vec::with_capacity(n),
+        alpha: Vec::with_capacity(n),
+        alpha_b: Vec::with_capacity(n),
+        f_borve: Vec::with_capacity(n),
+        nl: NeighbourList::default(),
+        par: force::Params {
+            beta_av: 2.0,
+            alpha_u: 0.8,
+        },
+    };
+    for _ in 0..n {
+        let mut x = [0.0; 3];
+        for xk in x.iter_mut().take(D) {
+            *xk = rng.range(0.0, len);
+        }
+        s.x.push(x);
+        s.h.push(h0 * rng.range(1.0, 1.5));
+        s.m.push(vol / n as f64 * rng.range(0.8, 1.2));
+        s.v.push(rng.vec3(-1.0, 1.0));
+        s.b.push(rng.vec3(-1.0, 1.0));
+        s.rho.push(rng.range(0.7, 1.3));
+        let mut om = rng.range(0.85, 1.15);
+        if om == 1.0 {
+            om = 1.01;
+        }
+        s.omega.push(om);
+        s.p.push(rng.range(0.3, 1.5));
+        s.vwave.push(rng.range(0.5, 2.0));
+        s.u.push(rng.range(0.5, 2.0));
+        s.psi.push(rng.range(-1.0, 1.0));
+        s.alpha.push(rng.range(0.0, 1.0));
+        s.alpha_b.push(rng.range(0.0, 1.0));
+        s.f_borve.push(rng.range(0.0, 1.0));
+    }
+    let hmax = s.h.iter().cloned().fold(0.0, f64::max);
+    if periodic {
+        assert!(
+            K::RADIUS * hmax < 0.5 * len,
+            "box too small for the minimum image"
+        );
+    }
+
+    // O(N^2) neighbour search, pair rule r < R max(h_a, h_b)
+    let mut lists = vec![Vec::new(); n];
+    let (mut wrapped, mut one_sided) = (0usize, 0usize);
+    for (a, list) in lists.iter_mut().enumerate() {
+        for b in 0..n {
+            if b == a {
+                continue;
+            }
+            let (_, r2) = s.sep(a, b);
+            let ra = K::RADIUS * s.h[a];
+            let rb = K::RADIUS * s.h[b];
+            let rmax = ra.max(rb);
+            if r2 < rmax * rmax {
+                list.push(b as u32);
+                if r2 >= ra * ra {
+                    one_sided += 1;
+                }
+                let raw2: f64 = (0..D).map(|k| (s.x[a][k] - s.x[b][k]).powi(2)).sum();
+                if raw2 != r2 {
+                    wrapped += 1;
+                }
+            }
+        }
+    }
+    s.nl = NeighbourList::from_lists(&lists);
+    // the sets must exercise what the twins are meant to check
+    let mean = s.nl.pairs() as f64 / n as f64;
+    assert!(mean > 4.0, "too few neighbours: {mean}");
+    assert!(one_sided > 0, "no pair with R h_a <= r < R h_b");
+    assert_eq!(
+        wrapped > 0,
+        periodic,
+        "periodic wrap not exercised (or wrapped when open)"
+    );
+    s
+}
+
+// ---------------------------------------------------------------------------------------------
+// absolute-value accumulations (the scales S_c)
+
+const DENSITY_NAMES: [&str; 7] = [
+    "rho", "drhodh", "omega", "div_v", "curl_v.x", "curl_v.y", "curl_v.z",
+];
+
+fn density_flat(o: &density::Out) -> [f64; 7] {
+    [
+        o.rho,
+        o.drhodh,
+        o.omega,
+        o.div_v,
+        o.curl_v[0],
+        o.curl_v[1],
+        o.curl_v[2],
+    ]
+}
+
+fn density_scale<K: Kernel>(s: &Set, a: usize, o: &density::Out) -> [f64; 7] {
+    let d = s.dim;
+    let dim = d as f64;
+    let h = s.h[a];
+    let cn = K::norm(d) / h.powi(d as i32);
+    let cnh = cn / h;
+    let (mut s_rho, mut s_dh, mut s_div) = (0.0, 0.0, 0.0);
+    let mut s_curl = [0.0; 3];
+    for &j in s.nl.of(a) {
+        let b = j as usize;
+        let (dx, r2) = s.sep(a, b);
+        let r = r2.sqrt();
+        if r2 >= (K::RADIUS * h).powi(2) {
+            continue;
+        }
+        let q = r / h;
+        let (w, dw) = K::w_dw(q, d);
+        let mb = s.m[b];
+        s_rho += mb * cn * w.abs();
+        s_dh += mb * cnh * (dim * w.abs() + q * dw.abs());
+        let g: Vec<f64> = (0..3).map(|k| cnh * dw.abs() * dx[k].abs() / r).collect();
+        let dv: Vec<f64> = (0..3).map(|k| (s.v[a][k] - s.v[b][k]).abs()).collect();
+        s_div += mb * (dv[0] * g[0] + dv[1] * g[1] + dv[2] * g[2]);
+        s_curl[0] += mb * (dv[1] * g[2] + dv[2] * g[1]);
+        s_curl[1] += mb * (dv[2] * g[0] + dv[0] * g[2]);
+        s_curl[2] += mb * (dv[0] * g[1] + dv[1] * g[0]);
+    }
+    let (w0, _) = K::w_dw(0.0, d);
+    s_rho += s.m[a] * cn * w0.abs();
+    s_dh += s.m[a] * cnh * dim * w0.abs();
+    let (rho, om) = (o.rho.abs(), o.omega.abs());
+    let s_om = om + h / (dim * rho) * (s_dh + o.drhodh.abs() / rho * s_rho);
+    // relative uncertainty of 1/(Omega rho), first order
+    let rel = s_om / om + s_rho / rho;
+    [
+        s_rho,
+        s_dh,
+        s_om,
+        s_div / (om * rho) + o.div_v.abs() * rel,
+        s_curl[0] / (om * rho) + o.curl_v[0].abs() * rel,
+        s_curl[1] / (om * rho) + o.curl_v[1].abs() * rel,
+        s_curl[2] / (om * rho) + o.curl_v[2].abs() * rel,
+    ]
+}
+
+const FORCE_NAMES: [&str; 20] = [
+    "dvdt.x",
+    "dvdt.y",
+    "dvdt.z",
+    "div_b_sym",
+    "dbevol.x",
+    "dbevol.y",
+    "dbevol.z",
+    "div_b",
+    "grad_b.xx",
+    "grad_b.xy",
+    "grad_b.xz",
+    "grad_b.yx",
+    "grad_b.yy",
+    "grad_b.yz",
+    "grad_b.zx",
+    "grad_b.zy",
+    "grad_b.zz",
+    "drhodt",
+    "dudt",
+    "vsig_max",
+];
+
+fn force_flat(o: &force::Out) -> [f64; 20] {
+    let mut f = [0.0; 20];
+    f[0..3].copy_from_slice(&o.dvdt);
+    f[3] = o.div_b_sym;
+    f[4..7].copy_from_slice(&o.dbevol);
+    f[7] = o.div_b;
+    f[8..17].copy_from_slice(&o.grad_b);
+    f[17] = o.drhodt;
+    f[18] = o.dudt;
+    f[19] = o.vsig_max;
+    f
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Mode {
+    FullMhd,
+    Hydro,
+}
+
+impl Mode {
+    fn effects(self) -> force::Effects {
+        let mhd = self == Mode::FullMhd;
+        // FullMhd: mhd, borve (which switches on the symmetric div B), cleaning with the
+        // symmetric grad psi, viscosity, resistivity, energy, conductivity, grad_b; every other
+        // effect (grad_psi_diff, and the alternative symmetric-div-B cleaning) stays off.
+        force::Effects {
+            mhd,
+            borve: mhd,
+            cleaning: mhd,
+            viscosity: true,
+            resistivity: mhd,
+            energy: true,
+            conductivity: true,
+            grad_b: mhd,
+            ..Default::default()
+        }
+    }
+}
+
+fn force_scale<K: Kernel>(s: &Set, a: usize, mode: Mode) -> [f64; 20] {
+    let mhd = mode == Mode::FullMhd;
+    let d = s.dim;
+    let (ha, rho_a, om_a) = (s.h[a], s.rho[a], s.omega[a]);
+    let fo_a = 1.0 / (om_a * rho_a * rho_a);
+    let beta = s.par.beta_av;
+    let ba = s.b[a];
+    let b2a: f64 = ba.iter().map(|c| c * c).sum();
+    let mut sc = [0.0f64; 20];
+    let mut s_dbsym = 0.0;
+    let mut s_drho = 0.0;
+    for &j in s.nl.of(a) {
+        let b = j as usize;
+        let hb = s.h[b];
+        let (dx, r2) = s.sep(a, b);
+        let rc = K::RADIUS * ha.max(hb);
+        if r2 >= rc * rc {
+            continue;
+        }
+        let r = r2.sqrt();
+        let fa = (K::norm(d) / ha.powi(d as i32 + 1) * K::w_dw(r / ha, d).1).abs();
+        let fb = (K::norm(d) / hb.powi(d as i32 + 1) * K::w_dw(r / hb, d).1).abs();
+        let rh: Vec<f64> = (0..3).map(|k| dx[k].abs() / r).collect();
+        let ga: Vec<f64> = rh.iter().map(|x| fa * x).collect();
+        let gb: Vec<f64> = rh.iter().map(|x| fb * x).collect();
+        let mb = s.m[b];
+        let (rho_b, om_b) = (s.rho[b], s.omega[b]);
+        let fo_b = 1.0 / (om_b * rho_b * rho_b);
+        let bb = s.b[b];
+        let b2b: f64 = bb.iter().map(|c| c * c).sum();
+        let dv: Vec<f64> = (0..3).map(|k| s.v[a][k] - s.v[b][k]).collect();
+        let dvabs: Vec<f64> = dv.iter().map(|x| x.abs()).collect();
+        let dvnorm = (dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]).sqrt();
+        let db: Vec<f64> = (0..3).map(|k| (ba[k] - bb[k]).abs()).collect();
+        let vr: f64 = (0..d).map(|k| dv[k] * dx[k] / r).sum();
+        let (mut qa, mut qb, mut heat) = (0.0, 0.0, 0.0);
+        if vr < 0.0 {
+            let vsa = (s.alpha[a] * s.vwave[a] + beta * vr.abs()).abs();
+            let vsb = (s.alpha[b] * s.vwave[b] + beta * vr.abs()).abs();
+            qa = 0.5 * vsa * vr.abs() / (om_a * rho_a);
+            qb = 0.5 * vsb * vr.abs() / (om_b * rho_b);
+            heat = 0.5 * mb * vsa / rho_a * vr * vr * fa / om_a;
+        }
+        for k in 0..3 {
+            // pressure + viscosity
+            sc[k] += mb * ((s.p[a].abs() * fo_a + qa) * ga[k] + (s.p[b].abs() * fo_b + qb) * gb[k]);
+            if mhd {
+                for jj in 0..3 {
+                    let delta = if jj == k { 1.0 } else { 0.0 };
+                    let ma = (ba[k] * ba[jj]).abs() + 0.5 * b2a * delta;
+                    let mbb = (bb[k] * bb[jj]).abs() + 0.5 * b2b * delta;
+                    sc[k] += mb * (ma * fo_a * ga[jj] + mbb * fo_b * gb[jj]);
+                }
+            }
+        }
+        let bga: f64 = (0..3).map(|k| ba[k].abs() * ga[k]).sum::<f64>() * fo_a;
+        let bgb: f64 = (0..3).map(|k| bb[k].abs() * gb[k]).sum::<f64>() * fo_b;
+        if mhd {
+            s_dbsym += mb * (bga + bgb);
+            let kab = mb * (fa * fo_a + fb * fo_b);
+            let res = 0.25 * (s.alpha_b[a] + s.alpha_b[b]) * dvnorm * kab;
+            for k in 0..3 {
+                sc[4 + k] += mb * dvabs[k] * bga
+                    + mb * (s.psi[a].abs() * fo_a * ga[k] + s.psi[b].abs() * fo_b * gb[k])
+                    + res * db[k];
+                for jj in 0..3 {
+                    sc[8 + 3 * k + jj] += mb * db[k] * ga[jj] / (om_a * rho_a);
+                }
+            }
+            sc[7] += mb * (0..3).map(|k| db[k] * ga[k]).sum::<f64>() / (om_a * rho_a);
+            sc[18] += 0.5 * res * (db[0] * db[0] + db[1] * db[1] + db[2] * db[2]);
+        }
+        s_drho += mb * (0..3).map(|k| dvabs[k] * ga[k]).sum::<f64>();
+        let vsigu = ((s.p[a] - s.p[b]).abs() / (0.5 * (rho_a + rho_b))).sqrt();
+        sc[18] += heat
+            + 0.5
+                * s.par.alpha_u
+                * vsigu
+                * (s.u[a] - s.u[b]).abs()
+                * mb
+                * (fa / (om_a * rho_a) + fb / (om_b * rho_b));
+        sc[19] = sc[19].max(s.vwave[a].max(s.vwave[b]) + beta * dvnorm);
+    }
+    if mhd {
+        for k in 0..3 {
+            sc[k] += (s.f_borve[a] * ba[k]).abs() * s_dbsym;
+        }
+        sc[3] = rho_a * s_dbsym;
+    }
+    sc[17] = s_drho / om_a;
+    sc[18] += s.p[a].abs() / (rho_a * rho_a) * sc[17];
+    sc
+}
+
+// ---------------------------------------------------------------------------------------------
+// comparison
+
+#[derive(Debug, Default)]
+struct Stats {
+    /// (particle, component) comparisons made
+    compared: usize,
+    /// comparisons with S_c > 0 (the rest are structural zeros, compared exactly)
+    nontrivial: usize,
+    /// max over comparisons of |gen - hand| / S_c
+    worst: f64,
+    failures: Vec<String>,
+}
+
+impl Stats {
+    fn record(&mut self, what: &str, a: usize, name: &str, g: f64, h: f64, sc: f64) {
+        self.compared += 1;
+        let diff = (g - h).abs();
+        if sc > 0.0 {
+            self.nontrivial += 1;
+            self.worst = self.worst.max(diff / sc);
+        }
+        if !(g.is_finite() && h.is_finite() && diff <= TOL * sc) {
+            self.failures.push(format!(
+                "{what}: particle {a} {name}: generated {g:e} hand {h:e} diff {diff:e} > {TOL:e} * S = {:e}",
+                TOL * sc
+            ));
+        }
+    }
+    fn assert_ok(&self, what: &str) {
+        eprintln!(
+            "{what}: {} comparisons ({} with S > 0), max |gen - hand|/S = {:.3e}",
+            self.compared, self.nontrivial, self.worst
+        );
+        assert!(self.compared > 0);
+        if !self.failures.is_empty() {
+            let shown: Vec<&String> = self.failures.iter().take(20).collect();
+            panic!(
+                "{what}: {} of {} comparisons fail:\n{shown:#?}",
+                self.failures.len(),
+                self.compared
+            );
+        }
+    }
+}
+
+/// Compare the generated density loop (velocity_gradients on) with the twin on every particle.
+fn compare_density<K: Kernel, const D: usize>(s: &Set, gen: &[density::Out], what: &str) -> Stats {
+    let inp = s.density_inputs();
+    let mut st = Stats::default();
+    for a in 0..s.n() {
+        let ai = inp.load_a(a);
+        let hand = handwritten::density::eval::<K, D>(&inp, &s.bnd, &ai, s.nl.of(a));
+        let sc = density_scale::<K>(s, a, &gen[a]);
+        let (g, h) = (density_flat(&gen[a]), density_flat(&hand));
+        for c in 0..7 {
+            st.record(what, a, DENSITY_NAMES[c], g[c], h[c], sc[c]);
+        }
+    }
+    st
+}
+
+fn gen_density<K: Kernel, const D: usize>(s: &Set) -> Vec<density::Out> {
+    let eff = density::Effects {
+        velocity_gradients: true,
+    };
+    let f = density::select::<K, D>(&eff).expect("density variant");
+    let inp = s.density_inputs();
+    (0..s.n())
+        .map(|a| {
+            f(
+                &inp,
+                &density::Params {},
+                &s.bnd,
+                &inp.load_a(a),
+                s.nl.of(a),
+            )
+        })
+        .collect()
+}
+
+fn compare_force<K: Kernel, const D: usize>(
+    s: &Set,
+    gen: &[force::Out],
+    mode: Mode,
+    what: &str,
+) -> Stats {
+    let inp = s.force_inputs();
+    let mut st = Stats::default();
+    for a in 0..s.n() {
+        let ai = inp.load_a(a);
+        let hand = match mode {
+            Mode::FullMhd => {
+                handwritten::force::eval_full_mhd::<K, D>(&inp, &s.par, &s.bnd, &ai, s.nl.of(a))
+            }
+            Mode::Hydro => {
+                handwritten::force::eval_hydro::<K, D>(&inp, &s.par, &s.bnd, &ai, s.nl.of(a))
+            }
+        };
+        let sc = force_scale::<K>(s, a, mode);
+        let (g, h) = (force_flat(&gen[a]), force_flat(&hand));
+        for c in 0..20 {
+            st.record(what, a, FORCE_NAMES[c], g[c], h[c], sc[c]);
+        }
+    }
+    st
+}
+
+fn gen_force<K: Kernel, const D: usize>(s: &Set, mode: Mode) -> Vec<force::Out> {
+    let f = force::select::<K, D>(&mode.effects()).expect("force variant");
+    let inp = s.force_inputs();
+    (0..s.n())
+        .map(|a| f(&inp, &s.par, &s.bnd, &inp.load_a(a), s.nl.of(a)))
+        .collect()
+}
+
+/// Every output the configuration computes must be non-trivial somewhere (so the comparison
+/// is not vacuous), and every output it does not compute must be exactly zero.
+fn check_coverage(s: &Set, gen: &[force::Out], mode: Mode, what: &str) {
+    for c in 0..20 {
+        let any = gen.iter().any(|o| force_flat(o)[c] != 0.0);
+        let structural_zero = match mode {
+            Mode::Hydro => (3..17).contains(&c),
+            // grad_b[i][j] with j >= D has no gradient component
+            Mode::FullMhd => (8..17).contains(&c) && (c - 8) % 3 >= s.dim,
+        };
+        assert_eq!(
+            any, !structural_zero,
+            "{what}: output {} nonzero = {any}",
+            FORCE_NAMES[c]
+        );
+    }
+}
+
+const N1: usize = 300;
+const N2: usize = 1000;
+const N3: usize = 1500;
+
+fn n_for(d: usize) -> usize {
+    [0, N1, N2, N3][d]
+}
+
+fn density_case<K: Kernel, const D: usize>(periodic: bool, seed: u64) -> usize {
+    let s = make_set::<K, D>(n_for(D), periodic, seed);
+    let gen = gen_density::<K, D>(&s);
+    let what = format!(
+        "density {} {}D {}",
+        K::NAME,
+        D,
+        if s.periodic { "periodic" } else { "open" }
+    );
+    let st = compare_density::<K, D>(&s, &gen, &what);
+    st.assert_ok(&what);
+    st.compared
+}
+
+fn force_case<K: Kernel, const D: usize>(mode: Mode, periodic: bool, seed: u64) -> usize {
+    let s = make_set::<K, D>(n_for(D), periodic, seed);
+    let gen = gen_force::<K, D>(&s, mode);
+    let what = format!(
+        "force {mode:?} {} {}D {}",
+        K::NAME,
+        D,
+        if s.periodic { "periodic" } else { "open" }
+    );
+    check_coverage(&s, &gen, mode, &what);
+    let st = compare_force::<K, D>(&s, &gen, mode, &what);
+    st.assert_ok(&what);
+    st.compared
+}
+
+/// Every kernel, open and periodic, in dimension D.
+fn all_kernels(f: &dyn Fn(bool, u64, usize) -> usize) -> usize {
+    let mut n = 0;
+    for (i, periodic) in [false, true].into_iter().enumerate() {
+        for k in 0..4 {
+            n += f(periodic, 100 + 10 * k as u64 + i as u64, k);
+        }
+    }
+    n
+}
+
+fn density_kernel<const D: usize>(periodic: bool, seed: u64, k: usize) -> usize {
+    match k {
+        0 => density_case::<M4, D>(periodic, seed),
+        1 => density_case::<M6, D>(periodic, seed),
+        2 => density_case::<WendlandC2, D>(periodic, seed),
+        _ => density_case::<WendlandC4, D>(periodic, seed),
+    }
+}
+
+fn force_kernel<const D: usize>(mode: Mode, periodic: bool, seed: u64, k: usize) -> usize {
+    match k {
+        0 => force_case::<M4, D>(mode, periodic, seed),
+        1 => force_case::<M6, D>(mode, periodic, seed),
+        2 => force_case::<WendlandC2, D>(mode, periodic, seed),
+        _ => force_case::<WendlandC4, D>(mode, periodic, seed),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// the tests
+
+#[test]
+fn density_m4_1d() {
+    density_case::<M4, 1>(false, 1);
+    density_case::<M4, 1>(true, 2);
+}
+
+#[test]
+fn density_m4_2d() {
+    density_case::<M4, 2>(false, 3);
+    density_case::<M4, 2>(true, 4);
+}
+
+#[test]
+fn density_m4_3d() {
+    density_case::<M4, 3>(false, 5);
+    density_case::<M4, 3>(true, 6);
+}
+
+#[test]
+fn density_all_kernels_1d_2d_3d() {
+    let n = all_kernels(&density_kernel::<1>)
+        + all_kernels(&density_kernel::<2>)
+        + all_kernels(&density_kernel::<3>);
+    eprintln!("density, all kernels: {n} comparisons");
+}
+
+#[test]
+fn force_full_mhd_m4_1d() {
+    force_case::<M4, 1>(Mode::FullMhd, false, 11);
+    force_case::<M4, 1>(Mode::FullMhd, true, 12);
+}
+
+#[test]
+fn force_full_mhd_m4_2d() {
+    force_case::<M4, 2>(Mode::FullMhd, false, 13);
+    force_case::<M4, 2>(Mode::FullMhd, true, 14);
+}
+
+#[test]
+fn force_full_mhd_m4_3d() {
+    force_case::<M4, 3>(Mode::FullMhd, false, 15);
+    force_case::<M4, 3>(Mode::FullMhd, true, 16);
+}
+
+#[test]
+fn force_full_mhd_all_kernels_1d_2d_3d() {
+    let f1 = |p: bool, s: u64, k: usize| force_kernel::<1>(Mode::FullMhd, p, s, k);
+    let f2 = |p: bool, s: u64, k: usize| force_kernel::<2>(Mode::FullMhd, p, s, k);
+    let f3 = |p: bool, s: u64, k: usize| force_kernel::<3>(Mode::FullMhd, p, s, k);
+    let n = all_kernels(&f1) + all_kernels(&f2) + all_kernels(&f3);
+    eprintln!("force full MHD, all kernels: {n} comparisons");
+}
+
+#[test]
+fn force_hydro_m4_1d() {
+    force_case::<M4, 1>(Mode::Hydro, false, 21);
+    force_case::<M4, 1>(Mode::Hydro, true, 22);
+}
+
+#[test]
+fn force_hydro_m4_2d() {
+    force_case::<M4, 2>(Mode::Hydro, false, 23);
+    force_case::<M4, 2>(Mode::Hydro, true, 24);
+}
+
+#[test]
+fn force_hydro_m4_3d() {
+    force_case::<M4, 3>(Mode::Hydro, false, 25);
+    force_case::<M4, 3>(Mode::Hydro, true, 26);
+}
+
+#[test]
+fn force_hydro_all_kernels_1d_2d_3d() {
+    let f1 = |p: bool, s: u64, k: usize| force_kernel::<1>(Mode::Hydro, p, s, k);
+    let f2 = |p: bool, s: u64, k: usize| force_kernel::<2>(Mode::Hydro, p, s, k);
+    let f3 = |p: bool, s: u64, k: usize| force_kernel::<3>(Mode::Hydro, p, s, k);
+    let n = all_kernels(&f1) + all_kernels(&f2) + all_kernels(&f3);
+    eprintln!("force hydro, all kernels: {n} comparisons");
+}
+
+/// The parallel `run` helpers of the twins give exactly the per-particle twins, and agree
+/// with the generated `run` within the tolerance.
+#[test]
+fn run_helpers_match() {
+    let s = make_set::<M4, 3>(N3, true, 31);
+    let n = s.n();
+
+    let inp = s.density_inputs();
+    let mut hand = vec![density::Out::default(); n];
+    handwritten::density::run::<M4, 3>(&inp, &s.bnd, &s.nl, &mut hand).unwrap();
+    let mut gen = vec![density::Out::default(); n];
+    let eff = density::Effects {
+        velocity_gradients: true,
+    };
+    density::run::<M4, 3>(&eff, &inp, &density::Params {}, &s.bnd, &s.nl, &mut gen).unwrap();
+    for a in 0..n {
+        let one = handwritten::density::eval::<M4, 3>(&inp, &s.bnd, &inp.load_a(a), s.nl.of(a));
+        assert_eq!(hand[a], one, "density run vs eval, particle {a}");
+    }
+    compare_density::<M4, 3>(&s, &gen, "density run").assert_ok("density run");
+
+    let inp = s.force_inputs();
+    for mode in [Mode::FullMhd, Mode::Hydro] {
+        let mut hand = vec![force::Out::default(); n];
+        match mode {
+            Mode::FullMhd => {
+                handwritten::force::run_full_mhd::<M4, 3>(&inp, &s.par, &s.bnd, &s.nl, &mut hand)
+            }
+            Mode::Hydro => {
+                handwritten::force::run_hydro::<M4, 3>(&inp, &s.par, &s.bnd, &s.nl, &mut hand)
+            }
+        }
+        .unwrap();
+        let mut gen = vec![force::Out::default(); n];
+        force::run::<M4, 3>(&mode.effects(), &inp, &s.par, &s.bnd, &s.nl, &mut gen).unwrap();
+        for a in 0..n {
+            let ai = inp.load_a(a);
+            let one = match mode {
+                Mode::FullMhd => handwritten::force::eval_full_mhd::<M4, 3>(
+                    &inp,
+                    &s.par,
+                    &s.bnd,
+                    &ai,
+                    s.nl.of(a),
+                ),
+                Mode::Hydro => {
+                    handwritten::force::eval_hydro::<M4, 3>(&inp, &s.par, &s.bnd, &ai, s.nl.of(a))
+                }
+            };
+            assert_eq!(hand[a], one, "force {mode:?} run vs eval, particle {a}");
+        }
+        let what = format!("force {mode:?} run");
+        compare_force::<M4, 3>(&s, &gen, mode, &what).assert_ok(&what);
+    }
+
+    // the helpers refuse mismatched lengths
+    let mut short = vec![force::Out::default(); n - 1];
+    assert!(
+        handwritten::force::run_hydro::<M4, 3>(&inp, &s.par, &s.bnd, &s.nl, &mut short).is_err()
+    );
+}
+
+/// Pick a particle and one of its neighbours inside R h_a (so that it contributes through
+/// both kernel gradients).
+fn pick_pair<K: Kernel>(s: &Set) -> (usize, usize) {
+    for a in 0..s.n() {
+        for &j in s.nl.of(a) {
+            let b = j as usize;
+            let (_, r2) = s.sep(a, b);
+            let q = r2.sqrt() / s.h[a];
+            if q > 0.5 && q < 1.5 {
+                return (a, b);
+            }
+        }
+    }
+    unreachable!()
+}
+
+/// Negative control for the density loop: a 1e-7 relative change of one neighbour's velocity
+/// moves the generated ∇·v and ∇×v of particle a beyond the tolerance, so the twin test would
+/// catch an error of that size in a single pair term.
+#[test]
+fn negative_control_density() {
+    let s = make_set::<M4, 3>(N3, false, 41);
+    let (a, b) = pick_pair::<M4>(&s);
+    let mut t = s.clone();
+    for k in 0..3 {
+        t.v[b][k] *= 1.0 + 1e-7;
+    }
+    let gen = gen_density::<M4, 3>(&t);
+    // the twin on the unperturbed set against the generated code on the perturbed one
+    let st = compare_density::<M4, 3>(&s, &gen, "density, perturbed v[b]");
+    eprintln!(
+        "{} failures, e.g. {:?}",
+        st.failures.len(),
+        st.failures.first()
+    );
+    assert!(
+        st.failures
+            .iter()
+            .any(|f| f.contains(&format!("particle {a} div_v"))),
+        "div_v of {a} not caught"
+    );
+    assert!(st
+        .failures
+        .iter()
+        .all(|f| f.contains("div_v") || f.contains("curl_v")));
+    // and the unperturbed comparison passes
+    compare_density::<M4, 3>(&s, &gen_density::<M4, 3>(&s), "density")
+        .assert_ok("density (control)");
+}
+
+/// Negative control for the force loop: a 1e-7 relative change of one neighbour's ψ moves the
+/// generated d(B/ρ)/dt of particle a beyond the tolerance, and a 1e-7 change of one
+/// neighbour's α_B (which enters only the resistivity pair term) does too.
+#[test]
+fn negative_control_force() {
+    let s = make_set::<M4, 3>(N3, true, 42);
+    let (a, b) = pick_pair::<M4>(&s);
+    for field in ["psi", "alpha_b"] {
+        let mut t = s.clone();
+        match field {
+            "psi" => t.psi[b] *= 1.0 + 1e-7,
+            _ => t.alpha_b[b] *= 1.0 + 1e-7,
+        }
+        let gen = gen_force::<M4, 3>(&t, Mode::FullMhd);
+        let what = format!("force, perturbed {field}[b]");
+        let st = compare_force::<M4, 3>(&s, &gen, Mode::FullMhd, &what);
+        eprintln!(
+            "{what}: {} failures, e.g. {:?}",
+            st.failures.len(),
+            st.failures.first()
+        );
+        assert!(
+            st.failures
+                .iter()
+                .any(|f| f.contains(&format!("particle {a} dbevol"))),
+            "{what}: dbevol of {a} not caught"
+        );
+    }
+    let gen = gen_force::<M4, 3>(&s, Mode::FullMhd);
+    compare_force::<M4, 3>(&s, &gen, Mode::FullMhd, "force").assert_ok("force (control)");
+}

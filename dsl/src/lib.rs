@@ -476,6 +476,7 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
                 if !DIMS.contains(&D) {
                     return Err(#kr::rt::EffectError(format!("loop `{}` is not generated for {}D (it has {:?})", NAME, D, DIMS)));
                 }
+                #[allow(unreachable_patterns)]
                 match eff.key() {
                     #(#arms)*
                     _ => Err(#kr::rt::EffectError(format!("loop `{}`: effects {:?} are not a valid combination", NAME, eff.enabled()))),

@@ -4,6 +4,7 @@
 extern crate self as spmhd;
 
 pub mod config;
+pub mod conjugacy;
 pub mod derivs;
 pub mod diagnostics;
 pub mod handwritten;

@@ -120,7 +120,7 @@ impl Set {
     }
 }
 
-/// A random (Poisson) particle set of `n` particles in the unit box in D dimensions, with h
+/// A random, disordered particle set of `n` particles in the unit box in D dimensions, with h
 /// varying by a factor 1.5 between particles, random fields, and an O(N^2) neighbour search
 /// with the pair rule r < R max(h_a, h_b).
 fn make_set<K: Kernel, const D: usize>(n: usize, periodic: bool, seed: u64) -> Set {
@@ -162,10 +162,17 @@ fn make_set<K: Kernel, const D: usize>(n: usize, periodic: bool, seed: u64) -> S
             alpha_u: 0.8,
         },
     };
-    for _ in 0..n {
+    // stratified random positions: one particle uniformly at random in each cell of a
+    // side^D grid (disordered, close pairs occur, but no particle is left without neighbours
+    // inside its own support, where Omega = 0 would make the velocity derivatives 0/0)
+    let side = (n as f64).powf(1.0 / D as f64).round() as usize;
+    assert_eq!(side.pow(D as u32), n, "n must be a perfect D-th power");
+    for i in 0..n {
         let mut x = [0.0; 3];
+        let mut cell = i;
         for xk in x.iter_mut().take(D) {
-            *xk = rng.range(0.0, len);
+            *xk = ((cell % side) as f64 + rng.uniform()) * spacing;
+            cell /= side;
         }
         s.x.push(x);
         s.h.push(h0 * rng.range(1.0, 1.5));
@@ -573,7 +580,8 @@ fn check_coverage(s: &Set, gen: &[force::Out], mode: Mode, what: &str) {
     for c in 0..20 {
         let any = gen.iter().any(|o| force_flat(o)[c] != 0.0);
         let structural_zero = match mode {
-            Mode::Hydro => (3..17).contains(&c),
+            // no magnetic stress: the pressure and viscous forces lie along r-hat (in D dims)
+            Mode::Hydro => (3..17).contains(&c) || (c < 3 && c >= s.dim),
             // grad_b[i][j] with j >= D has no gradient component
             Mode::FullMhd => (8..17).contains(&c) && (c - 8) % 3 >= s.dim,
         };
@@ -586,8 +594,8 @@ fn check_coverage(s: &Set, gen: &[force::Out], mode: Mode, what: &str) {
 }
 
 const N1: usize = 300;
-const N2: usize = 1000;
-const N3: usize = 1500;
+const N2: usize = 1024; // 32^2
+const N3: usize = 1728; // 12^3
 
 fn n_for(d: usize) -> usize {
     [0, N1, N2, N3][d]

@@ -104,6 +104,8 @@ pub struct Physics {
     pub resistivity: Option<Resistivity>,
     /// alpha_u of the artificial conductivity
     pub conductivity: Option<f64>,
+    /// also compute grad B, curl B, div v and curl v for output
+    pub gradients: bool,
 }
 
 impl Default for Physics {
@@ -116,6 +118,7 @@ impl Default for Physics {
             viscosity: None,
             resistivity: None,
             conductivity: None,
+            gradients: false,
         }
     }
 }
@@ -160,6 +163,7 @@ impl Physics {
                 switch: ResistivitySwitch::Constant,
             }),
             conductivity: Some(1.0),
+            gradients: false,
         }
     }
 

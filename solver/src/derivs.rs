@@ -153,7 +153,7 @@ impl Variants {
         let energy = matches!(ph.eos, Eos::Adiabatic { .. });
         Variants {
             density: density::Effects {
-                velocity_gradients: mm,
+                velocity_gradients: mm || ph.gradients,
             },
             primitives: primitives::Effects {
                 isothermal: !energy,
@@ -178,7 +178,7 @@ impl Variants {
                 resistivity: ph.resistivity.is_some(),
                 energy,
                 conductivity: ph.conductivity.is_some() && energy,
-                grad_b: tp,
+                field_gradients: tp || (ph.gradients && ph.mhd),
             },
             cleaning_rate: cleaning_rate::Effects {
                 psi_form: cl.map(|c| c.form == CleaningForm::Psi).unwrap_or(false),
@@ -422,6 +422,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
             p.div_b[a] = o.div_b;
             p.div_b_sym[a] = o.div_b_sym;
             p.grad_b[a] = o.grad_b;
+            p.curl_b[a] = o.curl_b;
         }
     }
     ws.times.force += t4.elapsed().as_secs_f64();

@@ -4,8 +4,22 @@
 use crate::config::*;
 use crate::derivs::{evaluate, Domain, SolverError, Workspace};
 use crate::particles::Particles;
-use crate::rt::Kernel;
+use crate::rt::{Kernel, NeighbourList};
 use std::time::Instant;
+
+/// A research operator plugged in from outside the solver: it runs after the solver's own
+/// loops at every derivative evaluation, on the same neighbour list, and adds to the rates
+/// (for example a generated loop for a physical resistivity). The solver's loops are not
+/// edited to add one.
+pub trait Extension<K: Kernel, const D: usize>: Send {
+    fn name(&self) -> &str;
+    fn add_rates(
+        &mut self,
+        p: &mut Particles,
+        nl: &NeighbourList,
+        domain: &Domain,
+    ) -> Result<(), SolverError>;
+}
 
 /// A running simulation: particles, time, and everything the loops need.
 pub struct Simulation<K: Kernel, const D: usize> {
@@ -16,6 +30,7 @@ pub struct Simulation<K: Kernel, const D: usize> {
     pub t: f64,
     pub steps: u64,
     pub ws: Workspace,
+    pub extensions: Vec<Box<dyn Extension<K, D>>>,
     _k: std::marker::PhantomData<K>,
 }
 
@@ -35,6 +50,7 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
             t: 0.0,
             steps: 0,
             ws: Workspace::default(),
+            extensions: Vec::new(),
             _k: Default::default(),
         };
         s.domain.wrap_positions(&mut s.p.x);

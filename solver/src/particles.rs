@@ -37,6 +37,7 @@ pub struct Particles {
     pub div_b: Vec<f64>,
     pub div_b_sym: Vec<f64>,
     pub grad_b: Vec<[f64; 9]>,
+    pub curl_b: Vec<[f64; 3]>,
     pub drhodt: Vec<f64>,
     pub vsig_max: Vec<f64>,
     // local rates
@@ -74,12 +75,12 @@ impl Particles {
             x, v, u, bevol, psi_ev, alpha, m, h, rho, omega, div_v, curl_v, p, cs, b, vwave, c_h,
             psi, f_borve, alpha_b
         );
-        rs!(dvdt, dudt, dbevol, div_b, div_b_sym, grad_b, drhodt, vsig_max, dpsi, dalpha);
+        rs!(dvdt, dudt, dbevol, div_b, div_b_sym, grad_b, curl_b, drhodt, vsig_max, dpsi, dalpha);
     }
 
     /// Bytes held in arrays per particle.
     pub fn bytes_per_particle(&self) -> usize {
         // 3-vectors: x v bevol curl_v b dvdt dbevol; scalars: the rest; grad_b: 9
-        7 * 24 + 23 * 8 + 72
+        8 * 24 + 23 * 8 + 72
     }
 }

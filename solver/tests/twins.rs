@@ -302,7 +302,19 @@ fn density_scale<K: Kernel>(s: &Set, a: usize, o: &density::Out) -> [f64; 7] {
     ]
 }
 
-const FORCE_NAMES: [&str; 20] = [
+// layout of the flattened force output
+const I_DVDT: usize = 0;
+const I_DIVBSYM: usize = 3;
+const I_DBEVOL: usize = 4;
+const I_DIVB: usize = 7;
+const I_GRADB: usize = 8; // + 3 i + j for d_j B_i
+const I_CURLB: usize = 17;
+const I_DRHODT: usize = 20;
+const I_DUDT: usize = 21;
+const I_VSIG: usize = 22;
+const NF: usize = 23;
+
+const FORCE_NAMES: [&str; NF] = [
     "dvdt.x",
     "dvdt.y",
     "dvdt.z",
@@ -320,21 +332,25 @@ const FORCE_NAMES: [&str; 20] = [
     "grad_b.zx",
     "grad_b.zy",
     "grad_b.zz",
+    "curl_b.x",
+    "curl_b.y",
+    "curl_b.z",
     "drhodt",
     "dudt",
     "vsig_max",
 ];
 
-fn force_flat(o: &force::Out) -> [f64; 20] {
-    let mut f = [0.0; 20];
-    f[0..3].copy_from_slice(&o.dvdt);
-    f[3] = o.div_b_sym;
-    f[4..7].copy_from_slice(&o.dbevol);
-    f[7] = o.div_b;
-    f[8..17].copy_from_slice(&o.grad_b);
-    f[17] = o.drhodt;
-    f[18] = o.dudt;
-    f[19] = o.vsig_max;
+fn force_flat(o: &force::Out) -> [f64; NF] {
+    let mut f = [0.0; NF];
+    f[I_DVDT..I_DVDT + 3].copy_from_slice(&o.dvdt);
+    f[I_DIVBSYM] = o.div_b_sym;
+    f[I_DBEVOL..I_DBEVOL + 3].copy_from_slice(&o.dbevol);
+    f[I_DIVB] = o.div_b;
+    f[I_GRADB..I_GRADB + 9].copy_from_slice(&o.grad_b);
+    f[I_CURLB..I_CURLB + 3].copy_from_slice(&o.curl_b);
+    f[I_DRHODT] = o.drhodt;
+    f[I_DUDT] = o.dudt;
+    f[I_VSIG] = o.vsig_max;
     f
 }
 
@@ -348,7 +364,8 @@ impl Mode {
     fn effects(self) -> force::Effects {
         let mhd = self == Mode::FullMhd;
         // FullMhd: mhd, borve (which switches on the symmetric div B), cleaning with the
-        // symmetric grad psi, viscosity, resistivity, energy, conductivity, grad_b; every other
+        // symmetric grad psi, viscosity, resistivity, energy, conductivity, field_gradients
+        // (grad B and curl B); every other
         // effect (grad_psi_diff, and the alternative symmetric-div-B cleaning) stays off.
         force::Effects {
             mhd,
@@ -358,13 +375,13 @@ impl Mode {
             resistivity: mhd,
             energy: true,
             conductivity: true,
-            grad_b: mhd,
+            field_gradients: mhd,
             ..Default::default()
         }
     }
 }
 
-fn force_scale<K: Kernel>(s: &Set, a: usize, mode: Mode) -> [f64; 20] {
+fn force_scale<K: Kernel>(s: &Set, a: usize, mode: Mode) -> [f64; NF] {
     let mhd = mode == Mode::FullMhd;
     let d = s.dim;
     let (ha, rho_a, om_a) = (s.h[a], s.rho[a], s.omega[a]);
@@ -372,7 +389,7 @@ fn force_scale<K: Kernel>(s: &Set, a: usize, mode: Mode) -> [f64; 20] {
     let beta = s.par.beta_av;
     let ba = s.b[a];
     let b2a: f64 = ba.iter().map(|c| c * c).sum();
-    let mut sc = [0.0f64; 20];
+    let mut sc = [0.0f64; NF];
     let mut s_dbsym = 0.0;
     let mut s_drho = 0.0;
     for &j in s.nl.of(a) {
@@ -426,35 +443,38 @@ fn force_scale<K: Kernel>(s: &Set, a: usize, mode: Mode) -> [f64; 20] {
             let kab = mb * (fa * fo_a + fb * fo_b);
             let res = 0.25 * (s.alpha_b[a] + s.alpha_b[b]) * dvnorm * kab;
             for k in 0..3 {
-                sc[4 + k] += mb * dvabs[k] * bga
+                sc[I_DBEVOL + k] += mb * dvabs[k] * bga
                     + mb * (s.psi[a].abs() * fo_a * ga[k] + s.psi[b].abs() * fo_b * gb[k])
                     + res * db[k];
                 for jj in 0..3 {
-                    sc[8 + 3 * k + jj] += mb * db[k] * ga[jj] / (om_a * rho_a);
+                    sc[I_GRADB + 3 * k + jj] += mb * db[k] * ga[jj] / (om_a * rho_a);
                 }
+                // (B_ab x r-hat)_k involves the two other components
+                let (k1, k2) = ((k + 1) % 3, (k + 2) % 3);
+                sc[I_CURLB + k] += mb * (db[k1] * ga[k2] + db[k2] * ga[k1]) / (om_a * rho_a);
             }
-            sc[7] += mb * (0..3).map(|k| db[k] * ga[k]).sum::<f64>() / (om_a * rho_a);
-            sc[18] += 0.5 * res * (db[0] * db[0] + db[1] * db[1] + db[2] * db[2]);
+            sc[I_DIVB] += mb * (0..3).map(|k| db[k] * ga[k]).sum::<f64>() / (om_a * rho_a);
+            sc[I_DUDT] += 0.5 * res * (db[0] * db[0] + db[1] * db[1] + db[2] * db[2]);
         }
         s_drho += mb * (0..3).map(|k| dvabs[k] * ga[k]).sum::<f64>();
         let vsigu = ((s.p[a] - s.p[b]).abs() / (0.5 * (rho_a + rho_b))).sqrt();
-        sc[18] += heat
+        sc[I_DUDT] += heat
             + 0.5
                 * s.par.alpha_u
                 * vsigu
                 * (s.u[a] - s.u[b]).abs()
                 * mb
                 * (fa / (om_a * rho_a) + fb / (om_b * rho_b));
-        sc[19] = sc[19].max(s.vwave[a].max(s.vwave[b]) + beta * dvnorm);
+        sc[I_VSIG] = sc[I_VSIG].max(s.vwave[a].max(s.vwave[b]) + beta * dvnorm);
     }
     if mhd {
         for k in 0..3 {
-            sc[k] += (s.f_borve[a] * ba[k]).abs() * s_dbsym;
+            sc[I_DVDT + k] += (s.f_borve[a] * ba[k]).abs() * s_dbsym;
         }
-        sc[3] = rho_a * s_dbsym;
+        sc[I_DIVBSYM] = rho_a * s_dbsym;
     }
-    sc[17] = s_drho / om_a;
-    sc[18] += s.p[a].abs() / (rho_a * rho_a) * sc[17];
+    sc[I_DRHODT] = s_drho / om_a;
+    sc[I_DUDT] += s.p[a].abs() / (rho_a * rho_a) * sc[I_DRHODT];
     sc
 }
 
@@ -559,7 +579,7 @@ fn compare_force<K: Kernel, const D: usize>(
         };
         let sc = force_scale::<K>(s, a, mode);
         let (g, h) = (force_flat(&gen[a]), force_flat(&hand));
-        for c in 0..20 {
+        for c in 0..NF {
             st.record(what, a, FORCE_NAMES[c], g[c], h[c], sc[c]);
         }
     }
@@ -577,13 +597,19 @@ fn gen_force<K: Kernel, const D: usize>(s: &Set, mode: Mode) -> Vec<force::Out> 
 /// Every output the configuration computes must be non-trivial somewhere (so the comparison
 /// is not vacuous), and every output it does not compute must be exactly zero.
 fn check_coverage(s: &Set, gen: &[force::Out], mode: Mode, what: &str) {
-    for c in 0..20 {
+    let d = s.dim;
+    for c in 0..NF {
         let any = gen.iter().any(|o| force_flat(o)[c] != 0.0);
         let structural_zero = match mode {
-            // no magnetic stress: the pressure and viscous forces lie along r-hat (in D dims)
-            Mode::Hydro => (3..17).contains(&c) || (c < 3 && c >= s.dim),
-            // grad_b[i][j] with j >= D has no gradient component
-            Mode::FullMhd => (8..17).contains(&c) && (c - 8) % 3 >= s.dim,
+            // no MHD outputs; no magnetic stress, so the pressure and viscous forces lie along
+            // r-hat (in D dims)
+            Mode::Hydro => (I_DIVBSYM..I_DRHODT).contains(&c) || (c < I_DVDT + 3 && c >= d),
+            // d_j B_i with j >= D has no gradient component; (curl B)_i needs a gradient
+            // component other than i (so curl_b.x vanishes in 1D)
+            Mode::FullMhd => {
+                ((I_GRADB..I_GRADB + 9).contains(&c) && (c - I_GRADB) % 3 >= d)
+                    || ((I_CURLB..I_CURLB + 3).contains(&c) && (0..d).all(|j| j == c - I_CURLB))
+            }
         };
         assert_eq!(
             any, !structural_zero,

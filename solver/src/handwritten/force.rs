@@ -2,8 +2,9 @@
 //! and benchmark the generated kernel; the solver never calls them.
 //!
 //! Two configurations:
-//! - [`eval_full_mhd`]: effects `mhd`, `borve`, `cleaning` (symmetric ∇ψ), `div_b_sym`,
-//!   `viscosity`, `resistivity`, `energy`, `conductivity`, `grad_b` on; `grad_psi_diff` off;
+//! - [`eval_full_mhd`]: effects `mhd`, `borve` (which brings the symmetric ∇·B), `cleaning`
+//!   (symmetric ∇ψ), `viscosity`, `resistivity`, `energy`, `conductivity` and
+//!   `field_gradients` (∇B and ∇×B) on; `grad_psi_diff` (and with it `sym_div_clean`) off;
 //! - [`eval_hydro`]: effects `viscosity`, `energy`, `conductivity` only.
 //!
 //! Written as in Phantom's `compute_forces`: with F_ab(h) = −C_d h^{−(d+1)} w′(q) ≥ 0 and
@@ -19,7 +20,8 @@
 //! - d(B/ρ)/dt: m_b v_ab (B_a·r̂) f_a F_a + m_b (ψ_a f_a F_a + ψ_b f_b F_b) r̂
 //!   − ½ᾱ_B v_sig,B K_ab B_ab, with ᾱ_B = ½(α_B,a + α_B,b), v_sig,B = |v_ab − v_r r̂|,
 //!   K_ab = m_b (f_a F_a + f_b F_b);
-//! - difference ∇·B and ∇B: (1/(Ω_a ρ_a)) Σ_b m_b F_a (B_ab·r̂), (1/(Ω_a ρ_a)) Σ_b m_b F_a B_ab,i r̂_j;
+//! - difference ∇·B, ∇B and ∇×B: (1/(Ω_a ρ_a)) Σ_b m_b F_a (B_ab·r̂),
+//!   (1/(Ω_a ρ_a)) Σ_b m_b F_a B_ab,i r̂_j and −(1/(Ω_a ρ_a)) Σ_b m_b F_a B_ab × r̂;
 //! - dρ/dt: −(1/Ω_a) Σ_b m_b F_a v_r;
 //! - du/dt: P_a/ρ_a² dρ/dt + ½ m_b v_sig,a v_r² F_a/(Ω_a ρ_a) (v_r < 0)
 //!   + ¼ᾱ_B v_sig,B K_ab |B_ab|² − ½ α_u v_sig,u (u_a − u_b) m_b [F_a/(Ω_a ρ_a) + F_b/(Ω_b ρ_b)],
@@ -66,6 +68,9 @@ pub fn eval_full_mhd<K: Kernel, const D: usize>(
     let mut dbz = 0.0;
     let mut divb = 0.0;
     let mut gradb = [0.0f64; 9];
+    let mut curlbx = 0.0;
+    let mut curlby = 0.0;
+    let mut curlbz = 0.0;
     let mut drhodt = 0.0;
     let mut dudt = 0.0;
     let mut vsigmax = 0.0f64;
@@ -157,7 +162,7 @@ pub fn eval_full_mhd<K: Kernel, const D: usize>(
         dbz -= resfac * dbvz;
         dudt += 0.5 * resfac * (dbvx * dbvx + dbvy * dbvy + dbvz * dbvz);
 
-        // difference div B, grad B tensor and continuity, all with grad W(h_a)
+        // difference div B, grad B tensor, curl B and continuity, all with grad W(h_a)
         let gk = mb * f_a;
         let dbr = dbvx * rx + dbvy * ry + dbvz * rz;
         divb += gk * dbr;
@@ -168,6 +173,9 @@ pub fn eval_full_mhd<K: Kernel, const D: usize>(
                 gradb[i * 3 + jj] += gk * dbv[i] * rh[jj];
             }
         }
+        curlbx -= gk * (dbvy * rz - dbvz * ry);
+        curlby -= gk * (dbvz * rx - dbvx * rz);
+        curlbz -= gk * (dbvx * ry - dbvy * rx);
         drhodt -= gk * vr;
 
         // artificial conductivity
@@ -197,6 +205,7 @@ pub fn eval_full_mhd<K: Kernel, const D: usize>(
         dbevol: [dbx, dby, dbz],
         div_b: divb * orho_a,
         grad_b,
+        curl_b: [curlbx * orho_a, curlby * orho_a, curlbz * orho_a],
         drhodt,
         dudt: dudt + ai.P * rho1_a * rho1_a * drhodt,
         vsig_max: vsigmax,

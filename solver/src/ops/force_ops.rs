@@ -33,8 +33,8 @@ sph_ops! {
         effect energy;
         /// artificial thermal conductivity
         effect conductivity requires energy;
-        /// the grad B tensor for the Tricco & Price 2013 resistivity switch
-        effect grad_b requires resistivity;
+        /// the grad B tensor (for the Tricco & Price 2013 resistivity switch) and curl B
+        effect field_gradients requires mhd;
 
         /// \frac{dv_a}{dt} = -\sum_b m_b\left[\frac{P_a}{\Omega_a\rho_a^2}\nabla_a W_{ab}(h_a) + \frac{P_b}{\Omega_b\rho_b^2}\nabla_a W_{ab}(h_b)\right]
         op pressure_force {
@@ -79,10 +79,16 @@ sph_ops! {
             post div_b = -div_b / (omega[a] * rho[a]);
         }
         /// (\partial_j B_i)_a = -\frac{1}{\Omega_a\rho_a}\sum_b m_b (B_a - B_b)_i\,\partial_j W_{ab}(h_a)
-        op grad_b_tensor if grad_b {
+        op grad_b_tensor if field_gradients {
             out grad_b: tensor;
             sum grad_b += m[b] * outer(B[a] - B[b], gradW(h[a]));
             post grad_b = -grad_b / (omega[a] * rho[a]);
+        }
+        /// (\nabla\times B)_a = \frac{1}{\Omega_a\rho_a}\sum_b m_b (B_a - B_b)\times\nabla_a W_{ab}(h_a)
+        op curl_b_difference if field_gradients {
+            out curl_b: vec3;
+            sum curl_b += m[b] * cross(B[a] - B[b], gradW(h[a]));
+            post curl_b = curl_b / (omega[a] * rho[a]);
         }
         /// \frac{d\rho_a}{dt} = \frac{1}{\Omega_a}\sum_b m_b (v_a - v_b)\cdot\nabla_a W_{ab}(h_a), \quad (\nabla\cdot v)_a = -\frac{1}{\rho_a}\frac{d\rho_a}{dt}
         op continuity {

@@ -35,12 +35,7 @@ impl<K: Kernel, const D: usize> Extension<K, D> for Ohmic {
     fn name(&self) -> &str {
         "ohmic resistivity"
     }
-    fn add_rates(
-        &mut self,
-        p: &mut Particles,
-        nl: &NeighbourList,
-        dom: &Domain,
-    ) -> Result<(), SolverError> {
+    fn add_rates(&mut self, p: &mut Particles, nl: &NeighbourList, dom: &Domain) -> Result<(), SolverError> {
         self.out.resize(p.len(), Default::default());
         let inp = ohmic::Inputs {
             x: &p.x,
@@ -69,24 +64,13 @@ impl<K: Kernel, const D: usize> Extension<K, D> for Ohmic {
 /// Magnetic energy of the wave (E_mag minus the uniform B_par = 1 part) at t = 0 and t_end.
 fn run(eta: Option<f64>, t_end: f64) -> (f64, f64) {
     let s = problems::alfven_wave_2d(24);
-    let mut sim = Simulation::<M4, 2>::new(
-        s.particles,
-        s.physics.clone(),
-        s.numerics.clone(),
-        s.domain.clone(),
-    )
-    .unwrap();
+    let mut sim =
+        Simulation::<M4, 2>::new(s.particles, s.physics.clone(), s.numerics.clone(), s.domain.clone()).unwrap();
     if let Some(eta) = eta {
-        sim.add_extension(Box::new(Ohmic {
-            eta,
-            out: Vec::new(),
-        }))
-        .unwrap();
+        sim.add_extension(Box::new(Ohmic { eta, out: Vec::new() })).unwrap();
     }
     let mass: f64 = sim.p.m.iter().sum();
-    let wave = |sim: &Simulation<M4, 2>| {
-        spmhd::diagnostics::compute(&sim.p, &sim.physics, sim.t).e_mag - 0.5 * mass
-    };
+    let wave = |sim: &Simulation<M4, 2>| spmhd::diagnostics::compute(&sim.p, &sim.physics, sim.t).e_mag - 0.5 * mass;
     let w0 = wave(&sim);
     while sim.t < t_end {
         let dt = sim.timestep().min(t_end - sim.t);
@@ -110,10 +94,7 @@ fn main() {
         "at t = {t_end}, with eta = {eta} (extension): {resistive:.6e}  (ratio {:.4})",
         resistive / w0
     );
-    println!(
-        "the operator's effect, resistive / ideal:    {:.4}",
-        resistive / ideal
-    );
+    println!("the operator's effect, resistive / ideal:    {:.4}", resistive / ideal);
     println!(
         "analytic Ohmic decay exp(-eta k^2 t):        {:.4}",
         (-eta * k * k * t_end).exp()

@@ -2,19 +2,11 @@ use spmhd::integrate::Simulation;
 use spmhd::kernels::M4;
 use spmhd::setups::problems;
 fn main() {
-    let nx: usize = std::env::args()
-        .nth(1)
-        .map(|s| s.parse().unwrap())
-        .unwrap_or(64);
+    let nx: usize = std::env::args().nth(1).map(|s| s.parse().unwrap()).unwrap_or(64);
     let s = problems::orszag_tang_2d(nx);
     let n = s.particles.len();
-    let mut sim = Simulation::<M4, 2>::new(
-        s.particles,
-        s.physics.clone(),
-        s.numerics.clone(),
-        s.domain.clone(),
-    )
-    .unwrap();
+    let mut sim =
+        Simulation::<M4, 2>::new(s.particles, s.physics.clone(), s.numerics.clone(), s.domain.clone()).unwrap();
     let t0 = std::time::Instant::now();
     let d0 = spmhd::diagnostics::compute(&sim.p, &sim.physics, 0.0);
     println!("{}", spmhd::diagnostics::HEADER);
@@ -31,10 +23,7 @@ fn main() {
         }
     }
     let el = t0.elapsed().as_secs_f64();
-    println!(
-        "{}",
-        spmhd::diagnostics::compute(&sim.p, &sim.physics, sim.t).row()
-    );
+    println!("{}", spmhd::diagnostics::compute(&sim.p, &sim.physics, sim.t).row());
     println!(
         "n={n} steps={} wall={el:.2}s us/part-step={:.3} nbr/part={:.1}",
         sim.steps,

@@ -11,16 +11,8 @@ fn main() {
     let loops: [(&str, &str, &[&str]); 5] = [
         ("density", ops::density::SOURCE, ops::density::EFFECTS),
         ("force", ops::force::SOURCE, ops::force::EFFECTS),
-        (
-            "primitives",
-            ops::primitives::SOURCE,
-            ops::primitives::EFFECTS,
-        ),
-        (
-            "cleaning_rate",
-            ops::cleaning_rate::SOURCE,
-            ops::cleaning_rate::EFFECTS,
-        ),
+        ("primitives", ops::primitives::SOURCE, ops::primitives::EFFECTS),
+        ("cleaning_rate", ops::cleaning_rate::SOURCE, ops::cleaning_rate::EFFECTS),
         ("switches", ops::switches::SOURCE, ops::switches::EFFECTS),
     ];
     if args.is_empty() || args[0] == "--list" || args[0] == "--help" {

@@ -131,11 +131,7 @@ pub enum Stmt {
         value: Expr,
     },
     /// `post out = expr;` defines the final value; `post out += expr;` adds to it.
-    Post {
-        out: Ident,
-        kind: PostKind,
-        value: Expr,
-    },
+    Post { out: Ident, kind: PostKind, value: Expr },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -76,9 +76,7 @@ pub fn bare_idents(e: &Expr, out: &mut Vec<Ident>) {
             bare_idents(lhs, out);
             bare_idents(rhs, out);
         }
-        Expr::If {
-            cond, then, other, ..
-        } => {
+        Expr::If { cond, then, other, .. } => {
             bare_idents(cond, out);
             bare_idents(then, out);
             bare_idents(other, out);
@@ -95,10 +93,7 @@ pub fn check_module(m: &Module) -> syn::Result<()> {
         if m.params.iter().any(|p| *p == f.name) {
             errs.push(
                 f.name.span(),
-                format!(
-                    "`{}` is declared both as a field and as a parameter",
-                    f.name
-                ),
+                format!("`{}` is declared both as a field and as a parameter", f.name),
             );
         }
     }
@@ -106,9 +101,7 @@ pub fn check_module(m: &Module) -> syn::Result<()> {
     let has_h = m.fields.iter().find(|f| f.name == "h");
     if m.loops.iter().any(|l| l.kind == LoopKind::Gather) {
         match has_x {
-            Some(f) if f.ty != Ty::VecD => {
-                errs.push(f.ty_span, "the position field `x` must have type `vecd`")
-            }
+            Some(f) if f.ty != Ty::VecD => errs.push(f.ty_span, "the position field `x` must have type `vecd`"),
             None => errs.push(
                 m.loops[0].name.span(),
                 "a neighbour loop needs the positions: declare `x: vecd` in `fields { .. }`",
@@ -141,7 +134,11 @@ fn check_loop(_m: &Module, l: &Loop, errs: &mut Errors) {
                 i.span(),
                 format!(
                     "unknown effect `{i}`: declare it in this loop with `effect {i};` (declared: {})",
-                    if known.is_empty() { "none".to_string() } else { known.join(", ") }
+                    if known.is_empty() {
+                        "none".to_string()
+                    } else {
+                        known.join(", ")
+                    }
                 ),
             );
         }
@@ -150,10 +147,7 @@ fn check_loop(_m: &Module, l: &Loop, errs: &mut Errors) {
         for r in e.requires.iter().chain(&e.conflicts) {
             check_effect(errs, r);
             if *r == e.name {
-                errs.push(
-                    r.span(),
-                    format!("effect `{r}` cannot require or conflict with itself"),
-                );
+                errs.push(r.span(), format!("effect `{r}` cannot require or conflict with itself"));
             }
         }
     }
@@ -200,9 +194,7 @@ fn check_loop(_m: &Module, l: &Loop, errs: &mut Errors) {
         let mut lets = Vec::new();
         for s in &op.stmts {
             match s {
-                Stmt::Let {
-                    name, side_param, ..
-                } => {
+                Stmt::Let { name, side_param, .. } => {
                     lets.push(name);
                     if let Some(p) = side_param {
                         if p == "a" || p == "b" {
@@ -245,7 +237,10 @@ fn check_loop(_m: &Module, l: &Loop, errs: &mut Errors) {
                                     ),
                                 );
                             } else if !assigned.insert((out.to_string(), oi)) {
-                                errs.push(out.span(), format!("duplicate `post {out} = ..`: an output has one final definition"));
+                                errs.push(
+                                    out.span(),
+                                    format!("duplicate `post {out} = ..`: an output has one final definition"),
+                                );
                             }
                         }
                     }
@@ -259,10 +254,7 @@ fn check_loop(_m: &Module, l: &Loop, errs: &mut Errors) {
     for (a, b) in &l.conjugates {
         for x in [a, b] {
             if !op_names.contains(&x.to_string()) {
-                errs.push(
-                    x.span(),
-                    format!("`conjugate` names an unknown operator `{x}`"),
-                );
+                errs.push(x.span(), format!("`conjugate` names an unknown operator `{x}`"));
             }
         }
     }
@@ -274,12 +266,7 @@ pub fn post_order(names: &[String], deps: &[Vec<usize>]) -> Result<Vec<usize>, u
     let n = names.len();
     let mut state = vec![0u8; n]; // 0 new, 1 on stack, 2 done
     let mut order = Vec::with_capacity(n);
-    fn visit(
-        i: usize,
-        deps: &[Vec<usize>],
-        state: &mut [u8],
-        order: &mut Vec<usize>,
-    ) -> Result<(), usize> {
+    fn visit(i: usize, deps: &[Vec<usize>], state: &mut [u8], order: &mut Vec<usize>) -> Result<(), usize> {
         match state[i] {
             2 => return Ok(()),
             1 => return Err(i),

@@ -196,33 +196,16 @@ struct Names {
 fn sanitize(s: &str) -> String {
     let mut out: String = s
         .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
+        .map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' })
         .collect();
-    if out
-        .chars()
-        .next()
-        .map(|c| c.is_ascii_digit())
-        .unwrap_or(true)
-    {
+    if out.chars().next().map(|c| c.is_ascii_digit()).unwrap_or(true) {
         out.insert(0, 't');
     }
     out
 }
 
 /// Emit the body of `eval_dN` for one dimension.
-pub fn emit_eval(
-    m: &Module,
-    lp: &Loop,
-    ir: &LoopIr,
-    mode: &Mode,
-    krate: &TokenStream,
-) -> TokenStream {
+pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenStream) -> TokenStream {
     let g = &ir.dag;
     let d = ir.dim;
     let seen = reach(ir, mode);
@@ -230,8 +213,7 @@ pub fn emit_eval(
         expr: vec![None; g.nodes.len()],
     };
     let mut used_names: HashSet<String> = [
-        "a", "b", "j", "n", "r", "r2", "rinv", "xb", "ai", "inp", "par", "bnd", "nbrs", "cut2",
-        "cut2_a", "K",
+        "a", "b", "j", "n", "r", "r2", "rinv", "xb", "ai", "inp", "par", "bnd", "nbrs", "cut2", "cut2_a", "K",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -249,11 +231,7 @@ pub fn emit_eval(
     let mut pre = TokenStream::new();
     let mut pair = TokenStream::new();
     let mut post = TokenStream::new();
-    let e = |names: &Names, id: Id| {
-        names.expr[id as usize]
-            .clone()
-            .expect("node emitted before use")
-    };
+    let e = |names: &Names, id: Id| names.expr[id as usize].clone().expect("node emitted before use");
     for (i, node) in g.nodes.iter().enumerate() {
         if !seen[i] {
             continue;
@@ -265,9 +243,7 @@ pub fn emit_eval(
             Node::Dx(k) => Some(format_ident!("dx{}", *k as usize).into_token_stream()),
             Node::R => Some(quote!(r)),
             Node::Rinv => Some(quote!(rinv)),
-            Node::Sum(o, c) => Some(
-                format_ident!("acc_{}_{}", ir.outputs[*o].name, *c as usize).into_token_stream(),
-            ),
+            Node::Sum(o, c) => Some(format_ident!("acc_{}_{}", ir.outputs[*o].name, *c as usize).into_token_stream()),
             Node::KW(c) => {
                 let c = e(&names, *c);
                 Some(quote!(#c.0))
@@ -378,11 +354,7 @@ pub fn emit_eval(
             }
             _ => unreachable!("inline node"),
         };
-        let base = g
-            .hints
-            .get(&id)
-            .map(|h| sanitize(h))
-            .unwrap_or_else(|| format!("t{i}"));
+        let base = g.hints.get(&id).map(|h| sanitize(h)).unwrap_or_else(|| format!("t{i}"));
         let mut nm = base.clone();
         if used_names.contains(&nm) {
             nm = format!("{base}_{i}");
@@ -458,7 +430,7 @@ pub fn emit_eval(
     // slices re-bound to one common length so that the bounds checks of neighbour loads
     // fold into the single test below, and loads whose values are unused can be removed
     let mut reslice = TokenStream::new();
-    let mut sliced = usage_fields_of(ir);
+    let mut sliced = usage_fields_of(ir, &seen);
     if let Some(xi) = m.fields.iter().position(|f| f.name == "x") {
         if !sliced.contains(&xi) {
             sliced.push(xi);
@@ -526,12 +498,14 @@ fn bin(names: &Names, a: Id, b: Id, op: TokenStream) -> TokenStream {
     quote!(#a #op #b)
 }
 
-fn usage_fields_of(ir: &LoopIr) -> Vec<usize> {
+fn usage_fields_of(ir: &LoopIr, seen: &[bool]) -> Vec<usize> {
     let mut v: Vec<usize> = ir
         .dag
         .nodes
         .iter()
-        .filter_map(|n| match n {
+        .enumerate()
+        .filter(|(i, _)| seen[*i])
+        .filter_map(|(_, n)| match n {
             Node::FieldB(f, _) => Some(*f),
             _ => None,
         })

@@ -39,10 +39,7 @@ pub fn compile(tokens: TokenStream) -> syn::Result<Compiled> {
                 Err(e) => {
                     // the same mistake is usually reported in every dimension: keep the first
                     let text = e.to_string();
-                    let dup = errs
-                        .as_ref()
-                        .map(|x| x.to_string().contains(&text))
-                        .unwrap_or(false);
+                    let dup = errs.as_ref().map(|x| x.to_string().contains(&text)).unwrap_or(false);
                     if !dup {
                         match &mut errs {
                             Some(x) => x.combine(e),
@@ -69,8 +66,7 @@ pub fn expand(tokens: TokenStream) -> TokenStream {
             let out = emit_module(&c, &source);
             // SPHDSL_DUMP=dir writes each expansion, formatted, for inspection
             if let Ok(dir) = std::env::var("SPHDSL_DUMP") {
-                let names: Vec<String> =
-                    c.module.loops.iter().map(|l| l.name.to_string()).collect();
+                let names: Vec<String> = c.module.loops.iter().map(|l| l.name.to_string()).collect();
                 let path = std::path::Path::new(&dir).join(format!("{}.rs", names.join("_")));
                 let _ = std::fs::create_dir_all(&dir);
                 let _ = std::fs::write(path, pretty(out.clone()));
@@ -89,9 +85,7 @@ pub fn valid_effect_sets(lp: &Loop) -> Vec<Vec<bool>> {
         .map(|bits| (0..n).map(|i| bits >> i & 1 == 1).collect::<Vec<bool>>())
         .filter(|on| {
             lp.effects.iter().enumerate().all(|(i, e)| {
-                !on[i]
-                    || (e.requires.iter().all(|r| on[idx(r)])
-                        && e.conflicts.iter().all(|c| !on[idx(c)]))
+                !on[i] || (e.requires.iter().all(|r| on[idx(r)]) && e.conflicts.iter().all(|c| !on[idx(c)]))
             })
         })
         .collect()
@@ -278,11 +272,7 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
     // per-dimension eval functions
     let mut evals = TokenStream::new();
     let mut dim_arms = TokenStream::new();
-    let kgen = if gather {
-        quote!(K: #kr::rt::Kernel,)
-    } else {
-        quote!()
-    };
+    let kgen = if gather { quote!(K: #kr::rt::Kernel,) } else { quote!() };
     let kuse = if gather { quote!(K,) } else { quote!() };
     let args_decl = if gather {
         quote!(inp: &Inputs<'_>, par: &Params, bnd: &#kr::rt::Boundary, ai: &A, nbrs: &[u32])
@@ -437,10 +427,9 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
                 /// Switch an effect by name.
                 pub fn set(&mut self, name: &str, on: bool) -> Result<(), #kr::rt::EffectError> {
                     match name {
-                        #(#eff_strs => self.#eff_names = on,)*
-                        _ => return Err(#kr::rt::EffectError(format!("loop `{}` has no effect `{}` (it has: {:?})", NAME, name, EFFECTS))),
+                        #(#eff_strs => { self.#eff_names = on; Ok(()) })*
+                        _ => { let _ = on; Err(#kr::rt::EffectError(format!("loop `{}` has no effect `{}` (it has: {:?})", NAME, name, EFFECTS))) }
                     }
-                    Ok(())
                 }
                 fn key(&self) -> [bool; #n_eff] { [#(self.#eff_names),*] }
             }
@@ -491,12 +480,7 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
 /// The generated code of one loop, specialised to one dimension and one set of effects
 /// (as the monomorphised variant is after the compiler removes absent effects), formatted.
 /// `source` is the `SOURCE` constant of a generated loop module.
-pub fn show_loop(
-    source: &str,
-    loop_name: &str,
-    dim: usize,
-    effects: &[&str],
-) -> Result<String, String> {
+pub fn show_loop(source: &str, loop_name: &str, dim: usize, effects: &[&str]) -> Result<String, String> {
     let tokens: TokenStream = source
         .parse()
         .map_err(|e| format!("cannot tokenize the DSL source: {e}"))?;
@@ -538,9 +522,7 @@ pub fn show_loop(
         .filter(|(_, o)| **o)
         .map(|(e, _)| e.name.to_string())
         .collect();
-    doc.push_str(&format!(
-        "\nThis variant: {dim}D, effects on: {enabled:?}.\n"
-    ));
+    doc.push_str(&format!("\nThis variant: {dim}D, effects on: {enabled:?}.\n"));
     let f = format_ident!("{}_d{}", lp.name, dim);
     let args = if lp.kind == LoopKind::Gather {
         quote!(<K: Kernel>(inp: &Inputs<'_>, par: &Params, bnd: &Boundary, ai: &A, nbrs: &[u32]))

@@ -89,8 +89,7 @@ enum Ctx {
     Post,
 }
 
-const BUILTIN_FNS: &str =
-    "W, F, gradW, dWdh, W0, dWdh0, dot, cross, outer, norm, norm2, sqrt, abs, min, max, pow";
+const BUILTIN_FNS: &str = "W, F, gradW, dWdh, W0, dWdh0, dot, cross, outer, norm, norm2, sqrt, abs, min, max, pow";
 
 struct Ev<'m> {
     m: &'m Module,
@@ -144,10 +143,7 @@ impl<'m> Ev<'m> {
     fn expand_let(&mut self, id: &Ident, body: &Expr) -> R<Val> {
         let key = id.to_string();
         if let Some(i) = self.expanding.iter().position(|k| *k == key) {
-            let mut path: Vec<String> = self.expanding[i..]
-                .iter()
-                .map(|k| format!("`{k}`"))
-                .collect();
+            let mut path: Vec<String> = self.expanding[i..].iter().map(|k| format!("`{k}`")).collect();
             path.push(format!("`{key}`"));
             let how = if path.len() == 2 {
                 "reads itself".to_string()
@@ -156,9 +152,7 @@ impl<'m> Ev<'m> {
             };
             return err(
                 id.span(),
-                format!(
-                    "`let {key}` {how}; a `let` (or helper) cannot be defined in terms of itself"
-                ),
+                format!("`let {key}` {how}; a `let` (or helper) cannot be defined in terms of itself"),
             );
         }
         self.expanding.push(key);
@@ -279,9 +273,7 @@ impl<'m> Ev<'m> {
             "b" => Ok(Side::B),
             _ => err(
                 side.span(),
-                format!(
-                    "unknown side `{s}`: a field is read on particle `a` or on its neighbour `b`"
-                ),
+                format!("unknown side `{s}`: a field is read on particle `a` or on its neighbour `b`"),
             ),
         }
     }
@@ -290,9 +282,7 @@ impl<'m> Ev<'m> {
         if self.ctx == Ctx::Post {
             return err(
                 self.span(span),
-                format!(
-                    "`{what}` is a pair quantity, used outside a sum: it exists only inside `sum`"
-                ),
+                format!("`{what}` is a pair quantity, used outside a sum: it exists only inside `sum`"),
             );
         }
         if self.lp.kind == LoopKind::Local {
@@ -391,11 +381,7 @@ impl<'m> Ev<'m> {
             Val::S(i) => Ok(i),
             v => err(
                 e.span(),
-                format!(
-                    "expected a scalar here, found a {}{}",
-                    v.ty().name(),
-                    vec_hint(v.ty())
-                ),
+                format!("expected a scalar here, found a {}{}", v.ty().name(), vec_hint(v.ty())),
             ),
         }
     }
@@ -442,9 +428,7 @@ impl<'m> Ev<'m> {
                 if sd == Side::B && self.lp.kind == LoopKind::Local {
                     return err(
                         self.span(side.span()),
-                        format!(
-                            "`{field}[b]`: a `local` loop has no neighbour `b`; read `{field}[a]`"
-                        ),
+                        format!("`{field}[b]`: a `local` loop has no neighbour `b`; read `{field}[a]`"),
                     );
                 }
                 self.field(field, sd)
@@ -480,10 +464,7 @@ impl<'m> Ev<'m> {
                     Val::V3(c) => Ok(Val::S(c[k])),
                     v => err(
                         comp.span(),
-                        format!(
-                            "`.{comp}` takes a component of a vector, not of a {}",
-                            v.ty().name()
-                        ),
+                        format!("`.{comp}` takes a component of a vector, not of a {}", v.ty().name()),
                     ),
                 }
             }
@@ -584,17 +565,23 @@ impl<'m> Ev<'m> {
         };
         match (op, &a, &b) {
             (_, S(x), S(y)) => Ok(S(self.map2(op, *x, *y))),
-            (BinOp::Add | BinOp::Sub, D(x), D(y)) => {
-                Ok(D(x.clone().into_iter().zip(y.clone()).map(|(p, q)| self.map2(op, p, q)).collect()))
-            }
+            (BinOp::Add | BinOp::Sub, D(x), D(y)) => Ok(D(x
+                .clone()
+                .into_iter()
+                .zip(y.clone())
+                .map(|(p, q)| self.map2(op, p, q))
+                .collect())),
             (BinOp::Add | BinOp::Sub, D(_) | V3(_), D(_) | V3(_)) => {
                 let x = self.pad3(&a.ids());
                 let y = self.pad3(&b.ids());
                 Ok(V3(x.into_iter().zip(y).map(|(p, q)| self.map2(op, p, q)).collect()))
             }
-            (BinOp::Add | BinOp::Sub, T(x), T(y)) => {
-                Ok(T(x.clone().into_iter().zip(y.clone()).map(|(p, q)| self.map2(op, p, q)).collect()))
-            }
+            (BinOp::Add | BinOp::Sub, T(x), T(y)) => Ok(T(x
+                .clone()
+                .into_iter()
+                .zip(y.clone())
+                .map(|(p, q)| self.map2(op, p, q))
+                .collect())),
             (BinOp::Mul, S(s), D(_) | V3(_) | T(_)) => {
                 let s = *s;
                 let ids: Vec<Id> = b.ids().into_iter().map(|i| self.g.mul(s, i)).collect();
@@ -729,9 +716,7 @@ impl<'m> Ev<'m> {
                 self.pair_only(id.span(), "rhat")?;
                 let dx = self.dx();
                 let rinv = self.g.intern(Node::Rinv, Level::Pair);
-                Ok(Val::D(
-                    dx.into_iter().map(|d| self.g.mul(d, rinv)).collect(),
-                ))
+                Ok(Val::D(dx.into_iter().map(|d| self.g.mul(d, rinv)).collect()))
             }
             _ => {
                 let hint = if self.fields.contains_key(&key) {
@@ -758,7 +743,9 @@ impl<'m> Ev<'m> {
         let bad = || {
             err(
                 func.span(),
-                format!("`{func}` takes the smoothing length of one side of the pair: `{func}(h[a])` or `{func}(h[b])`"),
+                format!(
+                    "`{func}` takes the smoothing length of one side of the pair: `{func}(h[a])` or `{func}(h[b])`"
+                ),
             )
         };
         if args.len() != 1 {
@@ -957,9 +944,7 @@ impl<'m> Ev<'m> {
 
 fn vec_hint(t: Ty) -> &'static str {
     match t {
-        Ty::VecD | Ty::Vec3 => {
-            " (a vector used as a scalar: take `dot`, `norm` or a component `.x`)"
-        }
+        Ty::VecD | Ty::Vec3 => " (a vector used as a scalar: take `dot`, `norm` or a component `.x`)",
         _ => "",
     }
 }
@@ -967,9 +952,7 @@ fn vec_hint(t: Ty) -> &'static str {
 /// Why a value of type `got` does not fit an output declared `want`.
 fn mismatch_hint(want: Ty, got: Ty) -> &'static str {
     match (want, got) {
-        (Ty::Scalar, Ty::VecD | Ty::Vec3) => {
-            ": a vector used as a scalar (take `dot`, `norm` or a component `.x`)"
-        }
+        (Ty::Scalar, Ty::VecD | Ty::Vec3) => ": a vector used as a scalar (take `dot`, `norm` or a component `.x`)",
         (Ty::VecD | Ty::Vec3, Ty::Scalar) => ": a scalar used as a vector",
         (Ty::Tensor, Ty::Scalar) => ": a scalar used as a tensor (multiply it by `I`)",
         (_, Ty::Bool) => ": a condition is not a value; use `if COND { .. } else { .. }`",
@@ -1027,12 +1010,7 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
             .enumerate()
             .map(|(i, f)| (f.name.to_string(), (i, f.ty)))
             .collect(),
-        params: m
-            .params
-            .iter()
-            .enumerate()
-            .map(|(i, p)| (p.to_string(), i))
-            .collect(),
+        params: m.params.iter().enumerate().map(|(i, p)| (p.to_string(), i)).collect(),
         outputs: HashMap::new(),
         out_tys: Vec::new(),
         finals: HashMap::new(),
@@ -1088,10 +1066,7 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
                 .filter(|&oi| ev.g.conds[op_conds[oi]].eval(on))
                 .collect();
             if live.len() > 1 {
-                let names: Vec<String> = live
-                    .iter()
-                    .map(|&i| format!("`{}`", lp.ops[i].name))
-                    .collect();
+                let names: Vec<String> = live.iter().map(|&i| format!("`{}`", lp.ops[i].name)).collect();
                 errs.push(
                     lp.ops[live[1]].name.span(),
                     format!(
@@ -1122,7 +1097,10 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
             let o = ev.outputs[&out.to_string()];
             let reduce = if *max { Reduce::Max } else { Reduce::Add };
             if contribs.iter().any(|c: &Contrib| c.out == o) && outputs[o].reduce != reduce {
-                errs.push(out.span(), format!("`{out}` mixes `sum` and `max`: an output is either a sum or a maximum over neighbours"));
+                errs.push(
+                    out.span(),
+                    format!("`{out}` mixes `sum` and `max`: an output is either a sum or a maximum over neighbours"),
+                );
                 continue;
             }
             outputs[o].reduce = reduce;
@@ -1258,23 +1236,14 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
         for (oi, op) in lp.ops.iter().enumerate() {
             ev.lets = op_lets(op);
             for s in &op.stmts {
-                let Stmt::Post {
-                    out,
-                    kind,
-                    value: e,
-                } = s
-                else {
+                let Stmt::Post { out, kind, value: e } = s else {
                     continue;
                 };
                 if ev.outputs[&out.to_string()] != o {
                     continue;
                 }
                 // another op's `post out += ..` sees the new value of `out`, not its raw sum
-                ev.current = if outputs[o].owners.contains(&oi) {
-                    Some(o)
-                } else {
-                    None
-                };
+                ev.current = if outputs[o].owners.contains(&oi) { Some(o) } else { None };
                 match ev.eval(e) {
                     Err(er) => errs.add(er),
                     Ok(v) if !fits(ty, &v) => errs.push(
@@ -1341,14 +1310,7 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
         let finals: Vec<Id> = value.into_iter().map(|v| ev.g.gate(own, v)).collect();
         for (c, f) in finals.iter().enumerate() {
             let nm = &outputs[o].name;
-            ev.g.hint(
-                *f,
-                if n == 1 {
-                    nm.clone()
-                } else {
-                    format!("{nm}{c}")
-                },
-            );
+            ev.g.hint(*f, if n == 1 { nm.clone() } else { format!("{nm}{c}") });
         }
         let v = ev.typed_stored(ty, finals.clone());
         ev.finals.insert(o, v);
@@ -1368,13 +1330,7 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
 
 /// A dependency cycle through `start`, as `[start, .., start]` (`start` is known to be on one).
 fn cycle_through(start: usize, deps: &[Vec<usize>]) -> Vec<usize> {
-    fn walk(
-        i: usize,
-        start: usize,
-        deps: &[Vec<usize>],
-        seen: &mut Vec<bool>,
-        path: &mut Vec<usize>,
-    ) -> bool {
+    fn walk(i: usize, start: usize, deps: &[Vec<usize>], seen: &mut Vec<bool>, path: &mut Vec<usize>) -> bool {
         for &d in &deps[i] {
             if d == start {
                 path.push(d);

@@ -14,8 +14,7 @@ fn docs(attrs: &[Attribute]) -> Result<Vec<String>> {
         }
         if let syn::Meta::NameValue(nv) = &a.meta {
             if let syn::Expr::Lit(syn::ExprLit {
-                lit: syn::Lit::Str(s),
-                ..
+                lit: syn::Lit::Str(s), ..
             }) = &nv.value
             {
                 out.push(s.value().trim().to_string());
@@ -36,9 +35,9 @@ fn parse_ty(input: ParseStream) -> Result<(Ty, proc_macro2::Span)> {
             return Err(syn::Error::new(
                 id.span(),
                 format!(
-                "unknown type `{other}`: expected `scalar`, `vecd` (d components, as positions), \
+                    "unknown type `{other}`: expected `scalar`, `vecd` (d components, as positions), \
                      `vec3` (three components, as v and B) or `tensor`"
-            ),
+                ),
             ))
         }
     };
@@ -46,12 +45,7 @@ fn parse_ty(input: ParseStream) -> Result<(Ty, proc_macro2::Span)> {
 }
 
 fn keyword(input: ParseStream, kw: &str) -> bool {
-    input.peek(Ident)
-        && input
-            .fork()
-            .parse::<Ident>()
-            .map(|i| i == kw)
-            .unwrap_or(false)
+    input.peek(Ident) && input.fork().parse::<Ident>().map(|i| i == kw).unwrap_or(false)
 }
 
 fn expect_keyword(input: ParseStream, kw: &str, what: &str) -> Result<Ident> {
@@ -103,9 +97,9 @@ impl Parse for Module {
             } else if input.peek(Token![loop]) || keyword(input, "local") {
                 loops.push(parse_loop(input, docs(&attrs)?)?);
             } else {
-                return Err(input.error(
-                    "expected `fields { .. }`, `params { .. }`, `loop NAME { .. }` or `local NAME { .. }`",
-                ));
+                return Err(
+                    input.error("expected `fields { .. }`, `params { .. }`, `loop NAME { .. }` or `local NAME { .. }`")
+                );
             }
         }
         Ok(Module {
@@ -144,18 +138,12 @@ fn parse_loop(input: ParseStream, doc: Vec<String>) -> Result<Loop> {
                 return Err(syn::Error::new(l.span(), "a dimension must be 1, 2 or 3"));
             }
             if dims.contains(&d) {
-                return Err(syn::Error::new(
-                    l.span(),
-                    format!("dimension {d} is listed twice"),
-                ));
+                return Err(syn::Error::new(l.span(), format!("dimension {d} is listed twice")));
             }
             dims.push(d);
         }
         if dims.is_empty() {
-            return Err(syn::Error::new(
-                dims_span,
-                "a loop needs at least one dimension",
-            ));
+            return Err(syn::Error::new(dims_span, "a loop needs at least one dimension"));
         }
     }
     let body;
@@ -210,9 +198,7 @@ fn parse_loop(input: ParseStream, doc: Vec<String>) -> Result<Loop> {
             body.parse::<Token![;]>()?;
             conjugates.push((a, b));
         } else {
-            return Err(
-                body.error("expected `effect NAME;`, `op NAME { .. }` or `conjugate(OP, OP);`")
-            );
+            return Err(body.error("expected `effect NAME;`, `op NAME { .. }` or `conjugate(OP, OP);`"));
         }
     }
     Ok(Loop {
@@ -272,12 +258,7 @@ fn parse_op(input: ParseStream, doc: Vec<String>) -> Result<Op> {
     while !body.is_empty() {
         stmts.push(parse_stmt(&body)?);
     }
-    Ok(Op {
-        doc,
-        name,
-        cond,
-        stmts,
-    })
+    Ok(Op { doc, name, cond, stmts })
 }
 
 fn parse_stmt(input: ParseStream) -> Result<Stmt> {
@@ -300,12 +281,9 @@ fn parse_stmt(input: ParseStream) -> Result<Stmt> {
             value,
         });
     }
-    let kw: Ident = input.parse().map_err(|e| {
-        syn::Error::new(
-            e.span(),
-            "expected a statement: `out`, `let`, `sum`, `max` or `post`",
-        )
-    })?;
+    let kw: Ident = input
+        .parse()
+        .map_err(|e| syn::Error::new(e.span(), "expected a statement: `out`, `let`, `sum`, `max` or `post`"))?;
     let stmt = match kw.to_string().as_str() {
         "out" => {
             let name: Ident = input.parse()?;
@@ -322,8 +300,7 @@ fn parse_stmt(input: ParseStream) -> Result<Stmt> {
                 input.parse::<Token![-=]>()?;
                 true
             } else {
-                return Err(input
-                    .error("a sum accumulates: write `sum OUT += expr;` or `sum OUT -= expr;`"));
+                return Err(input.error("a sum accumulates: write `sum OUT += expr;` or `sum OUT -= expr;`"));
             };
             Stmt::Sum {
                 out,
@@ -334,12 +311,9 @@ fn parse_stmt(input: ParseStream) -> Result<Stmt> {
         }
         "max" => {
             let out: Ident = input.parse()?;
-            input.parse::<Token![=]>().map_err(|e| {
-                syn::Error::new(
-                    e.span(),
-                    "a maximum over neighbours is written `max OUT = expr;`",
-                )
-            })?;
+            input
+                .parse::<Token![=]>()
+                .map_err(|e| syn::Error::new(e.span(), "a maximum over neighbours is written `max OUT = expr;`"))?;
             Stmt::Sum {
                 out,
                 negate: false,
@@ -370,9 +344,7 @@ fn parse_stmt(input: ParseStream) -> Result<Stmt> {
         other => {
             return Err(syn::Error::new(
                 kw.span(),
-                format!(
-                    "unknown statement `{other}`: expected `out`, `let`, `sum`, `max` or `post`"
-                ),
+                format!("unknown statement `{other}`: expected `out`, `let`, `sum`, `max` or `post`"),
             ))
         }
     };
@@ -387,11 +359,7 @@ pub fn parse_expr(input: ParseStream) -> Result<Expr> {
 
 fn peek_binop(input: ParseStream) -> Option<(BinOp, u8)> {
     // compound assignment tokens are not operators here
-    if input.peek(Token![+=])
-        || input.peek(Token![-=])
-        || input.peek(Token![*=])
-        || input.peek(Token![/=])
-    {
+    if input.peek(Token![+=]) || input.peek(Token![-=]) || input.peek(Token![*=]) || input.peek(Token![/=]) {
         return None;
     }
     if input.peek(Token![||]) {
@@ -537,9 +505,9 @@ fn parse_primary(input: ParseStream) -> Result<Expr> {
         let then;
         braced!(then in input);
         let then = parse_expr(&then)?;
-        input.parse::<Token![else]>().map_err(|e| {
-            syn::Error::new(e.span(), "an `if` expression needs an `else { .. }` branch")
-        })?;
+        input
+            .parse::<Token![else]>()
+            .map_err(|e| syn::Error::new(e.span(), "an `if` expression needs an `else { .. }` branch"))?;
         let other;
         braced!(other in input);
         let other = parse_expr(&other)?;
@@ -556,12 +524,9 @@ fn parse_primary(input: ParseStream) -> Result<Expr> {
     if input.peek(syn::token::Bracket) {
         let inner;
         bracketed!(inner in input);
-        let side: Ident = inner.parse().map_err(|e| {
-            syn::Error::new(
-                e.span(),
-                "a field is indexed by its side: `name[a]` or `name[b]`",
-            )
-        })?;
+        let side: Ident = inner
+            .parse()
+            .map_err(|e| syn::Error::new(e.span(), "a field is indexed by its side: `name[a]` or `name[b]`"))?;
         if !inner.is_empty() {
             return Err(inner.error("a field is indexed by its side only: `name[a]` or `name[b]`"));
         }
@@ -578,11 +543,7 @@ fn parse_primary(input: ParseStream) -> Result<Expr> {
             }
         }
         let span = id.span();
-        return Ok(Expr::Call {
-            func: id,
-            args,
-            span,
-        });
+        return Ok(Expr::Call { func: id, args, span });
     }
     Ok(Expr::Ident(id))
 }

@@ -35,14 +35,7 @@ impl Conjugacy {
 }
 
 /// The identity on operator outputs.
-pub fn check(
-    m: &[f64],
-    rho: &[f64],
-    b: &[[f64; 3]],
-    psi: &[f64],
-    div_b: &[f64],
-    grad_psi: &[[f64; 3]],
-) -> Conjugacy {
+pub fn check(m: &[f64], rho: &[f64], b: &[[f64; 3]], psi: &[f64], div_b: &[f64], grad_psi: &[[f64; 3]]) -> Conjugacy {
     let mut c = Conjugacy {
         div_term: 0.0,
         grad_term: 0.0,
@@ -51,8 +44,7 @@ pub fn check(
     for a in 0..m.len() {
         let w = m[a] / rho[a];
         let d = w * psi[a] * div_b[a];
-        let g =
-            w * (b[a][0] * grad_psi[a][0] + b[a][1] * grad_psi[a][1] + b[a][2] * grad_psi[a][2]);
+        let g = w * (b[a][0] * grad_psi[a][0] + b[a][1] * grad_psi[a][1] + b[a][2] * grad_psi[a][2]);
         c.div_term += d;
         c.grad_term += g;
         c.scale += d.abs() + g.abs();
@@ -64,11 +56,7 @@ pub fn check(
 /// rho, omega, h, B and psi are taken as given (they need not be consistent: the identity
 /// is algebraic), and check the pair it uses. v is taken as zero so that the induction
 /// term vanishes and d(B/rho)/dt = -(grad psi)/rho exactly.
-pub fn check_cleaning_pair<K: Kernel, const D: usize>(
-    p: &Particles,
-    dom: &Domain,
-    op: DivBOperator,
-) -> Conjugacy {
+pub fn check_cleaning_pair<K: Kernel, const D: usize>(p: &Particles, dom: &Domain, op: DivBOperator) -> Conjugacy {
     let n = p.len();
     let zero_v = vec![[0.0; 3]; n];
     let ones = vec![1.0; n];

@@ -23,24 +23,14 @@ pub struct PhaseTimes {
 
 impl PhaseTimes {
     pub fn total(&self) -> f64 {
-        self.neighbours
-            + self.density
-            + self.force
-            + self.local
-            + self.integrate
-            + self.diagnostics
-            + self.output
+        self.neighbours + self.density + self.force + self.local + self.integrate + self.diagnostics + self.output
     }
 }
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum SolverError {
     /// the h iteration failed for a particle
-    SmoothingLength {
-        particle: usize,
-        h: f64,
-        detail: String,
-    },
+    SmoothingLength { particle: usize, h: f64, detail: String },
     /// a quantity became NaN or infinite
     NonFinite {
         particle: usize,
@@ -54,12 +44,11 @@ pub enum SolverError {
 impl std::fmt::Display for SolverError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            SolverError::SmoothingLength {
-                particle,
-                h,
-                detail,
-            } => {
-                write!(f, "smoothing length iteration failed for particle {particle} (h = {h:e}): {detail}")
+            SolverError::SmoothingLength { particle, h, detail } => {
+                write!(
+                    f,
+                    "smoothing length iteration failed for particle {particle} (h = {h:e}): {detail}"
+                )
             }
             SolverError::NonFinite {
                 particle,
@@ -159,21 +148,15 @@ impl Variants {
                 isothermal: !energy,
                 mhd: ph.mhd,
                 psi_form: cl.map(|c| c.form == CleaningForm::Psi).unwrap_or(false),
-                global_c_h: cl
-                    .map(|c| c.speed == CleaningSpeed::Global)
-                    .unwrap_or(false),
+                global_c_h: cl.map(|c| c.speed == CleaningSpeed::Global).unwrap_or(false),
                 borve_ramp: ph.borve == Some(Borve::BetaRamp),
             },
             force: force::Effects {
                 mhd: ph.mhd,
                 borve: ph.borve.is_some(),
                 cleaning: cl.is_some(),
-                grad_psi_diff: cl
-                    .map(|c| c.div_b != DivBOperator::Difference)
-                    .unwrap_or(false),
-                sym_div_clean: cl
-                    .map(|c| c.div_b == DivBOperator::Symmetric)
-                    .unwrap_or(false),
+                grad_psi_diff: cl.map(|c| c.div_b != DivBOperator::Difference).unwrap_or(false),
+                sym_div_clean: cl.map(|c| c.div_b == DivBOperator::Symmetric).unwrap_or(false),
                 viscosity: ph.viscosity.is_some(),
                 resistivity: ph.resistivity.is_some(),
                 energy,
@@ -554,10 +537,7 @@ fn check_finite(p: &Particles) -> Result<(), SolverError> {
             ("density", p.rho[a]),
             ("acceleration", p.dvdt[a][0] + p.dvdt[a][1] + p.dvdt[a][2]),
             ("du/dt", p.dudt[a]),
-            (
-                "d(B/rho)/dt",
-                p.dbevol[a][0] + p.dbevol[a][1] + p.dbevol[a][2],
-            ),
+            ("d(B/rho)/dt", p.dbevol[a][0] + p.dbevol[a][1] + p.dbevol[a][2]),
             ("d(psi)/dt", p.dpsi[a]),
         ];
         for (q, v) in checks {

@@ -13,12 +13,7 @@ use std::time::Instant;
 /// edited to add one.
 pub trait Extension<K: Kernel, const D: usize>: Send {
     fn name(&self) -> &str;
-    fn add_rates(
-        &mut self,
-        p: &mut Particles,
-        nl: &NeighbourList,
-        domain: &Domain,
-    ) -> Result<(), SolverError>;
+    fn add_rates(&mut self, p: &mut Particles, nl: &NeighbourList, domain: &Domain) -> Result<(), SolverError>;
 }
 
 /// A running simulation: particles, time, and everything the loops need.
@@ -36,12 +31,7 @@ pub struct Simulation<K: Kernel, const D: usize> {
 
 impl<K: Kernel, const D: usize> Simulation<K, D> {
     /// Set up and evaluate the first derivatives.
-    pub fn new(
-        p: Particles,
-        physics: Physics,
-        numerics: Numerics,
-        domain: Domain,
-    ) -> Result<Self, SolverError> {
+    pub fn new(p: Particles, physics: Physics, numerics: Numerics, domain: Domain) -> Result<Self, SolverError> {
         let mut s = Simulation {
             p,
             physics,
@@ -62,13 +52,17 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
     }
 
     pub fn evaluate(&mut self) -> Result<(), SolverError> {
-        evaluate::<K, D>(
-            &mut self.p,
-            &self.physics,
-            &self.numerics,
-            &self.domain,
-            &mut self.ws,
-        )
+        evaluate::<K, D>(&mut self.p, &self.physics, &self.numerics, &self.domain, &mut self.ws)?;
+        for e in &mut self.extensions {
+            e.add_rates(&mut self.p, &self.ws.force_list, &self.domain)?;
+        }
+        Ok(())
+    }
+
+    /// Plug in an extension and re-evaluate the rates with it.
+    pub fn add_extension(&mut self, e: Box<dyn Extension<K, D>>) -> Result<(), SolverError> {
+        self.extensions.push(e);
+        self.evaluate()
     }
 
     /// Global timestep: Courant (with the cleaning speed), force and cleaning criteria.
@@ -76,12 +70,7 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
         let p = &self.p;
         let c = self.numerics.courant;
         let fc = self.numerics.force_factor;
-        let over = self
-            .physics
-            .cleaning
-            .as_ref()
-            .map(|c| c.over_clean)
-            .unwrap_or(1.0);
+        let over = self.physics.cleaning.as_ref().map(|c| c.over_clean).unwrap_or(1.0);
         let mut dt = f64::INFINITY;
         for a in 0..p.len() {
             let h = p.h[a];
@@ -112,11 +101,7 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
         let energy = matches!(self.physics.eos, Eos::Adiabatic { .. });
         let mm = match &self.physics.viscosity {
             Some(Viscosity {
-                switch:
-                    ViscositySwitch::MorrisMonaghan {
-                        alpha_min,
-                        alpha_max,
-                    },
+                switch: ViscositySwitch::MorrisMonaghan { alpha_min, alpha_max },
                 ..
             }) => Some((*alpha_min, *alpha_max)),
             _ => None,

@@ -14,4 +14,6 @@ pub mod neighbours;
 pub mod ops;
 pub mod particles;
 pub mod rt;
+pub mod run;
+pub mod scene;
 pub mod setups;

@@ -72,8 +72,7 @@ impl Particles {
             ($($f:ident),*) => { $( self.$f.resize(n, Default::default()); )* };
         }
         rs!(
-            x, v, u, bevol, psi_ev, alpha, m, h, rho, omega, div_v, curl_v, p, cs, b, vwave, c_h,
-            psi, f_borve, alpha_b
+            x, v, u, bevol, psi_ev, alpha, m, h, rho, omega, div_v, curl_v, p, cs, b, vwave, c_h, psi, f_borve, alpha_b
         );
         rs!(dvdt, dudt, dbevol, div_b, div_b_sym, grad_b, curl_b, drhodt, vsig_max, dpsi, dalpha);
     }

@@ -53,29 +53,14 @@ fn difference_div_b_with_symmetric_grad_psi_is_conjugate_to_round_off() {
     for seed in [1u64, 7, 99] {
         let (p, dom) = random_particles::<3>(8, seed);
         let c = check_cleaning_pair::<M4, 3>(&p, &dom, DivBOperator::Difference);
-        assert!(
-            c.holds(1e-12),
-            "3D seed {seed}: relative residual {:e}",
-            c.relative()
-        );
-        assert!(
-            c.div_term.abs() > 1e-3 * c.scale,
-            "the two terms must be non-trivial"
-        );
+        assert!(c.holds(1e-12), "3D seed {seed}: relative residual {:e}", c.relative());
+        assert!(c.div_term.abs() > 1e-3 * c.scale, "the two terms must be non-trivial");
         let (p, dom) = random_particles::<2>(20, seed);
         let c = check_cleaning_pair::<M6, 2>(&p, &dom, DivBOperator::Difference);
-        assert!(
-            c.holds(1e-12),
-            "2D seed {seed}: relative residual {:e}",
-            c.relative()
-        );
+        assert!(c.holds(1e-12), "2D seed {seed}: relative residual {:e}", c.relative());
         let (p, dom) = random_particles::<1>(200, seed);
         let c = check_cleaning_pair::<M4, 1>(&p, &dom, DivBOperator::Difference);
-        assert!(
-            c.holds(1e-12),
-            "1D seed {seed}: relative residual {:e}",
-            c.relative()
-        );
+        assert!(c.holds(1e-12), "1D seed {seed}: relative residual {:e}", c.relative());
     }
 }
 

@@ -121,16 +121,8 @@ fn check_linear<const D: usize>(n: usize) {
         // curl_k = eps_kji d_j B_i
         let gb = |i: usize, j: usize| if j < D { G[i][j] } else { 0.0 };
         let gv = |i: usize, j: usize| if j < D { GV[i][j] } else { 0.0 };
-        let curl = [
-            gb(2, 1) - gb(1, 2),
-            gb(0, 2) - gb(2, 0),
-            gb(1, 0) - gb(0, 1),
-        ];
-        let curlv = [
-            gv(2, 1) - gv(1, 2),
-            gv(0, 2) - gv(2, 0),
-            gv(1, 0) - gv(0, 1),
-        ];
+        let curl = [gb(2, 1) - gb(1, 2), gb(0, 2) - gb(2, 0), gb(1, 0) - gb(0, 1)];
+        let curlv = [gv(2, 1) - gv(1, 2), gv(0, 2) - gv(2, 0), gv(1, 0) - gv(0, 1)];
         for k in 0..3 {
             assert!(
                 (p.curl_b[a][k] - curl[k]).abs() < tol,

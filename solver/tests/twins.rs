@@ -18,6 +18,9 @@
 //!
 //! Components that are structurally zero (e.g. the MHD outputs in the hydro variant, or
 //! ∂_j B_i for j >= D) have S_c = 0 and must agree exactly.
+// particle and component indices address several parallel arrays at once
+#![allow(clippy::needless_range_loop)]
+
 use spmhd::handwritten;
 use spmhd::kernels::{WendlandC2, WendlandC4, M4, M6};
 use spmhd::ops::{density, force};
@@ -195,10 +198,7 @@ fn make_set<K: Kernel, const D: usize>(n: usize, periodic: bool, seed: u64) -> S
     }
     let hmax = s.h.iter().cloned().fold(0.0, f64::max);
     if periodic {
-        assert!(
-            K::RADIUS * hmax < 0.5 * len,
-            "box too small for the minimum image"
-        );
+        assert!(K::RADIUS * hmax < 0.5 * len, "box too small for the minimum image");
     }
 
     // O(N^2) neighbour search, pair rule r < R max(h_a, h_b)
@@ -241,20 +241,10 @@ fn make_set<K: Kernel, const D: usize>(n: usize, periodic: bool, seed: u64) -> S
 // ---------------------------------------------------------------------------------------------
 // absolute-value accumulations (the scales S_c)
 
-const DENSITY_NAMES: [&str; 7] = [
-    "rho", "drhodh", "omega", "div_v", "curl_v.x", "curl_v.y", "curl_v.z",
-];
+const DENSITY_NAMES: [&str; 7] = ["rho", "drhodh", "omega", "div_v", "curl_v.x", "curl_v.y", "curl_v.z"];
 
 fn density_flat(o: &density::Out) -> [f64; 7] {
-    [
-        o.rho,
-        o.drhodh,
-        o.omega,
-        o.div_v,
-        o.curl_v[0],
-        o.curl_v[1],
-        o.curl_v[2],
-    ]
+    [o.rho, o.drhodh, o.omega, o.div_v, o.curl_v[0], o.curl_v[1], o.curl_v[2]]
 }
 
 fn density_scale<K: Kernel>(s: &Set, a: usize, o: &density::Out) -> [f64; 7] {
@@ -459,12 +449,7 @@ fn force_scale<K: Kernel>(s: &Set, a: usize, mode: Mode) -> [f64; NF] {
         s_drho += mb * (0..3).map(|k| dvabs[k] * ga[k]).sum::<f64>();
         let vsigu = ((s.p[a] - s.p[b]).abs() / (0.5 * (rho_a + rho_b))).sqrt();
         sc[I_DUDT] += heat
-            + 0.5
-                * s.par.alpha_u
-                * vsigu
-                * (s.u[a] - s.u[b]).abs()
-                * mb
-                * (fa / (om_a * rho_a) + fb / (om_b * rho_b));
+            + 0.5 * s.par.alpha_u * vsigu * (s.u[a] - s.u[b]).abs() * mb * (fa / (om_a * rho_a) + fb / (om_b * rho_b));
         sc[I_VSIG] = sc[I_VSIG].max(s.vwave[a].max(s.vwave[b]) + beta * dvnorm);
     }
     if mhd {
@@ -500,7 +485,9 @@ impl Stats {
             self.nontrivial += 1;
             self.worst = self.worst.max(diff / sc);
         }
-        if !(g.is_finite() && h.is_finite() && diff <= TOL * sc) {
+        // NaN anywhere must fail, hence the explicit finiteness test
+        let ok = g.is_finite() && h.is_finite() && diff <= TOL * sc;
+        if !ok {
             self.failures.push(format!(
                 "{what}: particle {a} {name}: generated {g:e} hand {h:e} diff {diff:e} > {TOL:e} * S = {:e}",
                 TOL * sc
@@ -547,35 +534,18 @@ fn gen_density<K: Kernel, const D: usize>(s: &Set) -> Vec<density::Out> {
     let f = density::select::<K, D>(&eff).expect("density variant");
     let inp = s.density_inputs();
     (0..s.n())
-        .map(|a| {
-            f(
-                &inp,
-                &density::Params {},
-                &s.bnd,
-                &inp.load_a(a),
-                s.nl.of(a),
-            )
-        })
+        .map(|a| f(&inp, &density::Params {}, &s.bnd, &inp.load_a(a), s.nl.of(a)))
         .collect()
 }
 
-fn compare_force<K: Kernel, const D: usize>(
-    s: &Set,
-    gen: &[force::Out],
-    mode: Mode,
-    what: &str,
-) -> Stats {
+fn compare_force<K: Kernel, const D: usize>(s: &Set, gen: &[force::Out], mode: Mode, what: &str) -> Stats {
     let inp = s.force_inputs();
     let mut st = Stats::default();
     for a in 0..s.n() {
         let ai = inp.load_a(a);
         let hand = match mode {
-            Mode::FullMhd => {
-                handwritten::force::eval_full_mhd::<K, D>(&inp, &s.par, &s.bnd, &ai, s.nl.of(a))
-            }
-            Mode::Hydro => {
-                handwritten::force::eval_hydro::<K, D>(&inp, &s.par, &s.bnd, &ai, s.nl.of(a))
-            }
+            Mode::FullMhd => handwritten::force::eval_full_mhd::<K, D>(&inp, &s.par, &s.bnd, &ai, s.nl.of(a)),
+            Mode::Hydro => handwritten::force::eval_hydro::<K, D>(&inp, &s.par, &s.bnd, &ai, s.nl.of(a)),
         };
         let sc = force_scale::<K>(s, a, mode);
         let (g, h) = (force_flat(&gen[a]), force_flat(&hand));
@@ -708,9 +678,7 @@ fn density_m4_3d() {
 
 #[test]
 fn density_all_kernels_1d_2d_3d() {
-    let n = all_kernels(&density_kernel::<1>)
-        + all_kernels(&density_kernel::<2>)
-        + all_kernels(&density_kernel::<3>);
+    let n = all_kernels(&density_kernel::<1>) + all_kernels(&density_kernel::<2>) + all_kernels(&density_kernel::<3>);
     eprintln!("density, all kernels: {n} comparisons");
 }
 
@@ -793,12 +761,8 @@ fn run_helpers_match() {
     for mode in [Mode::FullMhd, Mode::Hydro] {
         let mut hand = vec![force::Out::default(); n];
         match mode {
-            Mode::FullMhd => {
-                handwritten::force::run_full_mhd::<M4, 3>(&inp, &s.par, &s.bnd, &s.nl, &mut hand)
-            }
-            Mode::Hydro => {
-                handwritten::force::run_hydro::<M4, 3>(&inp, &s.par, &s.bnd, &s.nl, &mut hand)
-            }
+            Mode::FullMhd => handwritten::force::run_full_mhd::<M4, 3>(&inp, &s.par, &s.bnd, &s.nl, &mut hand),
+            Mode::Hydro => handwritten::force::run_hydro::<M4, 3>(&inp, &s.par, &s.bnd, &s.nl, &mut hand),
         }
         .unwrap();
         let mut gen = vec![force::Out::default(); n];
@@ -806,16 +770,8 @@ fn run_helpers_match() {
         for a in 0..n {
             let ai = inp.load_a(a);
             let one = match mode {
-                Mode::FullMhd => handwritten::force::eval_full_mhd::<M4, 3>(
-                    &inp,
-                    &s.par,
-                    &s.bnd,
-                    &ai,
-                    s.nl.of(a),
-                ),
-                Mode::Hydro => {
-                    handwritten::force::eval_hydro::<M4, 3>(&inp, &s.par, &s.bnd, &ai, s.nl.of(a))
-                }
+                Mode::FullMhd => handwritten::force::eval_full_mhd::<M4, 3>(&inp, &s.par, &s.bnd, &ai, s.nl.of(a)),
+                Mode::Hydro => handwritten::force::eval_hydro::<M4, 3>(&inp, &s.par, &s.bnd, &ai, s.nl.of(a)),
             };
             assert_eq!(hand[a], one, "force {mode:?} run vs eval, particle {a}");
         }
@@ -825,14 +781,12 @@ fn run_helpers_match() {
 
     // the helpers refuse mismatched lengths
     let mut short = vec![force::Out::default(); n - 1];
-    assert!(
-        handwritten::force::run_hydro::<M4, 3>(&inp, &s.par, &s.bnd, &s.nl, &mut short).is_err()
-    );
+    assert!(handwritten::force::run_hydro::<M4, 3>(&inp, &s.par, &s.bnd, &s.nl, &mut short).is_err());
 }
 
 /// Pick a particle and one of its neighbours inside R h_a (so that it contributes through
 /// both kernel gradients).
-fn pick_pair<K: Kernel>(s: &Set) -> (usize, usize) {
+fn pick_pair(s: &Set) -> (usize, usize) {
     for a in 0..s.n() {
         for &j in s.nl.of(a) {
             let b = j as usize;
@@ -852,7 +806,7 @@ fn pick_pair<K: Kernel>(s: &Set) -> (usize, usize) {
 #[test]
 fn negative_control_density() {
     let s = make_set::<M4, 3>(N3, false, 41);
-    let (a, b) = pick_pair::<M4>(&s);
+    let (a, b) = pick_pair(&s);
     let mut t = s.clone();
     for k in 0..3 {
         t.v[b][k] *= 1.0 + 1e-7;
@@ -860,24 +814,14 @@ fn negative_control_density() {
     let gen = gen_density::<M4, 3>(&t);
     // the twin on the unperturbed set against the generated code on the perturbed one
     let st = compare_density::<M4, 3>(&s, &gen, "density, perturbed v[b]");
-    eprintln!(
-        "{} failures, e.g. {:?}",
-        st.failures.len(),
-        st.failures.first()
-    );
+    eprintln!("{} failures, e.g. {:?}", st.failures.len(), st.failures.first());
     assert!(
-        st.failures
-            .iter()
-            .any(|f| f.contains(&format!("particle {a} div_v"))),
+        st.failures.iter().any(|f| f.contains(&format!("particle {a} div_v"))),
         "div_v of {a} not caught"
     );
-    assert!(st
-        .failures
-        .iter()
-        .all(|f| f.contains("div_v") || f.contains("curl_v")));
+    assert!(st.failures.iter().all(|f| f.contains("div_v") || f.contains("curl_v")));
     // and the unperturbed comparison passes
-    compare_density::<M4, 3>(&s, &gen_density::<M4, 3>(&s), "density")
-        .assert_ok("density (control)");
+    compare_density::<M4, 3>(&s, &gen_density::<M4, 3>(&s), "density").assert_ok("density (control)");
 }
 
 /// Negative control for the force loop: a 1e-7 relative change of one neighbour's ψ moves the
@@ -886,7 +830,7 @@ fn negative_control_density() {
 #[test]
 fn negative_control_force() {
     let s = make_set::<M4, 3>(N3, true, 42);
-    let (a, b) = pick_pair::<M4>(&s);
+    let (a, b) = pick_pair(&s);
     for field in ["psi", "alpha_b"] {
         let mut t = s.clone();
         match field {
@@ -896,15 +840,9 @@ fn negative_control_force() {
         let gen = gen_force::<M4, 3>(&t, Mode::FullMhd);
         let what = format!("force, perturbed {field}[b]");
         let st = compare_force::<M4, 3>(&s, &gen, Mode::FullMhd, &what);
-        eprintln!(
-            "{what}: {} failures, e.g. {:?}",
-            st.failures.len(),
-            st.failures.first()
-        );
+        eprintln!("{what}: {} failures, e.g. {:?}", st.failures.len(), st.failures.first());
         assert!(
-            st.failures
-                .iter()
-                .any(|f| f.contains(&format!("particle {a} dbevol"))),
+            st.failures.iter().any(|f| f.contains(&format!("particle {a} dbevol"))),
             "{what}: dbevol of {a} not caught"
         );
     }

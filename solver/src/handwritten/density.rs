@@ -95,12 +95,9 @@ pub fn run<K: Kernel, const D: usize>(
             out.len()
         )));
     }
-    out.par_iter_mut()
-        .enumerate()
-        .with_min_len(64)
-        .for_each(|(a, o)| {
-            let ai = inp.load_a(a);
-            *o = eval::<K, D>(inp, bnd, &ai, nl.of(a));
-        });
+    out.par_iter_mut().enumerate().with_min_len(64).for_each(|(a, o)| {
+        let ai = inp.load_a(a);
+        *o = eval::<K, D>(inp, bnd, &ai, nl.of(a));
+    });
     Ok(())
 }

@@ -10,11 +10,11 @@
 //! Written as in Phantom's `compute_forces`: with F_ab(h) = −C_d h^{−(d+1)} w′(q) ≥ 0 and
 //! ∇_a W_ab(h) = −r̂_ab F_ab(h), every pair term is projected on r̂ and the two kernel
 //! derivatives (at h_a and h_b) are evaluated once each per pair. The pair is skipped when
-//! r² ≥ max((R h_a)², (R h_b)²). The per-pair terms (with v_ab = v_a − v_b, B_ab = B_a − B_b,
-//! v_r = v_ab·r̂, f_s = 1/(Ω_s ρ_s²)):
+//! r² ≥ max((R h_a)², (R h_b)²). The terms, summed over b (with v_ab = v_a − v_b,
+//! B_ab = B_a − B_b, v_r = v_ab·r̂, f_s = 1/(Ω_s ρ_s²)):
 //! - momentum: m_b[(P_a + ½B_a²) f_a F_a + (P_b + ½B_b²) f_b F_b] r̂
-//!   − m_b[B_a (B_a·r̂) f_a F_a + B_b (B_b·r̂) f_b F_b]
-//!   + m_b (q_a F_a + q_b F_b) r̂, q_s = −½ v_sig,s v_r/(Ω_s ρ_s) for v_r < 0,
+//!   − m_b[B_a (B_a·r̂) f_a F_a + B_b (B_b·r̂) f_b F_b] plus the viscous
+//!   m_b (q_a F_a + q_b F_b) r̂, q_s = −½ v_sig,s v_r/(Ω_s ρ_s) for v_r < 0,
 //!   v_sig,s = max(α_s v_wave,s − β v_r, 0); after the loop − f_borve,a B_a (∇·B)^sym_a/ρ_a;
 //! - symmetric ∇·B: −ρ_a Σ_b m_b [(B_a·r̂) f_a F_a + (B_b·r̂) f_b F_b];
 //! - d(B/ρ)/dt: m_b v_ab (B_a·r̂) f_a F_a + m_b (ψ_a f_a F_a + ψ_b f_b F_b) r̂
@@ -23,8 +23,8 @@
 //! - difference ∇·B, ∇B and ∇×B: (1/(Ω_a ρ_a)) Σ_b m_b F_a (B_ab·r̂),
 //!   (1/(Ω_a ρ_a)) Σ_b m_b F_a B_ab,i r̂_j and −(1/(Ω_a ρ_a)) Σ_b m_b F_a B_ab × r̂;
 //! - dρ/dt: −(1/Ω_a) Σ_b m_b F_a v_r;
-//! - du/dt: P_a/ρ_a² dρ/dt + ½ m_b v_sig,a v_r² F_a/(Ω_a ρ_a) (v_r < 0)
-//!   + ¼ᾱ_B v_sig,B K_ab |B_ab|² − ½ α_u v_sig,u (u_a − u_b) m_b [F_a/(Ω_a ρ_a) + F_b/(Ω_b ρ_b)],
+//! - du/dt: P_a/ρ_a² dρ/dt + ½ m_b v_sig,a v_r² F_a/(Ω_a ρ_a) (v_r < 0) +
+//!   ¼ᾱ_B v_sig,B K_ab |B_ab|² − ½ α_u v_sig,u (u_a − u_b) m_b [F_a/(Ω_a ρ_a) + F_b/(Ω_b ρ_b)],
 //!   v_sig,u = √(|P_a − P_b|/(½(ρ_a + ρ_b)));
 //! - v_sig,max = max(0, max_b [max(v_wave,a, v_wave,b) − β v_r]).
 use crate::ops::force::{Inputs, Out, Params, A};
@@ -180,12 +180,7 @@ pub fn eval_full_mhd<K: Kernel, const D: usize>(
 
         // artificial conductivity
         let vsigu = ((ai.P - inp.P[b]).abs() / (0.5 * (rho_a + rho_b))).sqrt();
-        dudt -= 0.5
-            * alpha_u
-            * vsigu
-            * (ai.u - inp.u[b])
-            * mb
-            * (f_a * omega1_a * rho1_a + f_b / (omega_b * rho_b));
+        dudt -= 0.5 * alpha_u * vsigu * (ai.u - inp.u[b]) * mb * (f_a * omega1_a * rho1_a + f_b / (omega_b * rho_b));
 
         // timestep signal speed
         vsigmax = vsigmax.max(ai.vwave.max(inp.vwave[b]) - beta * vr);
@@ -213,13 +208,7 @@ pub fn eval_full_mhd<K: Kernel, const D: usize>(
 }
 
 /// One particle of the force loop, pure hydro: effects `viscosity`, `energy`, `conductivity`.
-pub fn eval_hydro<K: Kernel, const D: usize>(
-    inp: &Inputs,
-    par: &Params,
-    bnd: &Boundary,
-    ai: &A,
-    nbrs: &[u32],
-) -> Out {
+pub fn eval_hydro<K: Kernel, const D: usize>(inp: &Inputs, par: &Params, bnd: &Boundary, ai: &A, nbrs: &[u32]) -> Out {
     let cnorm = K::norm(D);
     let beta = par.beta_av;
     let alpha_u = par.alpha_u;
@@ -292,12 +281,7 @@ pub fn eval_hydro<K: Kernel, const D: usize>(
         drhodt -= mb * f_a * vr;
 
         let vsigu = ((ai.P - inp.P[b]).abs() / (0.5 * (rho_a + rho_b))).sqrt();
-        dudt -= 0.5
-            * alpha_u
-            * vsigu
-            * (ai.u - inp.u[b])
-            * mb
-            * (f_a * omega1_a * rho1_a + f_b / (omega_b * rho_b));
+        dudt -= 0.5 * alpha_u * vsigu * (ai.u - inp.u[b]) * mb * (f_a * omega1_a * rho1_a + f_b / (omega_b * rho_b));
 
         vsigmax = vsigmax.max(ai.vwave.max(inp.vwave[b]) - beta * vr);
     }
@@ -332,13 +316,10 @@ pub fn run_full_mhd<K: Kernel, const D: usize>(
     out: &mut [Out],
 ) -> Result<(), EffectError> {
     check(inp, nl, out.len(), "force (full MHD)")?;
-    out.par_iter_mut()
-        .enumerate()
-        .with_min_len(64)
-        .for_each(|(a, o)| {
-            let ai = inp.load_a(a);
-            *o = eval_full_mhd::<K, D>(inp, par, bnd, &ai, nl.of(a));
-        });
+    out.par_iter_mut().enumerate().with_min_len(64).for_each(|(a, o)| {
+        let ai = inp.load_a(a);
+        *o = eval_full_mhd::<K, D>(inp, par, bnd, &ai, nl.of(a));
+    });
     Ok(())
 }
 
@@ -351,12 +332,9 @@ pub fn run_hydro<K: Kernel, const D: usize>(
     out: &mut [Out],
 ) -> Result<(), EffectError> {
     check(inp, nl, out.len(), "force (hydro)")?;
-    out.par_iter_mut()
-        .enumerate()
-        .with_min_len(64)
-        .for_each(|(a, o)| {
-            let ai = inp.load_a(a);
-            *o = eval_hydro::<K, D>(inp, par, bnd, &ai, nl.of(a));
-        });
+    out.par_iter_mut().enumerate().with_min_len(64).for_each(|(a, o)| {
+        let ai = inp.load_a(a);
+        *o = eval_hydro::<K, D>(inp, par, bnd, &ai, nl.of(a));
+    });
     Ok(())
 }

@@ -131,10 +131,7 @@ impl Kernel for WendlandC4 {
         if dim == 1 {
             // (1 - q/2)^5 (1 + 5q/2 + 2q^2)
             let t4 = t * t * t * t;
-            (
-                t4 * t * (1.0 + 2.5 * q + 2.0 * q * q),
-                -3.5 * q * t4 * (1.0 + 2.0 * q),
-            )
+            (t4 * t * (1.0 + 2.5 * q + 2.0 * q * q), -3.5 * q * t4 * (1.0 + 2.0 * q))
         } else {
             // (1 - q/2)^6 (1 + 3q + 35q^2/12)
             let t5 = t * t * t * t * t;
@@ -187,9 +184,7 @@ impl KernelKind {
         }
     }
     pub fn parse(s: &str) -> Option<Self> {
-        Self::ALL
-            .into_iter()
-            .find(|k| k.name().eq_ignore_ascii_case(s))
+        Self::ALL.into_iter().find(|k| k.name().eq_ignore_ascii_case(s))
     }
 }
 

@@ -45,12 +45,7 @@ fn derivatives_match_finite_differences() {
                 let e = 1e-6;
                 let fd = (K::w_dw(q + e, d).0 - K::w_dw(q - e, d).0) / (2.0 * e);
                 let an = K::w_dw(q, d).1;
-                assert!(
-                    (fd - an).abs() < 1e-7,
-                    "{} {}D q={q}: {fd} vs {an}",
-                    K::NAME,
-                    d
-                );
+                assert!((fd - an).abs() < 1e-7, "{} {}D q={q}: {fd} vs {an}", K::NAME, d);
             }
         }
     }

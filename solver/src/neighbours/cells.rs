@@ -156,14 +156,7 @@ impl<const D: usize> CellGrid<D> {
     }
 
     /// Neighbour lists for every particle under the pair rule (parallel, deterministic order).
-    pub fn list(
-        &self,
-        x: &[[f64; 3]],
-        h: &[f64],
-        radius: f64,
-        bnd: &Boundary,
-        rule: PairRule,
-    ) -> NeighbourList {
+    pub fn list(&self, x: &[[f64; 3]], h: &[f64], radius: f64, bnd: &Boundary, rule: PairRule) -> NeighbourList {
         let hmax = h.iter().cloned().fold(0.0, f64::max);
         let lists: Vec<Vec<u32>> = (0..x.len())
             .into_par_iter()

@@ -121,7 +121,7 @@ sph_ops! {
             let coef = 0.25 * (alpha_b[a] + alpha_b[b]) * vsigb * kab;
             sum dbevol -= coef * (B[a] - B[b]);
         }
-        /// \frac{du_a}{dt} \mathrel{+}= \sum_b \tfrac14\bar\alpha_B v_{sig,B} K_{ab}|B_a - B_b|^2 / \rho_a \cdot \rho_a
+        /// \frac{du_a}{dt} \mathrel{+}= \sum_b \tfrac14\bar\alpha_B v_{sig,B} K_{ab}|B_a - B_b|^2 (the magnetic energy the resistivity removes)
         op resistive_heating if resistivity && energy {
             let vsigb = norm(cross(v[a] - v[b], rhat));
             let kab = m[b] * (F(h[a]) / (omega[a] * rho[a]^2) + F(h[b]) / (omega[b] * rho[b]^2));

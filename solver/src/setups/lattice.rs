@@ -4,9 +4,7 @@
 /// Uniform line of n particles in [lo, hi).
 pub fn line(lo: f64, hi: f64, n: usize) -> Vec<[f64; 3]> {
     let dx = (hi - lo) / n as f64;
-    (0..n)
-        .map(|i| [lo + (i as f64 + 0.5) * dx, 0.0, 0.0])
-        .collect()
+    (0..n).map(|i| [lo + (i as f64 + 0.5) * dx, 0.0, 0.0]).collect()
 }
 
 /// Hexagonal close-packed lattice in 2D with nx particles per row across [x0, x1), rows
@@ -77,11 +75,7 @@ pub fn close_packed_counts(lo: [f64; 3], hi: [f64; 3], nx: usize) -> (usize, usi
 /// Cubic lattice with n per side (d = 1, 2, 3) in [lo, hi).
 pub fn cubic(lo: [f64; 3], hi: [f64; 3], n: [usize; 3], dim: usize) -> Vec<[f64; 3]> {
     let mut x = Vec::new();
-    let nn = [
-        n[0],
-        if dim > 1 { n[1] } else { 1 },
-        if dim > 2 { n[2] } else { 1 },
-    ];
+    let nn = [n[0], if dim > 1 { n[1] } else { 1 }, if dim > 2 { n[2] } else { 1 }];
     for k in 0..nn[2] {
         for j in 0..nn[1] {
             for i in 0..nn[0] {

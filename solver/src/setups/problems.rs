@@ -5,12 +5,7 @@ use crate::config::*;
 use crate::derivs::Domain;
 use std::f64::consts::PI;
 
-fn set_u(
-    s: &mut Setup,
-    gamma: f64,
-    pressure: impl Fn(&[f64; 3]) -> f64,
-    rho: impl Fn(&[f64; 3]) -> f64,
-) {
+fn set_u(s: &mut Setup, gamma: f64, pressure: impl Fn(&[f64; 3]) -> f64, rho: impl Fn(&[f64; 3]) -> f64) {
     for a in 0..s.particles.len() {
         let x = s.particles.x[a];
         s.particles.u[a] = pressure(&x) / ((gamma - 1.0) * rho(&x));
@@ -52,13 +47,7 @@ pub fn orszag_tang_2d(nx: usize) -> Setup {
     set_u(&mut s, gamma, |_| p0, |_| rho0);
     set_b(
         &mut s,
-        |p| {
-            [
-                -b0 * (2.0 * PI * p[1]).sin(),
-                b0 * (4.0 * PI * p[0]).sin(),
-                0.0,
-            ]
-        },
+        |p| [-b0 * (2.0 * PI * p[1]).sin(), b0 * (4.0 * PI * p[0]).sin(), 0.0],
         |_| rho0,
     );
     s
@@ -89,11 +78,7 @@ pub fn orszag_tang_3d(nx: usize) -> Setup {
     };
     for a in 0..n {
         let [x, y, _] = s.particles.x[a];
-        s.particles.v[a] = [
-            -(2.0 * PI * (y + 0.5)).sin(),
-            (2.0 * PI * (x + 0.5)).sin(),
-            0.0,
-        ];
+        s.particles.v[a] = [-(2.0 * PI * (y + 0.5)).sin(), (2.0 * PI * (x + 0.5)).sin(), 0.0];
     }
     set_u(&mut s, gamma, |_| p0, |_| rho0);
     set_b(
@@ -153,17 +138,8 @@ pub fn brio_wu(n: usize) -> Setup {
         numerics: num,
         t_end: 0.1,
     };
-    set_u(
-        &mut s,
-        gamma,
-        move |q| if left(q[0]) { 1.0 } else { 0.1 },
-        rho,
-    );
-    set_b(
-        &mut s,
-        move |q| [0.75, if left(q[0]) { 1.0 } else { -1.0 }, 0.0],
-        rho,
-    );
+    set_u(&mut s, gamma, move |q| if left(q[0]) { 1.0 } else { 0.1 }, rho);
+    set_b(&mut s, move |q| [0.75, if left(q[0]) { 1.0 } else { -1.0 }, 0.0], rho);
     s
 }
 
@@ -332,5 +308,80 @@ pub fn mhd_blast_2d(nx: usize, b0: f64) -> Setup {
         |_| 1.0,
     );
     set_b(&mut s, move |_| [b0, 0.0, 0.0], |_| 1.0);
+    s
+}
+
+/// Circularly polarised Alfven wave in 3D (Phantom's default wave): box
+/// [-1.5, 1.5] x [-0.75, 0.75]^2, B0 = (1, 0, 0), v = dB = 0.1 (0, sin kx, cos kx), k = 2 pi,
+/// close-packed lattice with `nx` across x. One period at t = 1 (travelling along -x).
+pub fn alfven_wave_3d(nx: usize) -> Setup {
+    let gamma = 5.0 / 3.0;
+    let lo = [-1.5, -0.75, -0.75];
+    let hi = [1.5, 0.75, 0.75];
+    let x = lattice::close_packed(lo, hi, nx);
+    let n = x.len();
+    let m = 3.0 * 1.5 * 1.5 / n as f64;
+    let num = Numerics::default();
+    let mut s = Setup {
+        name: "alfven_wave_3d".into(),
+        dim: 3,
+        particles: particles_from(x, m, |_| 1.0, num.hfact, 3),
+        domain: Domain::periodic_box(lo, hi, 3),
+        physics: Physics {
+            eos: Eos::Adiabatic { gamma },
+            mhd: true,
+            ..Default::default()
+        },
+        numerics: num,
+        t_end: 1.0,
+    };
+    for a in 0..n {
+        let (v, b) = alfven_exact_3d(&s.particles.x[a], 0.0);
+        s.particles.v[a] = v;
+        s.particles.bevol[a] = b;
+    }
+    set_u(&mut s, gamma, |_| 0.1, |_| 1.0);
+    s
+}
+
+/// The exact (v, B) of the 3D Alfven wave at time t (rho = 1).
+pub fn alfven_exact_3d(p: &[f64; 3], t: f64) -> ([f64; 3], [f64; 3]) {
+    let k = 2.0 * PI;
+    let ph = k * (p[0] + t);
+    let (s, c) = (0.1 * ph.sin(), 0.1 * ph.cos());
+    ([0.0, s, c], [1.0, s, c])
+}
+
+/// 3D MHD blast (Phantom `mhdblast`): [-0.5, 0.5]^3, rho = 1, P = 100 inside r < 0.125 and
+/// 1 outside, B = b0 (1, 0, 1)/sqrt(2) (b0 = 10: plasma beta 0.02 outside), gamma = 1.4.
+pub fn mhd_blast_3d(nx: usize, b0: f64) -> Setup {
+    let gamma = 1.4;
+    let lo = [-0.5; 3];
+    let hi = [0.5; 3];
+    let x = lattice::close_packed(lo, hi, nx);
+    let n = x.len();
+    let m = 1.0 / n as f64;
+    let num = Numerics::default();
+    let dx = 1.0 / nx as f64;
+    let mut s = Setup {
+        name: "mhd_blast_3d".into(),
+        dim: 3,
+        particles: particles_from(x, m, |_| 1.0, num.hfact, 3),
+        domain: Domain::periodic_box(lo, hi, 3),
+        physics: Physics::mhd_default(),
+        numerics: num,
+        t_end: 0.02,
+    };
+    set_u(
+        &mut s,
+        gamma,
+        move |q| {
+            let r = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
+            1.0 + 99.0 / (1.0 + ((r - 0.125) / dx).exp())
+        },
+        |_| 1.0,
+    );
+    let c = b0 / 2f64.sqrt();
+    set_b(&mut s, move |_| [c, 0.0, c], |_| 1.0);
     s
 }

@@ -1,0 +1,144 @@
+//! The `spmhd` command line: run, validate and inspect scenes.
+use clap::{Parser, Subcommand};
+use spmhd::scene;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "spmhd",
+    version,
+    about = "Smoothed particle MHD with constrained hyperbolic divergence cleaning",
+    long_about = "Smoothed particle magnetohydrodynamics with constrained hyperbolic divergence cleaning \
+(Tricco & Price 2012; psi/c_h form of Tricco, Price & Bate 2016). A scene file (TOML) says what to \
+simulate; only the effects it names are simulated. Built-in scenes: default, orszag_tang_2d, \
+orszag_tang_3d, brio_wu, alfven_wave_2d, alfven_wave_3d, divergence_advection, \
+divergence_advection_static, density_jump, mhd_blast_2d, mhd_blast_3d (files under scenes/)."
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run a scene (a file, or a built-in scene's name; default: the built-in `default`).
+    Run {
+        scene: Option<String>,
+        /// output folder (default: runs/<scene name>)
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// no progress lines
+        #[arg(long)]
+        quiet: bool,
+        /// stop after this many steps
+        #[arg(long)]
+        max_steps: Option<u64>,
+    },
+    /// Check a scene without running it.
+    Validate { scene: String },
+    /// Print the generated fused loops the scene will run.
+    Kernels { scene: String },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.cmd {
+        Cmd::Run {
+            scene,
+            out,
+            quiet,
+            max_steps,
+        } => {
+            let name = scene.unwrap_or_else(|| "default".into());
+            let sc = match scene::load(&name) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            print_plan(&sc);
+            let opt = spmhd::run::RunOptions {
+                out_dir: out.unwrap_or_else(|| spmhd::run::default_out_dir(&sc)),
+                quiet,
+                max_steps,
+            };
+            match spmhd::run::run_scene(&sc, &opt) {
+                Ok(sum) => {
+                    println!(
+                        "finished at t = {:.6} after {} steps; output in {}",
+                        sum.t,
+                        sum.steps,
+                        sum.out_dir.display()
+                    );
+                    println!("{}", sum.cost_line());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        Cmd::Validate { scene } => {
+            match scene::load(&scene).and_then(|s| scene::build_setup(&s).map(|setup| (s, setup))) {
+                Ok((s, setup)) => {
+                    println!(
+                        "{}: valid ({} particles in {}D)",
+                        s.file.scene.name,
+                        setup.particles.len(),
+                        s.dim()
+                    );
+                    print_plan(&s);
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(2)
+                }
+            }
+        }
+        Cmd::Kernels { scene } => match scene::load(&scene) {
+            Ok(s) => {
+                let v = spmhd::derivs::Variants::of(&s.physics);
+                let d = s.dim();
+                let show = |src: &str, name: &str, eff: Vec<&str>| match sphdsl::show_loop(src, name, d, &eff) {
+                    Ok(code) => println!("{code}"),
+                    Err(e) => eprintln!("{name}: {e}"),
+                };
+                use spmhd::ops;
+                show(ops::density::SOURCE, "density", v.density.enabled());
+                show(ops::primitives::SOURCE, "primitives", v.primitives.enabled());
+                show(ops::force::SOURCE, "force", v.force.enabled());
+                if s.physics.cleaning.is_some() {
+                    show(ops::cleaning_rate::SOURCE, "cleaning_rate", v.cleaning_rate.enabled());
+                }
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        },
+    }
+}
+
+fn print_plan(s: &scene::Scene) {
+    println!(
+        "scene {}: {}D, kernel {}, hfact {}, t_end {}",
+        s.file.scene.name,
+        s.dim(),
+        s.numerics.kernel.name(),
+        s.numerics.hfact,
+        s.file.scene.end_time
+    );
+    println!("simulates:");
+    for e in s.physics.effect_names() {
+        println!("  - {e}");
+    }
+    println!("fused loops:");
+    for l in spmhd::derivs::Variants::of(&s.physics).describe() {
+        println!("  - {l}");
+    }
+}

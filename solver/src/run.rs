@@ -1,0 +1,217 @@
+//! Running a scene: the driver loop around a `Simulation`, with output cadence, progress,
+//! the diagnostics table and the cost line. Physics-free.
+use crate::derivs::SolverError;
+use crate::diagnostics::{self, Diagnostics};
+use crate::integrate::Simulation;
+use crate::rt::Kernel;
+use crate::scene::Scene;
+use crate::setups::Setup;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What a finished (or stopped) run reports.
+#[derive(Debug, Clone)]
+pub struct RunSummary {
+    pub particles: usize,
+    pub steps: u64,
+    pub t: f64,
+    pub wall: f64,
+    pub diagnostics: Vec<Diagnostics>,
+    pub phases: crate::derivs::PhaseTimes,
+    pub mean_neighbours: f64,
+    pub out_dir: PathBuf,
+}
+
+impl RunSummary {
+    pub fn us_per_particle_step(&self) -> f64 {
+        self.wall * 1e6 / (self.particles as f64 * self.steps.max(1) as f64)
+    }
+    /// The cost line every run ends with.
+    pub fn cost_line(&self) -> String {
+        let ph = &self.phases;
+        let tot = ph.total().max(1e-30);
+        let last = self.diagnostics.last().copied().unwrap_or_default();
+        format!(
+            "cost: {} particles, {} steps, {:.2} s wall, {:.3} us/particle-step ({:.1} neighbours); phases: neighbours {:.0}%, density {:.0}%, force {:.0}%, local {:.0}%, integrate {:.0}%, diagnostics {:.0}%, output {:.0}%; final mean h|div B|/|B| = {:.3e}",
+            self.particles,
+            self.steps,
+            self.wall,
+            self.us_per_particle_step(),
+            self.mean_neighbours,
+            100.0 * ph.neighbours / tot,
+            100.0 * ph.density / tot,
+            100.0 * ph.force / tot,
+            100.0 * ph.local / tot,
+            100.0 * ph.integrate / tot,
+            100.0 * ph.diagnostics / tot,
+            100.0 * ph.output / tot,
+            last.div_b_mean
+        )
+    }
+}
+
+#[derive(Debug)]
+pub enum RunError {
+    /// the run went wrong at a step; the last good state was kept
+    Solver {
+        step: u64,
+        t: f64,
+        error: SolverError,
+        last_good: Option<PathBuf>,
+    },
+    Io(String),
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Solver {
+                step,
+                t,
+                error,
+                last_good,
+            } => {
+                write!(f, "run stopped at step {step} (t = {t:.6e}): {error}")?;
+                if let Some(p) = last_good {
+                    write!(f, "; last good snapshot: {}", p.display())?;
+                }
+                Ok(())
+            }
+            RunError::Io(s) => f.write_str(s),
+        }
+    }
+}
+impl std::error::Error for RunError {}
+
+/// Options of a run that are not physics.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    pub out_dir: PathBuf,
+    pub quiet: bool,
+    /// stop after this many steps (benchmarks)
+    pub max_steps: Option<u64>,
+}
+
+/// Run a scene's setup to its end time with kernel K in D dimensions.
+pub fn run_setup<K: Kernel, const D: usize>(
+    scene: &Scene,
+    setup: Setup,
+    opt: &RunOptions,
+) -> Result<RunSummary, RunError> {
+    std::fs::create_dir_all(&opt.out_dir)
+        .map_err(|e| RunError::Io(format!("cannot create {}: {e}", opt.out_dir.display())))?;
+    let n = setup.particles.len();
+    let t_end = setup.t_end;
+    let every = scene.file.output.every;
+    let start = Instant::now();
+    let mut sim =
+        Simulation::<K, D>::new(setup.particles, setup.physics, setup.numerics, setup.domain).map_err(|error| {
+            RunError::Solver {
+                step: 0,
+                t: 0.0,
+                error,
+                last_good: None,
+            }
+        })?;
+    let diag_path = opt.out_dir.join("diagnostics.txt");
+    let mut diag_file = std::fs::File::create(&diag_path)
+        .map_err(|e| RunError::Io(format!("cannot write {}: {e}", diag_path.display())))?;
+    let _ = writeln!(
+        diag_file,
+        "# scene {} ({} particles, {}D, kernel {})\n{}",
+        scene.file.scene.name,
+        n,
+        D,
+        K::NAME,
+        diagnostics::HEADER
+    );
+    let mut diags = Vec::new();
+    let record = |sim: &Simulation<K, D>, diags: &mut Vec<Diagnostics>, f: &mut std::fs::File| {
+        let d = diagnostics::compute(&sim.p, &sim.physics, sim.t);
+        let _ = writeln!(f, "{}", d.row());
+        diags.push(d);
+    };
+    record(&sim, &mut diags, &mut diag_file);
+    let mut next_out = every;
+    let mut last_report = Instant::now();
+    while sim.t < t_end * (1.0 - 1e-12) {
+        if let Some(m) = opt.max_steps {
+            if sim.steps >= m {
+                break;
+            }
+        }
+        let mut dt = sim.timestep();
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(RunError::Solver {
+                step: sim.steps,
+                t: sim.t,
+                error: SolverError::NonFinite {
+                    particle: 0,
+                    quantity: "timestep",
+                    value: dt,
+                },
+                last_good: None,
+            });
+        }
+        dt = dt.min(t_end - sim.t).min(next_out - sim.t).max(1e-300);
+        let before = sim.p.clone();
+        if let Err(error) = sim.step(dt) {
+            // keep the last good state
+            sim.p = before;
+            return Err(RunError::Solver {
+                step: sim.steps + 1,
+                t: sim.t,
+                error,
+                last_good: None,
+            });
+        }
+        let t0 = Instant::now();
+        if sim.t >= next_out * (1.0 - 1e-12) || sim.t >= t_end * (1.0 - 1e-12) {
+            record(&sim, &mut diags, &mut diag_file);
+            next_out += every;
+        }
+        sim.ws.times.diagnostics += t0.elapsed().as_secs_f64();
+        if !opt.quiet && last_report.elapsed().as_secs_f64() > 2.0 {
+            let el = start.elapsed().as_secs_f64();
+            let rate = sim.steps as f64 / el;
+            let eta = if sim.t > 0.0 {
+                el * (t_end - sim.t) / sim.t
+            } else {
+                f64::NAN
+            };
+            eprintln!(
+                "t = {:.4} / {t_end}  step {}  dt = {dt:.3e}  {rate:.1} steps/s  ETA {eta:.0} s",
+                sim.t, sim.steps
+            );
+            last_report = Instant::now();
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    Ok(RunSummary {
+        particles: n,
+        steps: sim.steps,
+        t: sim.t,
+        wall,
+        diagnostics: diags,
+        phases: sim.ws.times.clone(),
+        mean_neighbours: sim.ws.force_list.pairs() as f64 / n.max(1) as f64,
+        out_dir: opt.out_dir.clone(),
+    })
+}
+
+/// Run a scene: build its setup and dispatch on kernel and dimension (once, not per pair).
+pub fn run_scene(scene: &Scene, opt: &RunOptions) -> Result<RunSummary, RunError> {
+    let setup = crate::scene::build_setup(scene).map_err(|e| RunError::Io(e.0))?;
+    let kind = scene.numerics.kernel;
+    crate::with_kernel!(kind, K => match scene.dim() {
+        1 => run_setup::<K, 1>(scene, setup, opt),
+        2 => run_setup::<K, 2>(scene, setup, opt),
+        _ => run_setup::<K, 3>(scene, setup, opt),
+    })
+}
+
+/// Default output folder of a scene.
+pub fn default_out_dir(scene: &Scene) -> PathBuf {
+    Path::new("runs").join(&scene.file.scene.name)
+}

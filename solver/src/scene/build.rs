@@ -1,0 +1,417 @@
+//! From a parsed scene file to a validated scene and its initial conditions.
+use super::schema::*;
+use super::SceneError;
+use crate::config::*;
+use crate::kernels::KernelKind;
+use crate::setups::{problems, Setup};
+
+/// A validated scene: the file as written, plus the physics and numerics it implies.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    pub file: SceneFile,
+    pub physics: Physics,
+    pub numerics: Numerics,
+    /// the TOML text it came from (stored in snapshots)
+    pub text: String,
+}
+
+fn bad(origin: &str, key: &str, msg: impl std::fmt::Display) -> SceneError {
+    SceneError(format!("{origin}: `{key}` {msg}"))
+}
+
+fn choice<'a>(origin: &str, key: &str, value: &str, allowed: &[&'a str]) -> Result<&'a str, SceneError> {
+    allowed.iter().copied().find(|a| *a == value).ok_or_else(|| {
+        bad(
+            origin,
+            key,
+            format!(
+                "is \"{value}\"; allowed: {}",
+                allowed
+                    .iter()
+                    .map(|a| format!("\"{a}\""))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        )
+    })
+}
+
+fn positive(origin: &str, key: &str, v: f64) -> Result<f64, SceneError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(bad(origin, key, format!("is {v}; it must be a positive number")))
+    }
+}
+
+impl Scene {
+    pub fn from_file(file: SceneFile, origin: &str) -> Result<Scene, SceneError> {
+        let text = toml::to_string(&file).unwrap_or_default();
+        let s = &file.scene;
+        if !(1..=3).contains(&s.dimension) {
+            return Err(bad(
+                origin,
+                "scene.dimension",
+                format!("is {}; it must be 1, 2 or 3", s.dimension),
+            ));
+        }
+        if !(s.end_time.is_finite() && s.end_time >= 0.0) {
+            return Err(bad(
+                origin,
+                "scene.end_time",
+                format!("is {}; it must be zero or positive", s.end_time),
+            ));
+        }
+        // numerics
+        let n = &file.numerics;
+        let kernel = KernelKind::parse(&n.kernel).ok_or_else(|| {
+            bad(
+                origin,
+                "numerics.kernel",
+                format!(
+                    "is \"{}\"; allowed: \"M4\", \"M6\", \"WendlandC2\", \"WendlandC4\"",
+                    n.kernel
+                ),
+            )
+        })?;
+        let hfact = n.hfact.unwrap_or(kernel.default_hfact());
+        if !(hfact.is_finite() && (0.5..=3.0).contains(&hfact)) {
+            return Err(bad(
+                origin,
+                "numerics.hfact",
+                format!("is {hfact}; allowed range 0.5 to 3 (M4: 1.2, M6: 1.0, C2: 1.3, C4: 1.5)"),
+            ));
+        }
+        let courant = positive(origin, "numerics.courant", n.courant)?;
+        if courant > 1.0 {
+            return Err(bad(
+                origin,
+                "numerics.courant",
+                format!("is {courant}; it must be at most 1 (default 0.3)"),
+            ));
+        }
+        let force_factor = positive(origin, "numerics.force_factor", n.force_factor)?;
+        let h_tol = positive(origin, "numerics.h_tolerance", n.h_tolerance)?;
+        if h_tol > 1e-2 {
+            return Err(bad(
+                origin,
+                "numerics.h_tolerance",
+                format!("is {h_tol}; it must be at most 1e-2 (default 1e-4)"),
+            ));
+        }
+        // equation of state
+        let e = &file.eos;
+        let eos = match choice(origin, "eos.type", &e.kind, &["adiabatic", "isothermal"])? {
+            "adiabatic" => {
+                let gamma = e.gamma.ok_or_else(|| {
+                    bad(
+                        origin,
+                        "eos.gamma",
+                        "is missing; an adiabatic EOS needs gamma > 1 (for example 1.6666667)",
+                    )
+                })?;
+                if !(gamma.is_finite() && gamma > 1.0) {
+                    return Err(bad(
+                        origin,
+                        "eos.gamma",
+                        format!("is {gamma}; it must be greater than 1"),
+                    ));
+                }
+                if e.sound_speed.is_some() {
+                    return Err(bad(origin, "eos.sound_speed", "is only for `type = \"isothermal\"`"));
+                }
+                Eos::Adiabatic { gamma }
+            }
+            _ => {
+                let cs = e.sound_speed.ok_or_else(|| {
+                    bad(
+                        origin,
+                        "eos.sound_speed",
+                        "is missing; an isothermal EOS needs a sound speed > 0",
+                    )
+                })?;
+                if e.gamma.is_some() {
+                    return Err(bad(origin, "eos.gamma", "is only for `type = \"adiabatic\"`"));
+                }
+                Eos::Isothermal {
+                    cs: positive(origin, "eos.sound_speed", cs)?,
+                }
+            }
+        };
+        // physics: each effect only if named
+        let p = &file.physics;
+        let needs_mhd = |key: &str| -> Result<(), SceneError> {
+            if p.mhd {
+                Ok(())
+            } else {
+                Err(bad(origin, key, "needs `physics.mhd = true`"))
+            }
+        };
+        let borve = match &p.borve {
+            None => None,
+            Some(b) => {
+                needs_mhd("physics.borve")?;
+                Some(match choice(origin, "physics.borve", b, &["always", "beta_ramp"])? {
+                    "always" => Borve::Always,
+                    _ => Borve::BetaRamp,
+                })
+            }
+        };
+        let cleaning = match &p.cleaning {
+            None => None,
+            Some(c) => {
+                needs_mhd("physics.cleaning")?;
+                if !(c.sigma.is_finite() && c.sigma >= 0.0) {
+                    return Err(bad(
+                        origin,
+                        "physics.cleaning.sigma",
+                        format!(
+                            "is {}; it must be >= 0 (0 = undamped; 2D optimum 0.2-0.3, 3D 0.8-1.2)",
+                            c.sigma
+                        ),
+                    ));
+                }
+                if !(c.over_clean.is_finite() && c.over_clean >= 1.0) {
+                    return Err(bad(
+                        origin,
+                        "physics.cleaning.over_clean",
+                        format!("is {}; it must be >= 1", c.over_clean),
+                    ));
+                }
+                Some(Cleaning {
+                    sigma: c.sigma,
+                    over_clean: c.over_clean,
+                    form: match choice(origin, "physics.cleaning.form", &c.form, &["psi_over_ch", "psi"])? {
+                        "psi" => CleaningForm::Psi,
+                        _ => CleaningForm::PsiOverCh,
+                    },
+                    speed: match choice(origin, "physics.cleaning.speed", &c.speed, &["per_particle", "global"])? {
+                        "global" => CleaningSpeed::Global,
+                        _ => CleaningSpeed::PerParticle,
+                    },
+                    div_b: match choice(
+                        origin,
+                        "physics.cleaning.div_b",
+                        &c.div_b,
+                        &["difference", "symmetric", "non_conjugate"],
+                    )? {
+                        "symmetric" => DivBOperator::Symmetric,
+                        "non_conjugate" => DivBOperator::NonConjugate,
+                        _ => DivBOperator::Difference,
+                    },
+                })
+            }
+        };
+        let viscosity = match &p.viscosity {
+            None => None,
+            Some(v) => {
+                let alpha = positive(origin, "physics.viscosity.alpha", v.alpha)?;
+                let beta = positive(origin, "physics.viscosity.beta", v.beta)?;
+                let switch = match choice(
+                    origin,
+                    "physics.viscosity.switch",
+                    &v.switch,
+                    &["none", "morris_monaghan"],
+                )? {
+                    "morris_monaghan" => {
+                        let alpha_min = v.alpha_min.unwrap_or(0.1);
+                        if !(0.0..=alpha).contains(&alpha_min) {
+                            return Err(bad(
+                                origin,
+                                "physics.viscosity.alpha_min",
+                                format!("is {alpha_min}; it must be between 0 and alpha = {alpha}"),
+                            ));
+                        }
+                        ViscositySwitch::MorrisMonaghan {
+                            alpha_min,
+                            alpha_max: alpha,
+                        }
+                    }
+                    _ => {
+                        if v.alpha_min.is_some() {
+                            return Err(bad(
+                                origin,
+                                "physics.viscosity.alpha_min",
+                                "is only for `switch = \"morris_monaghan\"`",
+                            ));
+                        }
+                        ViscositySwitch::Constant
+                    }
+                };
+                Some(Viscosity { alpha, beta, switch })
+            }
+        };
+        let resistivity = match &p.resistivity {
+            None => None,
+            Some(r) => {
+                needs_mhd("physics.resistivity")?;
+                Some(Resistivity {
+                    alpha_b: positive(origin, "physics.resistivity.alpha_b", r.alpha_b)?,
+                    switch: match choice(
+                        origin,
+                        "physics.resistivity.switch",
+                        &r.switch,
+                        &["none", "tricco_price"],
+                    )? {
+                        "tricco_price" => ResistivitySwitch::TriccoPrice,
+                        _ => ResistivitySwitch::Constant,
+                    },
+                })
+            }
+        };
+        let conductivity = match &p.conductivity {
+            None => None,
+            Some(c) => {
+                if matches!(eos, Eos::Isothermal { .. }) {
+                    return Err(bad(
+                        origin,
+                        "physics.conductivity",
+                        "needs an adiabatic EOS (there is no thermal energy to conduct)",
+                    ));
+                }
+                Some(positive(origin, "physics.conductivity.alpha_u", c.alpha_u)?)
+            }
+        };
+        let physics = Physics {
+            eos,
+            mhd: p.mhd,
+            borve,
+            cleaning,
+            viscosity,
+            resistivity,
+            conductivity,
+            gradients: false,
+        };
+        let numerics = Numerics {
+            kernel,
+            hfact,
+            h_tol,
+            courant,
+            force_factor,
+        };
+        // output and setup
+        positive(origin, "output.every", file.output.every)?;
+        let problems = [
+            "orszag_tang",
+            "brio_wu",
+            "alfven_wave",
+            "divergence_advection",
+            "density_jump",
+            "mhd_blast",
+            "snapshot",
+        ];
+        let prob = choice(origin, "setup.problem", &file.setup.problem, &problems)?;
+        let dims: &[usize] = match prob {
+            "orszag_tang" => &[2, 3],
+            "brio_wu" => &[1],
+            "alfven_wave" => &[2, 3],
+            "divergence_advection" | "density_jump" => &[2],
+            "mhd_blast" => &[2, 3],
+            _ => &[1, 2, 3],
+        };
+        if !dims.contains(&s.dimension) {
+            return Err(bad(
+                origin,
+                "scene.dimension",
+                format!("is {}; the `{prob}` setup exists in {dims:?}D", s.dimension),
+            ));
+        }
+        if prob == "snapshot" {
+            if file.setup.file.is_none() {
+                return Err(bad(
+                    origin,
+                    "setup.file",
+                    "is missing; `problem = \"snapshot\"` starts from the snapshot file named there",
+                ));
+            }
+        } else {
+            match file.setup.resolution {
+                None => {
+                    return Err(bad(
+                        origin,
+                        "setup.resolution",
+                        "is missing; give the number of particles across x (for example 64)",
+                    ))
+                }
+                Some(r) if r < 4 => {
+                    return Err(bad(
+                        origin,
+                        "setup.resolution",
+                        format!("is {r}; it must be at least 4"),
+                    ))
+                }
+                Some(r) if r > 4096 => return Err(bad(origin, "setup.resolution", format!("is {r}; at most 4096"))),
+                _ => {}
+            }
+        }
+        if file.setup.moving.is_some() && !matches!(prob, "divergence_advection" | "density_jump") {
+            return Err(bad(origin, "setup.moving", format!("is not a parameter of `{prob}`")));
+        }
+        if file.setup.field.is_some() && prob != "mhd_blast" {
+            return Err(bad(origin, "setup.field", format!("is not a parameter of `{prob}`")));
+        }
+        if matches!(
+            prob,
+            "orszag_tang" | "brio_wu" | "alfven_wave" | "divergence_advection" | "density_jump" | "mhd_blast"
+        ) && !p.mhd
+        {
+            return Err(bad(
+                origin,
+                "physics.mhd",
+                format!("must be true for the magnetised `{prob}` setup"),
+            ));
+        }
+        Ok(Scene {
+            file,
+            physics,
+            numerics,
+            text,
+        })
+    }
+
+    pub fn dim(&self) -> usize {
+        self.file.scene.dimension
+    }
+}
+
+/// Initial conditions of a scene (snapshots are read by `io::snapshot`).
+pub fn build_setup(scene: &Scene) -> Result<Setup, SceneError> {
+    let st = &scene.file.setup;
+    let res = st.resolution.unwrap_or(0);
+    let d = scene.dim();
+    let mut s = match st.problem.as_str() {
+        "orszag_tang" if d == 2 => problems::orszag_tang_2d(res),
+        "orszag_tang" => problems::orszag_tang_3d(res),
+        "brio_wu" => problems::brio_wu(res),
+        "alfven_wave" if d == 2 => problems::alfven_wave_2d(res),
+        "alfven_wave" => problems::alfven_wave_3d(res),
+        "divergence_advection" => problems::divergence_advection(res, st.moving.unwrap_or(false), false),
+        "density_jump" => problems::divergence_advection(res, st.moving.unwrap_or(false), true),
+        "mhd_blast" if d == 2 => problems::mhd_blast_2d(res, st.field.unwrap_or(3.0)),
+        "mhd_blast" => problems::mhd_blast_3d(res, st.field.unwrap_or(10.0)),
+        other => {
+            return Err(SceneError(format!(
+                "setup `{other}` is read from a snapshot, not built"
+            )))
+        }
+    };
+    // the scene's choices replace the setup's defaults
+    let gamma_setup = match s.physics.eos {
+        Eos::Adiabatic { gamma } => Some(gamma),
+        _ => None,
+    };
+    s.physics = scene.physics.clone();
+    s.numerics = scene.numerics.clone();
+    s.t_end = scene.file.scene.end_time;
+    s.name = scene.file.scene.name.clone();
+    // h from the scene's hfact
+    let hf = scene.numerics.hfact / 1.2;
+    s.particles.h.iter_mut().for_each(|h| *h *= hf);
+    // the thermal energy was set with the setup's gamma: keep the pressure if gamma differs
+    if let (Some(g0), Eos::Adiabatic { gamma }) = (gamma_setup, &scene.physics.eos) {
+        if (g0 - gamma).abs() > 0.0 {
+            s.particles.u.iter_mut().for_each(|u| *u *= (g0 - 1.0) / (gamma - 1.0));
+        }
+    }
+    Ok(s)
+}

@@ -1,34 +1,30 @@
+use spmhd::config::*;
+use spmhd::diagnostics::compute;
 use spmhd::integrate::Simulation;
 use spmhd::kernels::M4;
 use spmhd::setups::problems;
 fn main() {
-    let nx: usize = std::env::args().nth(1).map(|s| s.parse().unwrap()).unwrap_or(64);
-    let s = problems::orszag_tang_2d(nx);
-    let n = s.particles.len();
+    let sigma: f64 = std::env::args().nth(1).map(|s| s.parse().unwrap()).unwrap_or(1.0);
+    let mut s = problems::divergence_advection(24, false, false);
+    s.physics.cleaning = Some(Cleaning {
+        sigma,
+        ..Default::default()
+    });
     let mut sim =
         Simulation::<M4, 2>::new(s.particles, s.physics.clone(), s.numerics.clone(), s.domain.clone()).unwrap();
-    let t0 = std::time::Instant::now();
-    let d0 = spmhd::diagnostics::compute(&sim.p, &sim.physics, 0.0);
-    println!("{}", spmhd::diagnostics::HEADER);
-    println!("{}", d0.row());
-    while sim.t < s.t_end {
+    for i in 0..8000 {
         let dt = sim.timestep();
-        sim.step(dt).unwrap();
-        if sim.steps % 20 == 0 {
+        sim.cleaning_step(dt).unwrap();
+        if i % 500 == 0 {
+            let d = compute(&sim.p, &sim.physics, sim.t);
             println!(
-                "{} dt={:.3e}",
-                spmhd::diagnostics::compute(&sim.p, &sim.physics, sim.t).row(),
-                dt
+                "{i} t={:.3} max={:.3e} mean={:.3e} Emag+Epsi={:.12e} Epsi={:.3e}",
+                sim.t,
+                d.div_b_max,
+                d.div_b_mean,
+                d.e_mag + d.e_psi,
+                d.e_psi
             );
         }
     }
-    let el = t0.elapsed().as_secs_f64();
-    println!("{}", spmhd::diagnostics::compute(&sim.p, &sim.physics, sim.t).row());
-    println!(
-        "n={n} steps={} wall={el:.2}s us/part-step={:.3} nbr/part={:.1}",
-        sim.steps,
-        el * 1e6 / (n as f64 * sim.steps as f64),
-        sim.ws.force_list.pairs() as f64 / n as f64
-    );
-    println!("{:?}", sim.ws.times);
 }

@@ -183,6 +183,35 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
     }
 }
 
+impl<K: Kernel, const D: usize> Simulation<K, D> {
+    /// One KDK step of the cleaning subsystem alone (TPB16's machine-precision test): the
+    /// fluid is frozen (positions, velocities, u fixed) and only B/rho and psi evolve.
+    pub fn cleaning_step(&mut self, dt: f64) -> Result<(), SolverError> {
+        let hdt = 0.5 * dt;
+        let n = self.p.len();
+        let mut half_b = self.p.bevol.clone();
+        let mut half_psi = self.p.psi_ev.clone();
+        for a in 0..n {
+            for k in 0..3 {
+                half_b[a][k] += hdt * self.p.dbevol[a][k];
+                self.p.bevol[a][k] = half_b[a][k] + hdt * self.p.dbevol[a][k];
+            }
+            half_psi[a] += hdt * self.p.dpsi[a];
+            self.p.psi_ev[a] = half_psi[a] + hdt * self.p.dpsi[a];
+        }
+        self.evaluate()?;
+        for a in 0..n {
+            for k in 0..3 {
+                self.p.bevol[a][k] = half_b[a][k] + hdt * self.p.dbevol[a][k];
+            }
+            self.p.psi_ev[a] = half_psi[a] + hdt * self.p.dpsi[a];
+        }
+        self.t += dt;
+        self.steps += 1;
+        Ok(())
+    }
+}
+
 struct Half {
     v: Vec<[f64; 3]>,
     u: Vec<f64>,

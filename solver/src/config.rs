@@ -33,10 +33,19 @@ pub enum ResistivitySwitch {
     TriccoPrice,
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ResistivitySignal {
+    /// v_sig,B = (v_wave,a + v_wave,b)/2 + |v_ab . rhat| (ndspmhd's TP13 branch; default)
+    Wave,
+    /// v_sig,B = |v_ab x rhat| (Phantom)
+    Phantom,
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Resistivity {
     pub alpha_b: f64,
     pub switch: ResistivitySwitch,
+    pub signal: ResistivitySignal,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -161,6 +170,7 @@ impl Physics {
             resistivity: Some(Resistivity {
                 alpha_b: 1.0,
                 switch: ResistivitySwitch::Constant,
+                signal: ResistivitySignal::Phantom,
             }),
             conductivity: Some(1.0),
             gradients: false,

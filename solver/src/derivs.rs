@@ -159,6 +159,13 @@ impl Variants {
                 sym_div_clean: cl.map(|c| c.div_b == DivBOperator::Symmetric).unwrap_or(false),
                 viscosity: ph.viscosity.is_some(),
                 resistivity: ph.resistivity.is_some(),
+                resistivity_phantom_speed: matches!(
+                    ph.resistivity,
+                    Some(Resistivity {
+                        signal: ResistivitySignal::Phantom,
+                        ..
+                    })
+                ),
                 energy,
                 conductivity: ph.conductivity.is_some() && energy,
                 field_gradients: tp || (ph.gradients && ph.mhd),

@@ -3,6 +3,7 @@
 //! from kernels that the `sph_ops!` DSL generates.
 extern crate self as spmhd;
 
+pub mod analysis;
 pub mod config;
 pub mod conjugacy;
 pub mod derivs;

@@ -105,15 +105,12 @@ pub fn run_setup<K: Kernel, const D: usize>(
     let t_end = setup.t_end;
     let every = scene.file.output.every;
     let start = Instant::now();
-    let mut sim =
-        Simulation::<K, D>::new(setup.particles, setup.physics, setup.numerics, setup.domain).map_err(|error| {
-            RunError::Solver {
-                step: 0,
-                t: 0.0,
-                error,
-                last_good: None,
-            }
-        })?;
+    let mut sim = setup.start::<K, D>().map_err(|error| RunError::Solver {
+        step: 0,
+        t: 0.0,
+        error,
+        last_good: None,
+    })?;
     let diag_path = opt.out_dir.join("diagnostics.txt");
     let mut diag_file = std::fs::File::create(&diag_path)
         .map_err(|e| RunError::Io(format!("cannot write {}: {e}", diag_path.display())))?;

@@ -363,6 +363,8 @@ impl Mode {
             cleaning: mhd,
             viscosity: true,
             resistivity: mhd,
+            // the twin is Phantom's scheme: v_sig,B = |v_ab x rhat|
+            resistivity_phantom_speed: mhd,
             energy: true,
             conductivity: true,
             field_gradients: mhd,

@@ -3,15 +3,9 @@ use spmhd::integrate::Simulation;
 use spmhd::rt::Kernel;
 use spmhd::setups::Setup;
 
-/// A simulation from a setup.
+/// A simulation from a setup (with the setup's relaxation step, if any).
 pub fn sim<K: Kernel, const D: usize>(s: &Setup) -> Simulation<K, D> {
-    Simulation::<K, D>::new(
-        s.particles.clone(),
-        s.physics.clone(),
-        s.numerics.clone(),
-        s.domain.clone(),
-    )
-    .expect("setup evaluates")
+    s.clone().start::<K, D>().expect("setup evaluates")
 }
 
 /// Advance to t_end with the global timestep (the last step shortened to land on t_end).

@@ -141,6 +141,7 @@ fn cleaning_alone_drives_div_b_to_round_off() {
             ..Default::default()
         },
         t_end: 0.0,
+        relax: None,
     };
     let mut sim = sim::<M4, 2>(&s);
     let start = compute(&sim.p, &sim.physics, 0.0).div_b_max;

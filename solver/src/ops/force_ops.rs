@@ -27,8 +27,10 @@ sph_ops! {
         effect sym_div_clean requires grad_psi_diff;
         /// artificial viscosity (Monaghan 1997 signal-velocity form, Phantom's pairing)
         effect viscosity;
-        /// artificial resistivity (Price & Monaghan 2005 form), v_sig,B = |v_ab x rhat|
+        /// artificial resistivity (Price & Monaghan 2005 form), v_sig,B = (v_wave,a + v_wave,b)/2 + |v_ab . rhat|
         effect resistivity requires mhd;
+        /// Phantom's resistivity signal speed v_sig,B = |v_ab x rhat| instead
+        effect resistivity_phantom_speed requires resistivity;
         /// evolve the thermal energy (adiabatic EOS)
         effect energy;
         /// artificial thermal conductivity
@@ -114,15 +116,28 @@ sph_ops! {
             let vsig_a = max(alpha[a] * vwave[a] - beta_av * vr, 0);
             sum dudt += if vr < 0 { 0.5 * m[b] * vsig_a / rho[a] * vr^2 * F(h[a]) / omega[a] } else { 0 };
         }
-        /// \frac{d(B/\rho)_a}{dt} \mathrel{-}= \sum_b \tfrac12\bar\alpha_B v_{sig,B} K_{ab}(B_a - B_b),\ K_{ab} = \frac{m_b F_{ab}(h_a)}{\Omega_a\rho_a^2} + \frac{m_b F_{ab}(h_b)}{\Omega_b\rho_b^2},\ v_{sig,B} = |v_{ab}\times\hat r|
-        op artificial_resistivity if resistivity {
+        /// \frac{d(B/\rho)_a}{dt} \mathrel{-}= \sum_b \tfrac12\bar\alpha_B v_{sig,B} K_{ab}(B_a - B_b),\ K_{ab} = \frac{m_b F_{ab}(h_a)}{\Omega_a\rho_a^2} + \frac{m_b F_{ab}(h_b)}{\Omega_b\rho_b^2},\ v_{sig,B} = \tfrac12(v_{wave,a} + v_{wave,b}) + |v_{ab}\cdot\hat r| (ndspmhd with the TP13 switch)
+        op artificial_resistivity if resistivity && !resistivity_phantom_speed {
+            let vsigb = 0.5 * (vwave[a] + vwave[b]) + abs(dot(v[a] - v[b], rhat));
+            let kab = m[b] * (F(h[a]) / (omega[a] * rho[a]^2) + F(h[b]) / (omega[b] * rho[b]^2));
+            let coef = 0.25 * (alpha_b[a] + alpha_b[b]) * vsigb * kab;
+            sum dbevol -= coef * (B[a] - B[b]);
+        }
+        /// the same with Phantom's v_{sig,B} = |v_{ab}\times\hat r|
+        op artificial_resistivity_phantom if resistivity_phantom_speed {
             let vsigb = norm(cross(v[a] - v[b], rhat));
             let kab = m[b] * (F(h[a]) / (omega[a] * rho[a]^2) + F(h[b]) / (omega[b] * rho[b]^2));
             let coef = 0.25 * (alpha_b[a] + alpha_b[b]) * vsigb * kab;
             sum dbevol -= coef * (B[a] - B[b]);
         }
         /// \frac{du_a}{dt} \mathrel{+}= \sum_b \tfrac14\bar\alpha_B v_{sig,B} K_{ab}|B_a - B_b|^2 (the magnetic energy the resistivity removes)
-        op resistive_heating if resistivity && energy {
+        op resistive_heating if resistivity && energy && !resistivity_phantom_speed {
+            let vsigb = 0.5 * (vwave[a] + vwave[b]) + abs(dot(v[a] - v[b], rhat));
+            let kab = m[b] * (F(h[a]) / (omega[a] * rho[a]^2) + F(h[b]) / (omega[b] * rho[b]^2));
+            sum dudt += 0.125 * (alpha_b[a] + alpha_b[b]) * vsigb * kab * norm2(B[a] - B[b]);
+        }
+        /// resistive heating with Phantom's signal speed
+        op resistive_heating_phantom if resistivity_phantom_speed && energy {
             let vsigb = norm(cross(v[a] - v[b], rhat));
             let kab = m[b] * (F(h[a]) / (omega[a] * rho[a]^2) + F(h[b]) / (omega[b] * rho[b]^2));
             sum dudt += 0.125 * (alpha_b[a] + alpha_b[b]) * vsigb * kab * norm2(B[a] - B[b]);

@@ -256,6 +256,10 @@ impl Scene {
                         "tricco_price" => ResistivitySwitch::TriccoPrice,
                         _ => ResistivitySwitch::Constant,
                     },
+                    signal: match choice(origin, "physics.resistivity.signal", &r.signal, &["wave", "phantom"])? {
+                        "phantom" => ResistivitySignal::Phantom,
+                        _ => ResistivitySignal::Wave,
+                    },
                 })
             }
         };

@@ -176,6 +176,13 @@ pub struct ResistivitySection {
     /// "none" or "tricco_price"
     #[serde(default = "d_none")]
     pub switch: String,
+    /// "wave" ((v_wave,a + v_wave,b)/2 + |v_ab . rhat|, default) or "phantom" (|v_ab x rhat|)
+    #[serde(default = "d_wave")]
+    pub signal: String,
+}
+
+fn d_wave() -> String {
+    "wave".into()
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]

@@ -16,6 +16,24 @@ pub struct Setup {
     pub physics: Physics,
     pub numerics: Numerics,
     pub t_end: f64,
+    /// applied once after the first density evaluation (for fields that must follow the SPH
+    /// density, such as the pressure across a shock tube's contact), then the rates are redone
+    pub relax: Option<fn(&mut Particles)>,
+}
+
+impl Setup {
+    /// The simulation this setup starts.
+    pub fn start<K: crate::rt::Kernel, const D: usize>(
+        self,
+    ) -> Result<crate::integrate::Simulation<K, D>, crate::derivs::SolverError> {
+        let mut sim =
+            crate::integrate::Simulation::<K, D>::new(self.particles, self.physics, self.numerics, self.domain)?;
+        if let Some(f) = self.relax {
+            f(&mut sim.p);
+            sim.evaluate()?;
+        }
+        Ok(sim)
+    }
 }
 
 /// Equal-mass particles at positions `x`, with density rho(x) set through the mass

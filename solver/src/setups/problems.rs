@@ -39,6 +39,7 @@ pub fn orszag_tang_2d(nx: usize) -> Setup {
         physics: Physics::mhd_default(),
         numerics: num,
         t_end: 0.5,
+        relax: None,
     };
     for a in 0..n {
         let [x, y, _] = s.particles.x[a];
@@ -75,6 +76,7 @@ pub fn orszag_tang_3d(nx: usize) -> Setup {
         physics: Physics::mhd_default(),
         numerics: num,
         t_end: 0.5,
+        relax: None,
     };
     for a in 0..n {
         let [x, y, _] = s.particles.x[a];
@@ -130,17 +132,33 @@ pub fn brio_wu(n: usize) -> Setup {
             }),
             resistivity: Some(Resistivity {
                 alpha_b: 1.0,
-                switch: ResistivitySwitch::Constant,
+                switch: ResistivitySwitch::TriccoPrice,
+                signal: ResistivitySignal::Wave,
             }),
             conductivity: Some(1.0),
             gradients: false,
         },
         numerics: num,
         t_end: 0.1,
+        relax: None,
     };
     set_u(&mut s, gamma, move |q| if left(q[0]) { 1.0 } else { 0.1 }, rho);
+    s.relax = Some(brio_wu_relax);
     set_b(&mut s, move |q| [0.75, if left(q[0]) { 1.0 } else { -1.0 }, 0.0], rho);
     s
+}
+
+/// P and B_y follow the SPH density across the interfaces (as the jump in particle spacing
+/// is smoothed by the kernel), so that the start has no pressure blip at the contact.
+fn brio_wu_relax(p: &mut crate::particles::Particles) {
+    for a in 0..p.len() {
+        let rho = p.rho[a];
+        let w = ((1.0 - rho) / (1.0 - 0.125)).clamp(0.0, 1.0);
+        let pr = 1.0 + (0.1 - 1.0) * w;
+        let by = 1.0 + (-1.0 - 1.0) * w;
+        p.u[a] = pr / ((2.0 - 1.0) * rho);
+        p.bevol[a] = [0.75 / rho, by / rho, 0.0];
+    }
 }
 
 /// Circularly polarised Alfven wave (Toth 2000) in 2D, at 30 degrees to the x axis, on the
@@ -170,6 +188,7 @@ pub fn alfven_wave_2d(nx: usize) -> Setup {
         },
         numerics: num,
         t_end: 1.0,
+        relax: None,
     };
     for a in 0..n {
         let (v, b) = alfven_exact(&s.particles.x[a], 0.0);
@@ -247,6 +266,7 @@ pub fn divergence_advection(nx: usize, moving: bool, density_jump: bool) -> Setu
         },
         numerics: num,
         t_end: 1.0,
+        relax: None,
     };
     let r0 = 1.0 / 8f64.sqrt();
     let c = 1.0 / (4.0 * PI).sqrt();
@@ -297,6 +317,7 @@ pub fn mhd_blast_2d(nx: usize, b0: f64) -> Setup {
         },
         numerics: num,
         t_end: 0.2,
+        relax: None,
     };
     set_u(
         &mut s,
@@ -334,6 +355,7 @@ pub fn alfven_wave_3d(nx: usize) -> Setup {
         },
         numerics: num,
         t_end: 1.0,
+        relax: None,
     };
     for a in 0..n {
         let (v, b) = alfven_exact_3d(&s.particles.x[a], 0.0);
@@ -371,6 +393,7 @@ pub fn mhd_blast_3d(nx: usize, b0: f64) -> Setup {
         physics: Physics::mhd_default(),
         numerics: num,
         t_end: 0.02,
+        relax: None,
     };
     set_u(
         &mut s,

@@ -179,7 +179,7 @@ pub fn alfven_wave_2d(nx: usize) -> Setup {
         physics: Physics {
             eos: Eos::Adiabatic { gamma },
             mhd: true,
-            borve: None,
+            borve: Some(Borve::Always),
             cleaning: None,
             viscosity: None,
             resistivity: None,

@@ -13,11 +13,8 @@ pub fn line(lo: f64, hi: f64, n: usize) -> Vec<[f64; 3]> {
 pub fn hexagonal(x0: f64, x1: f64, y0: f64, y1: f64, nx: usize) -> (Vec<[f64; 3]>, usize) {
     let dx = (x1 - x0) / nx as f64;
     let dy_ideal = dx * 3f64.sqrt() / 2.0;
-    let mut ny = ((y1 - y0) / dy_ideal).round() as usize;
-    if ny % 2 == 1 {
-        ny += 1;
-    }
-    let ny = ny.max(2);
+    // the nearest even number of rows (periodic stacking), as ndspmhd and Phantom choose
+    let ny = (2.0 * ((y1 - y0) / (2.0 * dy_ideal)).round()).max(2.0) as usize;
     let dy = (y1 - y0) / ny as f64;
     let mut x = Vec::with_capacity(nx * ny);
     for j in 0..ny {
@@ -35,8 +32,7 @@ pub fn close_packed(lo: [f64; 3], hi: [f64; 3], nx: usize) -> Vec<[f64; 3]> {
     let dx = (hi[0] - lo[0]) / nx as f64;
     let dy_ideal = dx * 3f64.sqrt() / 2.0;
     let dz_ideal = dx * (2.0f64 / 3.0).sqrt();
-    let mut ny = ((hi[1] - lo[1]) / dy_ideal).round() as usize;
-    ny += ny % 2;
+    let ny = (2.0 * ((hi[1] - lo[1]) / (2.0 * dy_ideal)).round()).max(2.0) as usize;
     let mut nz = ((hi[2] - lo[2]) / dz_ideal).round() as usize;
     nz = nz.max(3);
     nz += (3 - nz % 3) % 3;
@@ -64,8 +60,7 @@ pub fn close_packed(lo: [f64; 3], hi: [f64; 3], nx: usize) -> Vec<[f64; 3]> {
 /// Rows of the close-packed lattice for a box and nx (as `close_packed` chooses them).
 pub fn close_packed_counts(lo: [f64; 3], hi: [f64; 3], nx: usize) -> (usize, usize) {
     let dx = (hi[0] - lo[0]) / nx as f64;
-    let mut ny = ((hi[1] - lo[1]) / (dx * 3f64.sqrt() / 2.0)).round() as usize;
-    ny += ny % 2;
+    let ny = (2.0 * ((hi[1] - lo[1]) / (dx * 3f64.sqrt())).round()).max(2.0) as usize;
     let mut nz = ((hi[2] - lo[2]) / (dx * (2.0f64 / 3.0).sqrt())).round() as usize;
     nz = nz.max(3);
     nz += (3 - nz % 3) % 3;

@@ -1,0 +1,123 @@
+//! Generated kernels against their hand-written twins, measured in one run on the same
+//! particles: nanoseconds per particle, pair interactions per second, and the ratio.
+//! Not part of the test command (timings belong in benchmarks, not tests).
+//!
+//!     cargo run --release -p spmhd-examples --example bench_kernels [-- --threads N --reps R]
+use spmhd::handwritten;
+use spmhd::integrate::Simulation;
+use spmhd::kernels::M4;
+use spmhd::neighbours::{CellGrid, PairRule};
+use spmhd::ops::{density, force};
+use spmhd::rt::{Kernel, NeighbourList};
+use spmhd::setups::problems;
+use std::time::Instant;
+
+fn best(reps: usize, mut f: impl FnMut()) -> f64 {
+    let mut t = f64::INFINITY;
+    for _ in 0..reps {
+        let s = Instant::now();
+        f();
+        t = t.min(s.elapsed().as_secs_f64());
+    }
+    t
+}
+
+struct Row {
+    name: String,
+    n: usize,
+    pairs: usize,
+    gen: f64,
+    hand: Option<f64>,
+}
+
+fn full_mhd() -> force::Effects {
+    force::Effects {
+        mhd: true,
+        borve: true,
+        cleaning: true,
+        viscosity: true,
+        resistivity: true,
+        resistivity_phantom_speed: true,
+        energy: true,
+        conductivity: true,
+        field_gradients: true,
+        ..Default::default()
+    }
+}
+
+fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: usize, rows: &mut Vec<Row>) {
+    let p = &sim.p;
+    let bnd = &sim.domain.bnd;
+    let n = p.len();
+    // the density loop over a list within R h_a
+    let hmax = p.h.iter().cloned().fold(0.0, f64::max);
+    let grid = CellGrid::<D>::build(&p.x, bnd, sim.domain.lo, K::RADIUS * hmax);
+    let own: NeighbourList = grid.list(&p.x, &p.h, K::RADIUS, bnd, PairRule::OwnH);
+    let dinp = density::Inputs { x: &p.x, h: &p.h, m: &p.m, v: &p.v };
+    let deff = density::Effects { velocity_gradients: true };
+    let mut dout = vec![density::Out::default(); n];
+    let gen = best(reps, || density::run::<K, D>(&deff, &dinp, &density::Params {}, bnd, &own, &mut dout).unwrap());
+    let hand = best(reps, || handwritten::density::run::<K, D>(&dinp, bnd, &own, &mut dout).unwrap());
+    rows.push(Row { name: format!("{label} density"), n, pairs: own.pairs(), gen, hand: Some(hand) });
+    // the force loop
+    let nl = &sim.ws.force_list;
+    let finp = force::Inputs {
+        x: &p.x,
+        h: &p.h,
+        m: &p.m,
+        v: &p.v,
+        B: &p.b,
+        rho: &p.rho,
+        omega: &p.omega,
+        P: &p.p,
+        vwave: &p.vwave,
+        u: &p.u,
+        psi: &p.psi,
+        alpha: &p.alpha,
+        alpha_b: &p.alpha_b,
+        f_borve: &p.f_borve,
+    };
+    let par = force::Params { beta_av: 2.0, alpha_u: 1.0 };
+    let mut fout = vec![force::Out::default(); n];
+    let eff = full_mhd();
+    let gen = best(reps, || force::run::<K, D>(&eff, &finp, &par, bnd, nl, &mut fout).unwrap());
+    let hand = best(reps, || handwritten::force::run_full_mhd::<K, D>(&finp, &par, bnd, nl, &mut fout).unwrap());
+    rows.push(Row { name: format!("{label} force, full MHD + cleaning"), n, pairs: nl.pairs(), gen, hand: Some(hand) });
+    let hydro = force::Effects { viscosity: true, energy: true, conductivity: true, ..Default::default() };
+    let gen = best(reps, || force::run::<K, D>(&hydro, &finp, &par, bnd, nl, &mut fout).unwrap());
+    let hand = best(reps, || handwritten::force::run_hydro::<K, D>(&finp, &par, bnd, nl, &mut fout).unwrap());
+    rows.push(Row { name: format!("{label} force, hydro only"), n, pairs: nl.pairs(), gen, hand: Some(hand) });
+    let mut no_clean = full_mhd();
+    no_clean.cleaning = false;
+    let gen = best(reps, || force::run::<K, D>(&no_clean, &finp, &par, bnd, nl, &mut fout).unwrap());
+    rows.push(Row { name: format!("{label} force, full MHD without cleaning"), n, pairs: nl.pairs(), gen, hand: None });
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let arg = |k: &str, d: usize| args.iter().position(|a| a == k).and_then(|i| args.get(i + 1)).and_then(|v| v.parse().ok()).unwrap_or(d);
+    let threads = arg("--threads", 1);
+    let reps = arg("--reps", 7);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let mut rows = Vec::new();
+    pool.install(|| {
+        let s2 = problems::orszag_tang_2d(128).start::<M4, 2>().unwrap();
+        bench("2D Orszag-Tang 128x148", &s2, reps, &mut rows);
+        let s3 = problems::orszag_tang_3d(32).start::<M4, 3>().unwrap();
+        bench("3D Orszag-Tang slab 32x36x24", &s3, reps, &mut rows);
+    });
+    println!("M4 kernel, {threads} thread(s), best of {reps}; ns per particle, pair interactions per second (Mpairs/s)\n");
+    println!("| loop | particles | neighbours | generated ns/particle | generated Mpairs/s | hand-written ns/particle | hand-written Mpairs/s | generated / hand-written |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for r in &rows {
+        let ns = |t: f64| t * 1e9 / r.n as f64;
+        let mp = |t: f64| r.pairs as f64 / t / 1e6;
+        match r.hand {
+            Some(h) => println!(
+                "| {} | {} | {:.1} | {:.0} | {:.1} | {:.0} | {:.1} | {:.3} |",
+                r.name, r.n, r.pairs as f64 / r.n as f64, ns(r.gen), mp(r.gen), ns(h), mp(h), r.gen / h
+            ),
+            None => println!("| {} | {} | {:.1} | {:.0} | {:.1} | - | - | - |", r.name, r.n, r.pairs as f64 / r.n as f64, ns(r.gen), mp(r.gen)),
+        }
+    }
+}

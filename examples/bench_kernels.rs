@@ -53,12 +53,29 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
     let hmax = p.h.iter().cloned().fold(0.0, f64::max);
     let grid = CellGrid::<D>::build(&p.x, bnd, sim.domain.lo, K::RADIUS * hmax);
     let own: NeighbourList = grid.list(&p.x, &p.h, K::RADIUS, bnd, PairRule::OwnH);
-    let dinp = density::Inputs { x: &p.x, h: &p.h, m: &p.m, v: &p.v };
-    let deff = density::Effects { velocity_gradients: true };
+    let dinp = density::Inputs {
+        x: &p.x,
+        h: &p.h,
+        m: &p.m,
+        v: &p.v,
+    };
+    let deff = density::Effects {
+        velocity_gradients: true,
+    };
     let mut dout = vec![density::Out::default(); n];
-    let gen = best(reps, || density::run::<K, D>(&deff, &dinp, &density::Params {}, bnd, &own, &mut dout).unwrap());
-    let hand = best(reps, || handwritten::density::run::<K, D>(&dinp, bnd, &own, &mut dout).unwrap());
-    rows.push(Row { name: format!("{label} density"), n, pairs: own.pairs(), gen, hand: Some(hand) });
+    let gen = best(reps, || {
+        density::run::<K, D>(&deff, &dinp, &density::Params {}, bnd, &own, &mut dout).unwrap()
+    });
+    let hand = best(reps, || {
+        handwritten::density::run::<K, D>(&dinp, bnd, &own, &mut dout).unwrap()
+    });
+    rows.push(Row {
+        name: format!("{label} density"),
+        n,
+        pairs: own.pairs(),
+        gen,
+        hand: Some(hand),
+    });
     // the force loop
     let nl = &sim.ws.force_list;
     let finp = force::Inputs {
@@ -77,25 +94,67 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
         alpha_b: &p.alpha_b,
         f_borve: &p.f_borve,
     };
-    let par = force::Params { beta_av: 2.0, alpha_u: 1.0 };
+    let par = force::Params {
+        beta_av: 2.0,
+        alpha_u: 1.0,
+    };
     let mut fout = vec![force::Out::default(); n];
     let eff = full_mhd();
-    let gen = best(reps, || force::run::<K, D>(&eff, &finp, &par, bnd, nl, &mut fout).unwrap());
-    let hand = best(reps, || handwritten::force::run_full_mhd::<K, D>(&finp, &par, bnd, nl, &mut fout).unwrap());
-    rows.push(Row { name: format!("{label} force, full MHD + cleaning"), n, pairs: nl.pairs(), gen, hand: Some(hand) });
-    let hydro = force::Effects { viscosity: true, energy: true, conductivity: true, ..Default::default() };
-    let gen = best(reps, || force::run::<K, D>(&hydro, &finp, &par, bnd, nl, &mut fout).unwrap());
-    let hand = best(reps, || handwritten::force::run_hydro::<K, D>(&finp, &par, bnd, nl, &mut fout).unwrap());
-    rows.push(Row { name: format!("{label} force, hydro only"), n, pairs: nl.pairs(), gen, hand: Some(hand) });
+    let gen = best(reps, || {
+        force::run::<K, D>(&eff, &finp, &par, bnd, nl, &mut fout).unwrap()
+    });
+    let hand = best(reps, || {
+        handwritten::force::run_full_mhd::<K, D>(&finp, &par, bnd, nl, &mut fout).unwrap()
+    });
+    rows.push(Row {
+        name: format!("{label} force, full MHD + cleaning"),
+        n,
+        pairs: nl.pairs(),
+        gen,
+        hand: Some(hand),
+    });
+    let hydro = force::Effects {
+        viscosity: true,
+        energy: true,
+        conductivity: true,
+        ..Default::default()
+    };
+    let gen = best(reps, || {
+        force::run::<K, D>(&hydro, &finp, &par, bnd, nl, &mut fout).unwrap()
+    });
+    let hand = best(reps, || {
+        handwritten::force::run_hydro::<K, D>(&finp, &par, bnd, nl, &mut fout).unwrap()
+    });
+    rows.push(Row {
+        name: format!("{label} force, hydro only"),
+        n,
+        pairs: nl.pairs(),
+        gen,
+        hand: Some(hand),
+    });
     let mut no_clean = full_mhd();
     no_clean.cleaning = false;
-    let gen = best(reps, || force::run::<K, D>(&no_clean, &finp, &par, bnd, nl, &mut fout).unwrap());
-    rows.push(Row { name: format!("{label} force, full MHD without cleaning"), n, pairs: nl.pairs(), gen, hand: None });
+    let gen = best(reps, || {
+        force::run::<K, D>(&no_clean, &finp, &par, bnd, nl, &mut fout).unwrap()
+    });
+    rows.push(Row {
+        name: format!("{label} force, full MHD without cleaning"),
+        n,
+        pairs: nl.pairs(),
+        gen,
+        hand: None,
+    });
 }
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let arg = |k: &str, d: usize| args.iter().position(|a| a == k).and_then(|i| args.get(i + 1)).and_then(|v| v.parse().ok()).unwrap_or(d);
+    let arg = |k: &str, d: usize| {
+        args.iter()
+            .position(|a| a == k)
+            .and_then(|i| args.get(i + 1))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(d)
+    };
     let threads = arg("--threads", 1);
     let reps = arg("--reps", 7);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
@@ -106,7 +165,9 @@ fn main() {
         let s3 = problems::orszag_tang_3d(32).start::<M4, 3>().unwrap();
         bench("3D Orszag-Tang slab 32x36x24", &s3, reps, &mut rows);
     });
-    println!("M4 kernel, {threads} thread(s), best of {reps}; ns per particle, pair interactions per second (Mpairs/s)\n");
+    println!(
+        "M4 kernel, {threads} thread(s), best of {reps}; ns per particle, pair interactions per second (Mpairs/s)\n"
+    );
     println!("| loop | particles | neighbours | generated ns/particle | generated Mpairs/s | hand-written ns/particle | hand-written Mpairs/s | generated / hand-written |");
     println!("|---|---|---|---|---|---|---|---|");
     for r in &rows {
@@ -115,9 +176,23 @@ fn main() {
         match r.hand {
             Some(h) => println!(
                 "| {} | {} | {:.1} | {:.0} | {:.1} | {:.0} | {:.1} | {:.3} |",
-                r.name, r.n, r.pairs as f64 / r.n as f64, ns(r.gen), mp(r.gen), ns(h), mp(h), r.gen / h
+                r.name,
+                r.n,
+                r.pairs as f64 / r.n as f64,
+                ns(r.gen),
+                mp(r.gen),
+                ns(h),
+                mp(h),
+                r.gen / h
             ),
-            None => println!("| {} | {} | {:.1} | {:.0} | {:.1} | - | - | - |", r.name, r.n, r.pairs as f64 / r.n as f64, ns(r.gen), mp(r.gen)),
+            None => println!(
+                "| {} | {} | {:.1} | {:.0} | {:.1} | - | - | - |",
+                r.name,
+                r.n,
+                r.pairs as f64 / r.n as f64,
+                ns(r.gen),
+                mp(r.gen)
+            ),
         }
     }
 }

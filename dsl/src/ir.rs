@@ -226,6 +226,13 @@ impl Dag {
             (Some(x), Some(y)) if y != 0.0 => self.konst(x / y),
             (Some(x), _) if x == 0.0 => self.konst(0.0),
             (_, Some(y)) if y == 1.0 => a,
+            // a per-pair value over a hoisted one: multiply by the reciprocal, computed once
+            // per particle outside the neighbour loop (as a careful hand-written loop does)
+            _ if self.level(a) == Level::Pair && self.level(b) <= Level::A => {
+                let one = self.konst(1.0);
+                let inv = self.intern(Node::Div(one, b), Level::Const);
+                self.mul(a, inv)
+            }
             _ => self.intern(Node::Div(a, b), Level::Const),
         }
     }

@@ -19,6 +19,12 @@ pub enum Val {
     /// 3x3 tensor, row-major
     T(Vec<Id>),
     B(Id),
+    /// symbolic vector e + s dx (e absent = 0), of type `VecD` or `Vec3`: kernel gradients
+    /// and unit vectors stay multiples of dx, so sums of them factor (p_a g_a + p_b g_b) dx
+    /// and dot products with them cost one dot with dx
+    Lin(Option<Vec<Id>>, Id, Ty),
+    /// symbolic tensor sum_i c_i u_i (x) v_i + iden I, applied to a vector without being built
+    TO(Vec<(Id, Vec<Id>, Vec<Id>)>, Id),
 }
 
 impl Val {
@@ -29,13 +35,20 @@ impl Val {
             Val::V3(_) => Ty::Vec3,
             Val::T(_) => Ty::Tensor,
             Val::B(_) => Ty::Bool,
+            Val::Lin(_, _, t) => *t,
+            Val::TO(..) => Ty::Tensor,
         }
     }
+    /// Components of a materialised value (`Ev::mat` first for symbolic ones).
     fn ids(&self) -> Vec<Id> {
         match self {
             Val::S(i) | Val::B(i) => vec![*i],
             Val::D(v) | Val::V3(v) | Val::T(v) => v.clone(),
+            Val::Lin(..) | Val::TO(..) => unreachable!("symbolic value used before materialisation"),
         }
+    }
+    fn symbolic(&self) -> bool {
+        matches!(self, Val::Lin(..) | Val::TO(..))
     }
 }
 
@@ -156,7 +169,7 @@ impl<'m> Ev<'m> {
             );
         }
         self.expanding.push(key);
-        let v = self.eval(body);
+        let v = self.eval_sym(body);
         self.expanding.pop();
         v
     }
@@ -420,7 +433,245 @@ impl<'m> Ev<'m> {
         }
     }
 
+    /// Evaluate to a materialised value (every component explicit).
     fn eval(&mut self, e: &Expr) -> R<Val> {
+        let v = self.eval_sym(e)?;
+        Ok(self.mat(v))
+    }
+
+    /// Expand a symbolic value into components.
+    fn mat(&mut self, v: Val) -> Val {
+        match v {
+            Val::Lin(e, s, ty) => {
+                let dx = self.dx();
+                let n = if ty == Ty::VecD { self.dim } else { 3 };
+                let mut out = Vec::with_capacity(n);
+                for k in 0..n {
+                    let sd = if k < self.dim {
+                        self.g.mul(s, dx[k])
+                    } else {
+                        self.zero()
+                    };
+                    let ek = match &e {
+                        Some(e) if k < e.len() => e[k],
+                        _ => self.zero(),
+                    };
+                    out.push(self.g.add(ek, sd));
+                }
+                if ty == Ty::VecD {
+                    Val::D(out)
+                } else {
+                    Val::V3(out)
+                }
+            }
+            Val::TO(terms, iden) => {
+                let mut t = Vec::with_capacity(9);
+                for i in 0..3 {
+                    for j in 0..3 {
+                        let mut acc = if i == j { iden } else { self.zero() };
+                        for (c, u, w) in &terms {
+                            let p = self.g.mul(u[i], w[j]);
+                            let p = self.g.mul(*c, p);
+                            acc = self.g.add(acc, p);
+                        }
+                        t.push(acc);
+                    }
+                }
+                Val::T(t)
+            }
+            v => v,
+        }
+    }
+
+    /// A vector as (explicit part, dx coefficient), if it is a vector.
+    fn lin_parts(&mut self, v: &Val) -> Option<(Option<Vec<Id>>, Option<Id>, Ty)> {
+        match v {
+            Val::Lin(e, s, t) => Some((e.clone(), Some(*s), *t)),
+            Val::D(e) => Some((Some(e.clone()), None, Ty::VecD)),
+            Val::V3(e) => Some((Some(e.clone()), None, Ty::Vec3)),
+            _ => None,
+        }
+    }
+
+    /// dot(dx, w) for explicit w
+    fn dot_dx(&mut self, w: &[Id]) -> Id {
+        let dx = self.dx();
+        let mut acc = self.zero();
+        for k in 0..self.dim.min(w.len()) {
+            let p = self.g.mul(dx[k], w[k]);
+            acc = self.g.add(acc, p);
+        }
+        acc
+    }
+
+    fn dot_ids(&mut self, x: &[Id], y: &[Id]) -> Id {
+        let mut acc = self.zero();
+        for k in 0..x.len().min(y.len()) {
+            let p = self.g.mul(x[k], y[k]);
+            acc = self.g.add(acc, p);
+        }
+        acc
+    }
+
+    /// dot product of two vectors, either of them symbolic
+    fn sym_dot(&mut self, a: &Val, b: &Val) -> Option<Id> {
+        let (ea, sa, _) = self.lin_parts(a)?;
+        let (eb, sb, _) = self.lin_parts(b)?;
+        let mut acc = self.zero();
+        if let (Some(x), Some(y)) = (&ea, &eb) {
+            acc = self.dot_ids(x, y);
+        }
+        if let (Some(s), Some(y)) = (sa, &eb) {
+            let d = self.dot_dx(y);
+            let t = self.g.mul(s, d);
+            acc = self.g.add(acc, t);
+        }
+        if let (Some(s), Some(x)) = (sb, &ea) {
+            let d = self.dot_dx(x);
+            let t = self.g.mul(s, d);
+            acc = self.g.add(acc, t);
+        }
+        if let (Some(s), Some(t)) = (sa, sb) {
+            let r = self.g.intern(Node::R, Level::Pair);
+            let r2 = self.g.mul(r, r);
+            let st = self.g.mul(s, t);
+            let p = self.g.mul(st, r2);
+            acc = self.g.add(acc, p);
+        }
+        Some(acc)
+    }
+
+    /// T w for a symbolic tensor: sum_i c_i u_i (v_i . w) + iden w
+    fn apply_to(&mut self, terms: &[(Id, Vec<Id>, Vec<Id>)], iden: Id, w: &Val) -> Option<Val> {
+        let (ew, sw, _) = self.lin_parts(w)?;
+        let mut out: Vec<Id> = (0..3).map(|_| self.zero()).collect();
+        for (c, u, v) in terms {
+            let vv = Val::V3(v.clone());
+            let d = self.sym_dot(&vv, w)?;
+            let k = self.g.mul(*c, d);
+            for i in 0..3 {
+                let p = self.g.mul(k, u[i]);
+                out[i] = self.g.add(out[i], p);
+            }
+        }
+        if let Some(e) = &ew {
+            for i in 0..e.len().min(3) {
+                let p = self.g.mul(iden, e[i]);
+                out[i] = self.g.add(out[i], p);
+            }
+        }
+        let s = match sw {
+            Some(s) => self.g.mul(iden, s),
+            None => self.zero(),
+        };
+        Some(Val::Lin(Some(out), s, Ty::Vec3))
+    }
+
+    /// + - * / with a symbolic operand, where the symbolic form can be kept
+    fn sym_binary(&mut self, op: BinOp, a: &Val, b: &Val) -> Option<Val> {
+        use Val::*;
+        if !a.symbolic() && !b.symbolic() {
+            return None;
+        }
+        match (op, a, b) {
+            (BinOp::Add | BinOp::Sub, Lin(..) | D(_) | V3(_), Lin(..) | D(_) | V3(_)) => {
+                let (ea, sa, ta) = self.lin_parts(a)?;
+                let (eb, sb, tb) = self.lin_parts(b)?;
+                let ty = if ta == Ty::Vec3 || tb == Ty::Vec3 {
+                    Ty::Vec3
+                } else {
+                    Ty::VecD
+                };
+                let n = if ty == Ty::Vec3 { 3 } else { self.dim };
+                let e = match (ea, eb) {
+                    (None, None) => None,
+                    (x, y) => {
+                        let x = x.map(|v| self.pad3(&v)).unwrap_or_else(|| self.pad3(&[]));
+                        let y = y.map(|v| self.pad3(&v)).unwrap_or_else(|| self.pad3(&[]));
+                        Some((0..n).map(|k| self.map2(op, x[k], y[k])).collect())
+                    }
+                };
+                let z = self.zero();
+                let s = self.map2(op, sa.unwrap_or(z), sb.unwrap_or(z));
+                Some(Lin(e, s, ty))
+            }
+            (BinOp::Mul, S(c), Lin(e, s, t)) | (BinOp::Mul, Lin(e, s, t), S(c)) => {
+                let e = e.as_ref().map(|e| e.iter().map(|&x| self.g.mul(*c, x)).collect());
+                Some(Lin(e, self.g.mul(*c, *s), *t))
+            }
+            (BinOp::Div, Lin(e, s, t), S(c)) => {
+                let e = e.as_ref().map(|e| e.iter().map(|&x| self.g.div(x, *c)).collect());
+                Some(Lin(e, self.g.div(*s, *c), *t))
+            }
+            (BinOp::Mul, S(c), TO(terms, iden)) | (BinOp::Mul, TO(terms, iden), S(c)) => {
+                let terms = terms
+                    .iter()
+                    .map(|(k, u, v)| (self.g.mul(*c, *k), u.clone(), v.clone()))
+                    .collect();
+                Some(TO(terms, self.g.mul(*c, *iden)))
+            }
+            (BinOp::Div, TO(terms, iden), S(c)) => {
+                let terms = terms
+                    .iter()
+                    .map(|(k, u, v)| (self.g.div(*k, *c), u.clone(), v.clone()))
+                    .collect();
+                Some(TO(terms, self.g.div(*iden, *c)))
+            }
+            (BinOp::Add | BinOp::Sub, TO(ta, ia), TO(tb, ib)) => {
+                let mut terms = ta.clone();
+                for (k, u, v) in tb {
+                    let k = if op == BinOp::Sub { self.g.neg(*k) } else { *k };
+                    terms.push((k, u.clone(), v.clone()));
+                }
+                Some(TO(terms, self.map2(op, *ia, *ib)))
+            }
+            (BinOp::Mul, TO(terms, iden), Lin(..) | D(_) | V3(_)) => {
+                let (terms, iden) = (terms.clone(), *iden);
+                self.apply_to(&terms, iden, b)
+            }
+            _ => None,
+        }
+    }
+
+    fn neg_val(&mut self, v: Val) -> Val {
+        match v {
+            Val::Lin(e, s, t) => {
+                let e = e.map(|e| e.into_iter().map(|x| self.g.neg(x)).collect());
+                Val::Lin(e, self.g.neg(s), t)
+            }
+            Val::TO(terms, iden) => {
+                let terms = terms.into_iter().map(|(k, u, w)| (self.g.neg(k), u, w)).collect();
+                Val::TO(terms, self.g.neg(iden))
+            }
+            v => {
+                let ids: Vec<Id> = v.ids().into_iter().map(|i| self.g.neg(i)).collect();
+                rebuild(&v, ids)
+            }
+        }
+    }
+
+    /// The value where the condition holds, 0 elsewhere (symbolic forms kept).
+    fn gate_val(&mut self, cond: usize, v: Val) -> Val {
+        match v {
+            Val::Lin(e, s, t) => {
+                let e = e.map(|e| e.into_iter().map(|x| self.g.gate(cond, x)).collect());
+                Val::Lin(e, self.g.gate(cond, s), t)
+            }
+            Val::TO(terms, iden) => {
+                let terms = terms
+                    .into_iter()
+                    .map(|(k, u, w)| (self.g.gate(cond, k), u, w))
+                    .collect();
+                Val::TO(terms, self.g.gate(cond, iden))
+            }
+            v => {
+                let ids: Vec<Id> = v.ids().into_iter().map(|i| self.g.gate(cond, i)).collect();
+                rebuild(&v, ids)
+            }
+        }
+    }
+
+    fn eval_sym(&mut self, e: &Expr) -> R<Val> {
         match e {
             Expr::Num { value, .. } => Ok(Val::S(self.g.konst(*value))),
             Expr::Index { field, side } => {
@@ -469,8 +720,18 @@ impl<'m> Ev<'m> {
                 }
             }
             Expr::Neg { value, .. } => {
-                let v = self.eval(value)?;
-                Ok(self.map1(v, |g, i| g.neg(i), value.span())?)
+                let v = self.eval_sym(value)?;
+                match v {
+                    Val::Lin(e, s, t) => {
+                        let e = e.map(|e| e.into_iter().map(|x| self.g.neg(x)).collect());
+                        Ok(Val::Lin(e, self.g.neg(s), t))
+                    }
+                    Val::TO(terms, iden) => {
+                        let terms = terms.into_iter().map(|(k, u, w)| (self.g.neg(k), u, w)).collect();
+                        Ok(Val::TO(terms, self.g.neg(iden)))
+                    }
+                    v => Ok(self.map1(v, |g, i| g.neg(i), value.span())?),
+                }
             }
             Expr::Not { value, .. } => {
                 let b = self.boolean(value)?;
@@ -554,8 +815,13 @@ impl<'m> Ev<'m> {
             }
             _ => {}
         }
-        let a = self.eval(lhs)?;
-        let b = self.eval(rhs)?;
+        let a = self.eval_sym(lhs)?;
+        let b = self.eval_sym(rhs)?;
+        if let Some(v) = self.sym_binary(op, &a, &b) {
+            return Ok(v);
+        }
+        let a = self.mat(a);
+        let b = self.mat(b);
         use Val::*;
         let sym = match op {
             BinOp::Add => "+",
@@ -641,6 +907,9 @@ impl<'m> Ev<'m> {
                 );
             }
             let v = self.expand_let(id, body)?;
+            if v.symbolic() {
+                return Ok(v);
+            }
             if let Some(i) = single(&v) {
                 self.g.hint(i, key.clone());
             } else {
@@ -696,17 +965,13 @@ impl<'m> Ev<'m> {
             "dim" => Ok(Val::S(self.g.konst(self.dim as f64))),
             "pi" => Ok(Val::S(self.g.konst(std::f64::consts::PI))),
             "I" => {
-                let mut t = Vec::with_capacity(9);
-                for i in 0..3 {
-                    for j in 0..3 {
-                        t.push(self.g.konst(if i == j { 1.0 } else { 0.0 }));
-                    }
-                }
-                Ok(Val::T(t))
+                let one = self.g.konst(1.0);
+                Ok(Val::TO(Vec::new(), one))
             }
             "dx" => {
                 self.pair_only(id.span(), "dx")?;
-                Ok(Val::D(self.dx()))
+                let one = self.g.konst(1.0);
+                Ok(Val::Lin(None, one, Ty::VecD))
             }
             "r" => {
                 self.pair_only(id.span(), "r")?;
@@ -714,9 +979,8 @@ impl<'m> Ev<'m> {
             }
             "rhat" => {
                 self.pair_only(id.span(), "rhat")?;
-                let dx = self.dx();
                 let rinv = self.g.intern(Node::Rinv, Level::Pair);
-                Ok(Val::D(dx.into_iter().map(|d| self.g.mul(d, rinv)).collect()))
+                Ok(Val::Lin(None, rinv, Ty::VecD))
             }
             _ => {
                 let hint = if self.fields.contains_key(&key) {
@@ -822,11 +1086,8 @@ impl<'m> Ev<'m> {
                     "W" => Val::S(w),
                     "F" => Val::S(f),
                     "dWdh" => Val::S(dwdh),
-                    _ => {
-                        // grad_a W_ab(h) = dx * g; the same vector for either h
-                        let dx = self.dx();
-                        Val::D(dx.into_iter().map(|d| self.g.mul(d, g)).collect())
-                    }
+                    // grad_a W_ab(h) = g dx, kept symbolic
+                    _ => Val::Lin(None, g, Ty::VecD),
                 })
             }
             "W0" | "dWdh0" => {
@@ -838,8 +1099,20 @@ impl<'m> Ev<'m> {
             }
             "dot" => {
                 self.nargs(func, args, 2)?;
-                let a = self.eval(&args[0])?;
-                let b = self.eval(&args[1])?;
+                let a = self.eval_sym(&args[0])?;
+                let b = self.eval_sym(&args[1])?;
+                if a.symbolic() || b.symbolic() {
+                    if let Val::TO(terms, iden) = &a {
+                        let (terms, iden) = (terms.clone(), *iden);
+                        if let Some(v) = self.apply_to(&terms, iden, &b) {
+                            return Ok(v);
+                        }
+                    } else if let Some(d) = self.sym_dot(&a, &b) {
+                        return Ok(Val::S(d));
+                    }
+                }
+                let a = self.mat(a);
+                let b = self.mat(b);
                 match (&a, &b) {
                     (Val::T(t), Val::D(_) | Val::V3(_)) => {
                         let t = t.clone();
@@ -865,22 +1138,47 @@ impl<'m> Ev<'m> {
             }
             "cross" => {
                 self.nargs(func, args, 2)?;
-                let a = self.vector(&args[0], "`cross`")?;
-                let b = self.vector(&args[1], "`cross`")?;
-                if self.dim == 1 && matches!((&a, &b), (Val::D(_), Val::D(_))) {
+                let a = self.eval_sym(&args[0])?;
+                let b = self.eval_sym(&args[1])?;
+                for (v, e) in [(&a, &args[0]), (&b, &args[1])] {
+                    if !matches!(v.ty(), Ty::VecD | Ty::Vec3) {
+                        return err(e.span(), format!("`cross` needs a vector here, found a {}", v.ty().name()));
+                    }
+                }
+                if self.dim == 1 && a.ty() == Ty::VecD && b.ty() == Ty::VecD {
                     return err(
                         func.span(),
                         "the cross product of two d-vectors does not exist in 1D (it is identically zero): restrict this loop with `(dims = [2, 3])`",
                     );
                 }
-                let x = self.pad3(&a.ids());
-                let y = self.pad3(&b.ids());
-                let mut out = Vec::with_capacity(3);
-                for i in 0..3 {
-                    let (j, k) = ((i + 1) % 3, (i + 2) % 3);
-                    let p = self.g.mul(x[j], y[k]);
-                    let q = self.g.mul(x[k], y[j]);
-                    out.push(self.g.sub(p, q));
+                // by linearity: cross(e_a + s_a dx, e_b + s_b dx), and cross(dx, dx) = 0
+                let (ea, sa, _) = self.lin_parts(&a).expect("a vector");
+                let (eb, sb, _) = self.lin_parts(&b).expect("a vector");
+                let dx = self.dx();
+                let dx3 = self.pad3(&dx);
+                let mut out: Vec<Id> = (0..3).map(|_| self.zero()).collect();
+                let add_cross = |me: &mut Self, x: &[Id], y: &[Id], scale: Option<Id>, out: &mut Vec<Id>| {
+                    for i in 0..3 {
+                        let (j, k) = ((i + 1) % 3, (i + 2) % 3);
+                        let p = me.g.mul(x[j], y[k]);
+                        let q = me.g.mul(x[k], y[j]);
+                        let mut c = me.g.sub(p, q);
+                        if let Some(s) = scale {
+                            c = me.g.mul(s, c);
+                        }
+                        out[i] = me.g.add(out[i], c);
+                    }
+                };
+                let ea3 = ea.map(|e| self.pad3(&e));
+                let eb3 = eb.map(|e| self.pad3(&e));
+                if let (Some(x), Some(y)) = (&ea3, &eb3) {
+                    add_cross(self, x, y, None, &mut out);
+                }
+                if let (Some(x), Some(s)) = (&ea3, sb) {
+                    add_cross(self, x, &dx3, Some(s), &mut out);
+                }
+                if let (Some(s), Some(y)) = (sa, &eb3) {
+                    add_cross(self, &dx3, y, Some(s), &mut out);
                 }
                 Ok(Val::V3(out))
             }
@@ -890,17 +1188,26 @@ impl<'m> Ev<'m> {
                 let b = self.vector(&args[1], "`outer`")?;
                 let x = self.pad3(&a.ids());
                 let y = self.pad3(&b.ids());
-                let mut t = Vec::with_capacity(9);
-                for i in 0..3 {
-                    for j in 0..3 {
-                        t.push(self.g.mul(x[i], y[j]));
-                    }
-                }
-                Ok(Val::T(t))
+                let one = self.g.konst(1.0);
+                let zero = self.zero();
+                Ok(Val::TO(vec![(one, x, y)], zero))
             }
             "norm2" | "norm" => {
                 self.nargs(func, args, 1)?;
-                let v = self.eval(&args[0])?;
+                let v = self.eval_sym(&args[0])?;
+                if let Val::Lin(None, s, _) = v {
+                    // |s dx| = |s| r
+                    let r = self.g.intern(Node::R, Level::Pair);
+                    return Ok(Val::S(if name == "norm" {
+                        let a = self.g.unary(Node::Abs(s));
+                        self.g.mul(a, r)
+                    } else {
+                        let s2 = self.g.mul(s, s);
+                        let r2 = self.g.mul(r, r);
+                        self.g.mul(s2, r2)
+                    }));
+                }
+                let v = self.mat(v);
                 if let Val::S(_) | Val::B(_) = v {
                     return err(args[0].span(), format!("`{name}` takes a vector or a tensor, found a {}", v.ty().name()));
                 }
@@ -974,8 +1281,22 @@ fn rebuild(like: &Val, ids: Vec<Id>) -> Val {
         Val::B(_) => Val::B(ids[0]),
         Val::D(_) => Val::D(ids),
         Val::V3(_) => Val::V3(ids),
-        Val::T(_) => Val::T(ids),
+        Val::T(_) | Val::TO(..) => Val::T(ids),
+        Val::Lin(_, _, Ty::VecD) => Val::D(ids),
+        Val::Lin(..) => Val::V3(ids),
     }
+}
+
+/// Does a value of type `got` fit an output of type `ty`?
+fn fits_ty(ty: Ty, got: Ty) -> bool {
+    matches!(
+        (ty, got),
+        (Ty::Scalar, Ty::Scalar)
+            | (Ty::VecD, Ty::VecD)
+            | (Ty::Vec3, Ty::Vec3)
+            | (Ty::Vec3, Ty::VecD)
+            | (Ty::Tensor, Ty::Tensor)
+    )
 }
 
 /// Does a value fit an output of type `ty`? d-vectors are accepted where a 3-vector is expected.
@@ -1081,6 +1402,7 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
     }
     // neighbour sums
     let mut contribs = Vec::new();
+    let mut pending: Vec<Option<Val>> = vec![None; outputs.len()];
     for (oi, op) in lp.ops.iter().enumerate() {
         ev.lets = op_lets(op);
         ev.ctx = Ctx::Sum;
@@ -1114,11 +1436,11 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
                 );
                 continue;
             }
-            match ev.eval(value) {
+            match ev.eval_sym(value) {
                 Err(e) => errs.add(e),
                 Ok(v) => {
                     let ty = outputs[o].ty;
-                    if !fits(ty, &v) {
+                    if !fits_ty(ty, v.ty()) {
                         errs.push(
                             value.span(),
                             format!(
@@ -1130,16 +1452,6 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
                         );
                         continue;
                     }
-                    let mut ids = v.ids();
-                    if *negate {
-                        ids = ids.into_iter().map(|i| ev.g.neg(i)).collect();
-                    }
-                    let ids = ev.pad3(&ids);
-                    let ids = if ty == Ty::Scalar || ty == Ty::Tensor {
-                        v_ids_exact(ids, ty)
-                    } else {
-                        ids
-                    };
                     let c = if outputs[o].owners.contains(&oi) {
                         ev.g.conds[op_conds[oi]].clone()
                     } else {
@@ -1147,14 +1459,55 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
                         CondExpr::and(owner_cond, ev.g.conds[op_conds[oi]].clone())
                     };
                     let ci = ev.g.cond(c);
-                    contribs.push(Contrib {
-                        out: o,
-                        max: *max,
-                        cond: ci,
-                        values: ids,
-                    });
+                    let v = if *negate { ev.neg_val(v) } else { v };
+                    if *max {
+                        let v = ev.mat(v);
+                        let ids = v_ids_exact(ev.pad3(&v.ids()), ty);
+                        contribs.push(Contrib {
+                            out: o,
+                            max: true,
+                            cond: ci,
+                            values: ids,
+                        });
+                    } else {
+                        // every additive term of an output is summed symbolically (each gated by
+                        // its effect) and expanded once: terms along dx share their products
+                        let v = ev.gate_val(ci, v);
+                        let acc = match pending[o].take() {
+                            None => v,
+                            Some(prev) => match ev.sym_binary(BinOp::Add, &prev, &v) {
+                                Some(x) => x,
+                                None => {
+                                    let (a, b) = (ev.mat(prev), ev.mat(v));
+                                    let ids: Vec<Id> =
+                                        a.ids().into_iter().zip(b.ids()).map(|(x, y)| ev.g.add(x, y)).collect();
+                                    rebuild(&a, ids)
+                                }
+                            },
+                        };
+                        pending[o] = Some(acc);
+                    }
                 }
             }
+        }
+    }
+    let always = ev.g.cond(CondExpr::True);
+    for (o, p) in pending.into_iter().enumerate() {
+        if let Some(v) = p {
+            let v = ev.mat(v);
+            let ty = outputs[o].ty;
+            let ids = ev.pad3(&v.ids());
+            let ids = if ty == Ty::Scalar || ty == Ty::Tensor {
+                v_ids_exact(ids, ty)
+            } else {
+                ids
+            };
+            contribs.push(Contrib {
+                out: o,
+                max: false,
+                cond: always,
+                values: ids,
+            });
         }
     }
     // post order: an output's post reads the finals of the outputs it names

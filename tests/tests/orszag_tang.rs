@@ -39,18 +39,45 @@ fn run(cleaning: Option<Cleaning>, resistivity: bool) -> (Simulation<M4, 2>, f64
 #[test]
 fn orszag_tang_with_constrained_cleaning_keeps_div_b_below_one_percent_and_five_times_below_no_control() {
     // TP12 abstract: average h|div B|/|B| of 0.1-1% with cleaning.
-    let (clean, e0) = run(Some(Cleaning { sigma: 0.2, ..Default::default() }), true);
+    let (clean, e0) = run(
+        Some(Cleaning {
+            sigma: 0.2,
+            ..Default::default()
+        }),
+        true,
+    );
     let dc = compute(&clean.p, &clean.physics, clean.t);
     let (none, _) = run(None, false);
     let dn = compute(&none.p, &none.physics, none.t);
-    println!("mean h|divB|/|B| at t = 0.5: cleaning {:.3e}, no control {:.3e}", dc.div_b_mean, dn.div_b_mean);
+    println!(
+        "mean h|divB|/|B| at t = 0.5: cleaning {:.3e}, no control {:.3e}",
+        dc.div_b_mean, dn.div_b_mean
+    );
     // stays finite and ordered
-    assert!(clean.p.rho.iter().chain(clean.p.u.iter()).all(|v| v.is_finite() && *v > 0.0));
+    assert!(clean
+        .p
+        .rho
+        .iter()
+        .chain(clean.p.u.iter())
+        .all(|v| v.is_finite() && *v > 0.0));
     let sep = min_separation(&clean);
     assert!(sep > 0.2, "particles paired: minimum separation {sep:.3} h");
-    assert!((dc.e_tot - e0).abs() / e0 < 0.01, "energy drifted by {:e}", (dc.e_tot - e0) / e0);
-    assert!(dc.div_b_mean < 0.01, "mean h|div B|/|B| = {:.3e} with cleaning", dc.div_b_mean);
-    assert!(dn.div_b_mean > 5.0 * dc.div_b_mean, "no control {:.3e} vs cleaning {:.3e}", dn.div_b_mean, dc.div_b_mean);
+    assert!(
+        (dc.e_tot - e0).abs() / e0 < 0.01,
+        "energy drifted by {:e}",
+        (dc.e_tot - e0) / e0
+    );
+    assert!(
+        dc.div_b_mean < 0.01,
+        "mean h|div B|/|B| = {:.3e} with cleaning",
+        dc.div_b_mean
+    );
+    assert!(
+        dn.div_b_mean > 5.0 * dc.div_b_mean,
+        "no control {:.3e} vs cleaning {:.3e}",
+        dn.div_b_mean,
+        dc.div_b_mean
+    );
 }
 
 #[test]
@@ -68,5 +95,12 @@ fn runs_give_the_same_bits_with_one_and_two_threads() {
         })
     };
     let (one, two) = (go(1), go(2));
-    assert!(one.x == two.x && one.v == two.v && one.u == two.u && one.bevol == two.bevol && one.psi_ev == two.psi_ev && one.h == two.h);
+    assert!(
+        one.x == two.x
+            && one.v == two.v
+            && one.u == two.u
+            && one.bevol == two.bevol
+            && one.psi_ev == two.psi_ev
+            && one.h == two.h
+    );
 }

@@ -33,6 +33,9 @@ fn alfven_wave_converges_at_second_order_with_m6() {
     let order = spmhd::analysis::order(e16, e32, 2.0, 1.0);
     println!("M6: L1(B_perp) = {e16:.3e} (16), {e32:.3e} (32): order {order:.2}");
     // the wave must survive the period: error well below its amplitude 0.1
-    assert!(e32 < 0.1 * 0.1, "error at 32 particles across is 10% of the amplitude or more: {e32:e}");
+    assert!(
+        e32 < 0.1 * 0.1,
+        "error at 32 particles across is 10% of the amplitude or more: {e32:e}"
+    );
     assert!(order >= 1.5, "order {order:.2} < 1.5");
 }

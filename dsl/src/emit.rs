@@ -254,9 +254,12 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             }
             Node::Gate(c, x) => match mode.active(&g.conds[*c]) {
                 Some(true) => Some(e(&names, *x)),
-                Some(false) => Some(quote!(0.0f64)),
+                Some(false) => Some(quote!((-0.0f64))),
                 None => None,
             },
+            // x + (a term of an effect that is off) is x: show the variant as the compiler sees it
+            Node::Add(a, b) if is_off_gate(g, mode, *a) => Some(e(&names, *b)),
+            Node::Add(a, b) if is_off_gate(g, mode, *b) => Some(e(&names, *a)),
             _ => None,
         };
         if let Some(t) = inline {
@@ -292,9 +295,10 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
                 quote!(K::w_dw(#q, #d))
             }
             Node::Gate(c, x) => {
+                // -0.0: the additive identity the compiler may drop (x + -0.0 == x exactly)
                 let c = cond_tokens(lp, &g.conds[*c]);
                 let x = e(&names, *x);
-                quote!(if #c { #x } else { 0.0f64 })
+                quote!(if #c { #x } else { -0.0f64 })
             }
             Node::Neg(a) => {
                 let a = e(&names, *a);
@@ -491,6 +495,10 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
 }
 
 use quote::ToTokens;
+
+fn is_off_gate(g: &Dag, mode: &Mode, id: Id) -> bool {
+    matches!(&g.nodes[id as usize], Node::Gate(c, _) if mode.active(&g.conds[*c]) == Some(false))
+}
 
 fn bin(names: &Names, a: Id, b: Id, op: TokenStream) -> TokenStream {
     let a = names.expr[a as usize].clone().unwrap();

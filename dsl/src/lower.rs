@@ -657,14 +657,9 @@ impl<'m> Ev<'m> {
                 let e = e.map(|e| e.into_iter().map(|x| self.g.gate(cond, x)).collect());
                 Val::Lin(e, self.g.gate(cond, s), t)
             }
-            Val::TO(terms, iden) => {
-                let terms = terms
-                    .into_iter()
-                    .map(|(k, u, w)| (self.g.gate(cond, k), u, w))
-                    .collect();
-                Val::TO(terms, self.g.gate(cond, iden))
-            }
             v => {
+                // gates must stay addends: tensors are expanded first
+                let v = self.mat(v);
                 let ids: Vec<Id> = v.ids().into_iter().map(|i| self.g.gate(cond, i)).collect();
                 rebuild(&v, ids)
             }
@@ -1403,6 +1398,7 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
     // neighbour sums
     let mut contribs = Vec::new();
     let mut pending: Vec<Option<Val>> = vec![None; outputs.len()];
+    let mut pending_conds: Vec<Vec<CondExpr>> = vec![Vec::new(); outputs.len()];
     for (oi, op) in lp.ops.iter().enumerate() {
         ev.lets = op_lets(op);
         ev.ctx = Ctx::Sum;
@@ -1486,28 +1482,32 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
                             },
                         };
                         pending[o] = Some(acc);
+                        pending_conds[o].push(ev.g.conds[ci].clone());
                     }
                 }
             }
         }
     }
-    let always = ev.g.cond(CondExpr::True);
+    // the merged sum of an output runs where any of its terms' effects is on; inside it, the
+    // terms of effects that are off are -0.0 addends, which the compiler removes exactly
     for (o, p) in pending.into_iter().enumerate() {
         if let Some(v) = p {
             let v = ev.mat(v);
             let ty = outputs[o].ty;
             let ids = ev.pad3(&v.ids());
-            let ids = if ty == Ty::Scalar || ty == Ty::Tensor {
-                v_ids_exact(ids, ty)
-            } else {
-                ids
-            };
-            contribs.push(Contrib {
-                out: o,
-                max: false,
-                cond: always,
-                values: ids,
-            });
+            let ids = if ty == Ty::Scalar || ty == Ty::Tensor { v_ids_exact(ids, ty) } else { ids };
+            let mut any: Option<CondExpr> = None;
+            for c in std::mem::take(&mut pending_conds[o]) {
+                any = Some(match any {
+                    None => c,
+                    Some(CondExpr::True) => CondExpr::True,
+                    Some(_) if c == CondExpr::True => CondExpr::True,
+                    Some(a) if a == c => a,
+                    Some(a) => CondExpr::Or(Box::new(a), Box::new(c)),
+                });
+            }
+            let cond = ev.g.cond(any.unwrap_or(CondExpr::True));
+            contribs.push(Contrib { out: o, max: false, cond, values: ids });
         }
     }
     // post order: an output's post reads the finals of the outputs it names

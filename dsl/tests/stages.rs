@@ -1,0 +1,74 @@
+//! The compiler's stages on small modules, without the proc-macro: fusion shares kernel
+//! evaluations and subexpressions, a-only factors are hoisted, absent effects leave no code.
+use sphdsl::{compile, show_loop};
+
+const SRC: &str = r#"
+fields { x: vecd, h: scalar, m: scalar, rho: scalar, P: scalar, B: vec3, eta: scalar }
+loop demo {
+    effect mhd;
+    /// pressure force
+    op pressure {
+        out dvdt: vec3;
+        let p(s) = P[s] / rho[s]^2;
+        sum dvdt -= m[b] * (p(a) * gradW(h[a]) + p(b) * gradW(h[b]));
+    }
+    /// a magnetic term
+    op magnetic if mhd {
+        sum dvdt += m[b] * eta[b] * dot(B[a], gradW(h[a])) * B[a];
+    }
+    /// density-like sum sharing the kernel at h_a
+    op dens {
+        out s: scalar;
+        sum s += m[b] * W(h[a]);
+    }
+}
+"#;
+
+fn pair_body(code: &str) -> &str {
+    let start = code.find("for &j in nbrs").expect("a neighbour loop");
+    &code[start..]
+}
+
+#[test]
+fn absent_effects_leave_no_code_in_the_variant() {
+    let off = show_loop(SRC, "demo", 3, &[]).unwrap();
+    let on = show_loop(SRC, "demo", 3, &["mhd"]).unwrap();
+    assert!(!off.contains("eta"), "the mhd term's field is read with mhd off:\n{off}");
+    assert!(!off.contains("-0.0"), "a zeroed term remains with mhd off:\n{off}");
+    assert!(pair_body(&on).contains("eta_b"), "the mhd term is missing with mhd on");
+}
+
+#[test]
+fn kernel_values_are_evaluated_once_per_side_and_pair() {
+    let code = show_loop(SRC, "demo", 3, &["mhd"]).unwrap();
+    let body = pair_body(&code);
+    assert_eq!(body.matches("K::w_dw(q_a").count(), 1, "{body}");
+    assert_eq!(body.matches("K::w_dw(q_b").count(), 1, "{body}");
+}
+
+#[test]
+fn a_only_factors_are_hoisted_out_of_the_neighbour_loop() {
+    let code = show_loop(SRC, "demo", 3, &[]).unwrap();
+    let (pre, body) = code.split_at(code.find("for &j in nbrs").unwrap());
+    // P_a / rho_a^2 is computed before the loop, and not inside it
+    assert!(pre.contains("ai.P"), "{pre}");
+    assert!(!body.contains("ai.P"), "a-side load inside the pair loop:\n{body}");
+    assert!(!body.contains("rho_a"), "a-side factor recomputed per pair:\n{body}");
+}
+
+#[test]
+fn vector_algebra_is_unrolled_for_the_dimension() {
+    let c2 = show_loop(SRC, "demo", 2, &[]).unwrap();
+    let c3 = show_loop(SRC, "demo", 3, &[]).unwrap();
+    assert!(c3.contains("dx2") && !c2.contains("dx2"), "2D must not touch a third position component");
+    assert!(!c3.contains("for k in"), "no runtime loop over components");
+}
+
+#[test]
+fn common_subexpressions_of_fused_operators_are_shared() {
+    let c = compile(SRC.parse().unwrap()).unwrap();
+    let ir = &c.loops[0][2]; // 3D
+    // one kernel call per side in the DAG whatever the number of operators using it
+    let calls = ir.dag.nodes.iter().filter(|n| matches!(n, sphdsl::ir::Node::KCall(_))).count();
+    assert_eq!(calls, 2);
+}

@@ -102,7 +102,8 @@ enum Ctx {
     Post,
 }
 
-const BUILTIN_FNS: &str = "W, F, gradW, dWdh, W0, dWdh0, dot, cross, outer, norm, norm2, sqrt, abs, min, max, pow";
+const BUILTIN_FNS: &str =
+    "W, F, gradW, dWdh, W0, dWdh0, dot, cross, outer, norm, norm2, sqrt, abs, min, max, pow, vec3";
 
 struct Ev<'m> {
     m: &'m Module,
@@ -1228,6 +1229,15 @@ impl<'m> Ev<'m> {
                 let (a, b) = if a <= b { (a, b) } else { (b, a) };
                 Ok(Val::S(self.g.unary(if name == "min" { Node::Min(a, b) } else { Node::Max(a, b) })))
             }
+            "vec3" => {
+                // a three-vector from its components: vec3(0, 0, 1)
+                self.nargs(func, args, 3)?;
+                let mut c = Vec::with_capacity(3);
+                for a in args {
+                    c.push(self.scalar(a)?);
+                }
+                Ok(Val::V3(c))
+            }
             "pow" => {
                 self.nargs(func, args, 2)?;
                 let a = self.scalar(&args[0])?;
@@ -1495,7 +1505,11 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
             let v = ev.mat(v);
             let ty = outputs[o].ty;
             let ids = ev.pad3(&v.ids());
-            let ids = if ty == Ty::Scalar || ty == Ty::Tensor { v_ids_exact(ids, ty) } else { ids };
+            let ids = if ty == Ty::Scalar || ty == Ty::Tensor {
+                v_ids_exact(ids, ty)
+            } else {
+                ids
+            };
             let mut any: Option<CondExpr> = None;
             for c in std::mem::take(&mut pending_conds[o]) {
                 any = Some(match any {
@@ -1507,7 +1521,12 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
                 });
             }
             let cond = ev.g.cond(any.unwrap_or(CondExpr::True));
-            contribs.push(Contrib { out: o, max: false, cond, values: ids });
+            contribs.push(Contrib {
+                out: o,
+                max: false,
+                cond,
+                values: ids,
+            });
         }
     }
     // post order: an output's post reads the finals of the outputs it names

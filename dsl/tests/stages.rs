@@ -33,7 +33,10 @@ fn pair_body(code: &str) -> &str {
 fn absent_effects_leave_no_code_in_the_variant() {
     let off = show_loop(SRC, "demo", 3, &[]).unwrap();
     let on = show_loop(SRC, "demo", 3, &["mhd"]).unwrap();
-    assert!(!off.contains("eta"), "the mhd term's field is read with mhd off:\n{off}");
+    assert!(
+        !off.contains("eta"),
+        "the mhd term's field is read with mhd off:\n{off}"
+    );
     assert!(!off.contains("-0.0"), "a zeroed term remains with mhd off:\n{off}");
     assert!(pair_body(&on).contains("eta_b"), "the mhd term is missing with mhd on");
 }
@@ -60,7 +63,10 @@ fn a_only_factors_are_hoisted_out_of_the_neighbour_loop() {
 fn vector_algebra_is_unrolled_for_the_dimension() {
     let c2 = show_loop(SRC, "demo", 2, &[]).unwrap();
     let c3 = show_loop(SRC, "demo", 3, &[]).unwrap();
-    assert!(c3.contains("dx2") && !c2.contains("dx2"), "2D must not touch a third position component");
+    assert!(
+        c3.contains("dx2") && !c2.contains("dx2"),
+        "2D must not touch a third position component"
+    );
     assert!(!c3.contains("for k in"), "no runtime loop over components");
 }
 
@@ -68,7 +74,12 @@ fn vector_algebra_is_unrolled_for_the_dimension() {
 fn common_subexpressions_of_fused_operators_are_shared() {
     let c = compile(SRC.parse().unwrap()).unwrap();
     let ir = &c.loops[0][2]; // 3D
-    // one kernel call per side in the DAG whatever the number of operators using it
-    let calls = ir.dag.nodes.iter().filter(|n| matches!(n, sphdsl::ir::Node::KCall(_))).count();
+                             // one kernel call per side in the DAG whatever the number of operators using it
+    let calls = ir
+        .dag
+        .nodes
+        .iter()
+        .filter(|n| matches!(n, sphdsl::ir::Node::KCall(_)))
+        .count();
     assert_eq!(calls, 2);
 }

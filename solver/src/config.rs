@@ -115,6 +115,8 @@ pub struct Physics {
     pub conductivity: Option<f64>,
     /// also compute grad B, curl B, div v and curl v for output
     pub gradients: bool,
+    /// B from Euler potentials (B = grad alpha x grad beta, both advected) instead of evolving B
+    pub euler_potentials: bool,
 }
 
 impl Default for Physics {
@@ -128,6 +130,7 @@ impl Default for Physics {
             resistivity: None,
             conductivity: None,
             gradients: false,
+            euler_potentials: false,
         }
     }
 }
@@ -174,6 +177,7 @@ impl Physics {
             }),
             conductivity: Some(1.0),
             gradients: false,
+            euler_potentials: false,
         }
     }
 
@@ -183,7 +187,9 @@ impl Physics {
             Eos::Adiabatic { gamma } => format!("adiabatic EOS (gamma = {gamma})"),
             Eos::Isothermal { cs } => format!("isothermal EOS (cs = {cs})"),
         }];
-        if self.mhd {
+        if self.mhd && self.euler_potentials {
+            v.push("ideal MHD with Euler potentials (B = grad alpha x grad beta, alpha and beta advected)".into());
+        } else if self.mhd {
             v.push("ideal MHD (B/rho evolved)".into());
         }
         if let Some(b) = self.borve {

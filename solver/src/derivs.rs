@@ -2,8 +2,11 @@
 //! generated loops in order (h iteration with the density loop, primitives, force loop,
 //! local rates) and moves their outputs into particle storage.
 use crate::config::*;
-use crate::neighbours::{CellGrid, PairRule};
-use crate::ops::{cleaning_rate, density, force, primitives, switches};
+use crate::neighbours::{filter_max_h, CellGrid, PairRule};
+
+/// Margin on h of the step's neighbour list (its radius is R H_MARGIN max(h_a, h_b)).
+const H_MARGIN: f64 = 1.15;
+use crate::ops::{cleaning_rate, density, euler_potentials, force, primitives, switches};
 use crate::particles::Particles;
 use crate::rt::{Boundary, Kernel, NeighbourList};
 use rayon::prelude::*;
@@ -203,6 +206,11 @@ impl Variants {
 #[derive(Default)]
 pub struct Workspace {
     pub force_list: NeighbourList,
+    /// Verlet list kept across steps: every pair within R H_MARGIN max(h_a, h_b) at its build
+    pub cand: NeighbourList,
+    cand_x: Vec<[f64; 3]>,
+    cand_h: Vec<f64>,
+    pub list_builds: usize,
     pub dens_out: Vec<density::Out>,
     pub force_out: Vec<force::Out>,
     pub times: PhaseTimes,
@@ -224,7 +232,24 @@ pub fn evaluate<K: Kernel, const D: usize>(
     // --- h iteration with the density loop
     let t0 = Instant::now();
     let hmax0 = p.h.iter().cloned().fold(0.0, f64::max);
-    let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmax0 * 1.25);
+    // a Verlet list with a margin on h, rebuilt only when particles have moved or h has grown
+    // too much for it: it seeds the h iteration and, filtered to the new h, serves the force loop
+    // cells of half the search radius: 5^d cells searched, fewer candidates than 3^d of the full radius
+    let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, 0.5 * K::RADIUS * hmax0 * H_MARGIN);
+    let mut dmax = verlet_drift::<D>(ws, &p.x, &dom.bnd);
+    if !verlet_covers(ws, &p.h, dmax, K::RADIUS) {
+        if std::env::var("SPMHD_DEBUG_VERLET").is_ok() && dmax.is_finite() {
+            let worst =
+                p.h.iter()
+                    .zip(&ws.cand_h)
+                    .map(|(h, h0)| (K::RADIUS * h + 2.0 * dmax) / (K::RADIUS * H_MARGIN * h0))
+                    .fold(0.0, f64::max);
+            eprintln!("verlet rebuild: dmax = {dmax:e}, worst ratio {worst}");
+        }
+        rebuild_verlet::<K, D>(ws, &grid, p, dom);
+        dmax = 0.0;
+    }
+    let h_start = p.h.clone();
     ws.times.neighbours += t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let dens_eval = density::select::<K, D>(&var.density)?;
@@ -239,7 +264,11 @@ pub fn evaluate<K: Kernel, const D: usize>(
     let results: Vec<Result<(f64, density::Out, usize), SolverError>> = (0..n)
         .into_par_iter()
         .with_min_len(64)
-        .map(|a| solve_h::<K, D>(a, &inp, &dom.bnd, &grid, dens_eval, hfact, tol))
+        .map(|a| {
+            // the list holds every b within R (H_MARGIN h_a0) - 2 dmax of a
+            let reach = H_MARGIN * ws.cand_h[a] - 2.0 * dmax / K::RADIUS;
+            solve_h::<K, D>(a, &inp, &dom.bnd, &grid, ws.cand.of(a), reach, dens_eval, hfact, tol)
+        })
         .collect();
     ws.dens_out.resize(n, Default::default());
     let mut iters = 0;
@@ -259,6 +288,44 @@ pub fn evaluate<K: Kernel, const D: usize>(
         }
     }
     ws.times.density += t1.elapsed().as_secs_f64();
+    let t3 = Instant::now();
+    let _ = &h_start;
+    if !verlet_covers(ws, &p.h, dmax, K::RADIUS) {
+        // h grew beyond the list's margin
+        let hmax = p.h.iter().cloned().fold(0.0, f64::max);
+        let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmax * H_MARGIN);
+        rebuild_verlet::<K, D>(ws, &grid, p, dom);
+    }
+    ws.force_list = filter_max_h::<D>(&ws.cand, &p.x, &p.h, K::RADIUS, &dom.bnd);
+    ws.times.neighbours += t3.elapsed().as_secs_f64();
+    // --- Euler potentials: B from the advected potentials, before the primitives
+    if ph.mhd && ph.euler_potentials {
+        let t = Instant::now();
+        let eff = euler_potentials::Effects { planar: D < 3 };
+        let inp = euler_potentials::Inputs {
+            x: &p.x,
+            h: &p.h,
+            m: &p.m,
+            rho: &p.rho,
+            omega: &p.omega,
+            alpha_ep: &p.alpha_ep,
+            beta_ep: &p.beta_ep,
+        };
+        let mut out = vec![euler_potentials::Out::default(); n];
+        euler_potentials::run::<K, D>(
+            &eff,
+            &inp,
+            &euler_potentials::Params {},
+            &dom.bnd,
+            &ws.force_list,
+            &mut out,
+        )?;
+        for (a, o) in out.iter().enumerate() {
+            let r = p.rho[a];
+            p.bevol[a] = [o.B[0] / r, o.B[1] / r, o.B[2] / r];
+        }
+        ws.times.local += t.elapsed().as_secs_f64();
+    }
     // --- primitives (EOS, B, wave and cleaning speeds)
     let t2 = Instant::now();
     let (gamma, cs_iso) = match ph.eos {
@@ -363,15 +430,6 @@ pub fn evaluate<K: Kernel, const D: usize>(
     }
     ws.times.local += t2.elapsed().as_secs_f64();
     // --- force loop
-    let t3 = Instant::now();
-    let hmax = p.h.iter().cloned().fold(0.0, f64::max);
-    let grid = if hmax > hmax0 * 1.25 {
-        CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmax)
-    } else {
-        grid
-    };
-    ws.force_list = grid.list(&p.x, &p.h, K::RADIUS, &dom.bnd, PairRule::MaxH);
-    ws.times.neighbours += t3.elapsed().as_secs_f64();
     let t4 = Instant::now();
     let (beta_av, alpha_u) = (
         ph.viscosity.as_ref().map(|v| v.beta).unwrap_or(2.0),
@@ -455,6 +513,8 @@ fn solve_h<K: Kernel, const D: usize>(
     inp: &density::Inputs,
     bnd: &Boundary,
     grid: &CellGrid<D>,
+    initial: &[u32],
+    initial_reach: f64,
     eval: density::EvalFn,
     hfact: f64,
     tol: f64,
@@ -462,8 +522,9 @@ fn solve_h<K: Kernel, const D: usize>(
     let mut ai = inp.load_a(a);
     let m = inp.m[a];
     let h0 = ai.h;
-    let mut cand = Vec::with_capacity(64);
-    let mut cand_h = 0.0;
+    // the step's list holds every particle within R H_MARGIN h0
+    let mut cand: Vec<u32> = initial.to_vec();
+    let mut cand_h = initial_reach;
     let gather = |h: f64, cand: &mut Vec<u32>, cand_h: &mut f64| {
         cand.clear();
         *cand_h = 1.25 * h;
@@ -473,7 +534,7 @@ fn solve_h<K: Kernel, const D: usize>(
     let rhoh = |h: f64| m * (hfact / h).powi(D as i32);
     let mut h = h0;
     for it in 0..60 {
-        if h > cand_h || h < 0.5 * cand_h {
+        if h > cand_h {
             gather(h, &mut cand, &mut cand_h);
         }
         ai.h = h;
@@ -536,6 +597,41 @@ fn solve_h<K: Kernel, const D: usize>(
         h: h0,
         detail: "neither Newton-Raphson nor bisection converged".into(),
     })
+}
+
+/// Largest displacement since the Verlet list was built (infinite if there is none).
+fn verlet_drift<const D: usize>(ws: &Workspace, x: &[[f64; 3]], bnd: &Boundary) -> f64 {
+    if ws.cand_x.len() != x.len() || ws.cand.len() != x.len() {
+        return f64::INFINITY;
+    }
+    x.par_iter()
+        .zip(&ws.cand_x)
+        .map(|(a, b)| {
+            let mut r2 = 0.0;
+            for k in 0..D {
+                let s = bnd.wrap(k, a[k] - b[k]);
+                r2 += s * s;
+            }
+            r2
+        })
+        .reduce(|| 0.0, f64::max)
+        .sqrt()
+}
+
+/// Does the list still hold every pair within R max(h_a, h_b)? It does if for every a,
+/// R h_a + 2 dmax <= R H_MARGIN h_a0.
+fn verlet_covers(ws: &Workspace, h: &[f64], dmax: f64, radius: f64) -> bool {
+    dmax.is_finite()
+        && h.iter()
+            .zip(&ws.cand_h)
+            .all(|(h, h0)| radius * h + 2.0 * dmax <= radius * H_MARGIN * h0)
+}
+
+fn rebuild_verlet<K: Kernel, const D: usize>(ws: &mut Workspace, grid: &CellGrid<D>, p: &Particles, dom: &Domain) {
+    ws.cand = grid.list(&p.x, &p.h, K::RADIUS * H_MARGIN, &dom.bnd, PairRule::MaxH);
+    ws.cand_x = p.x.clone();
+    ws.cand_h = p.h.clone();
+    ws.list_builds += 1;
 }
 
 fn check_finite(p: &Particles) -> Result<(), SolverError> {

@@ -96,7 +96,8 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
     pub fn step(&mut self, dt: f64) -> Result<(), SolverError> {
         let t0 = Instant::now();
         let hdt = 0.5 * dt;
-        let mhd = self.physics.mhd;
+        // with Euler potentials B is derived, not evolved
+        let mhd = self.physics.mhd && !self.physics.euler_potentials;
         let clean = self.physics.cleaning.is_some();
         let energy = matches!(self.physics.eos, Eos::Adiabatic { .. });
         let mm = match &self.physics.viscosity {

@@ -10,6 +10,7 @@ pub mod derivs;
 pub mod diagnostics;
 pub mod handwritten;
 pub mod integrate;
+pub mod io;
 pub mod kernels;
 pub mod neighbours;
 pub mod ops;

@@ -14,6 +14,9 @@ pub struct Particles {
     pub psi_ev: Vec<f64>,
     /// artificial viscosity parameter per particle
     pub alpha: Vec<f64>,
+    /// Euler potentials (advected: constant on each particle), B = grad alpha_ep x grad beta_ep
+    pub alpha_ep: Vec<f64>,
+    pub beta_ep: Vec<f64>,
     pub m: Vec<f64>,
     pub h: Vec<f64>,
     // from the density loop
@@ -72,7 +75,8 @@ impl Particles {
             ($($f:ident),*) => { $( self.$f.resize(n, Default::default()); )* };
         }
         rs!(
-            x, v, u, bevol, psi_ev, alpha, m, h, rho, omega, div_v, curl_v, p, cs, b, vwave, c_h, psi, f_borve, alpha_b
+            x, v, u, bevol, psi_ev, alpha, alpha_ep, beta_ep, m, h, rho, omega, div_v, curl_v, p, cs, b, vwave, c_h,
+            psi, f_borve, alpha_b
         );
         rs!(dvdt, dudt, dbevol, div_b, div_b_sym, grad_b, curl_b, drhodt, vsig_max, dpsi, dalpha);
     }
@@ -80,6 +84,6 @@ impl Particles {
     /// Bytes held in arrays per particle.
     pub fn bytes_per_particle(&self) -> usize {
         // 3-vectors: x v bevol curl_v b dvdt dbevol; scalars: the rest; grad_b: 9
-        8 * 24 + 23 * 8 + 72
+        8 * 24 + 25 * 8 + 72
     }
 }

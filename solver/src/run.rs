@@ -111,6 +111,11 @@ pub fn run_setup<K: Kernel, const D: usize>(
         error,
         last_good: None,
     })?;
+    // a `problem = "snapshot"` scene continues at the snapshot's time, step and exact state
+    crate::io::resume(scene, &mut sim).map_err(RunError::Io)?;
+    let (mut next_out, outputs_done) = crate::io::output_clock(sim.t, every);
+    let mut snaps = crate::io::SnapshotSeries::new(scene, &opt.out_dir);
+    snaps.index = outputs_done;
     let diag_path = opt.out_dir.join("diagnostics.txt");
     let mut diag_file = std::fs::File::create(&diag_path)
         .map_err(|e| RunError::Io(format!("cannot write {}: {e}", diag_path.display())))?;
@@ -130,7 +135,9 @@ pub fn run_setup<K: Kernel, const D: usize>(
         diags.push(d);
     };
     record(&sim, &mut diags, &mut diag_file);
-    let mut next_out = every;
+    snaps.write(&sim).map_err(RunError::Io)?;
+    // the diagnostics of every step, for the pictures' time series
+    let mut history = diags.clone();
     let mut last_report = Instant::now();
     while sim.t < t_end * (1.0 - 1e-12) {
         if let Some(m) = opt.max_steps {
@@ -148,7 +155,7 @@ pub fn run_setup<K: Kernel, const D: usize>(
                     quantity: "timestep",
                     value: dt,
                 },
-                last_good: None,
+                last_good: snaps.last_good.clone(),
             });
         }
         dt = dt.min(t_end - sim.t).min(next_out - sim.t).max(1e-300);
@@ -160,15 +167,24 @@ pub fn run_setup<K: Kernel, const D: usize>(
                 step: sim.steps + 1,
                 t: sim.t,
                 error,
-                last_good: None,
+                last_good: snaps.write_last_good(&sim),
             });
         }
         let t0 = Instant::now();
         if sim.t >= next_out * (1.0 - 1e-12) || sim.t >= t_end * (1.0 - 1e-12) {
             record(&sim, &mut diags, &mut diag_file);
+            history.extend(diags.last().copied());
             next_out += every;
+            sim.ws.times.diagnostics += t0.elapsed().as_secs_f64();
+            let t1 = Instant::now();
+            snaps.write(&sim).map_err(RunError::Io)?;
+            sim.ws.times.output += t1.elapsed().as_secs_f64();
+        } else {
+            if scene.file.output.pictures {
+                history.push(diagnostics::compute(&sim.p, &sim.physics, sim.t));
+            }
+            sim.ws.times.diagnostics += t0.elapsed().as_secs_f64();
         }
-        sim.ws.times.diagnostics += t0.elapsed().as_secs_f64();
         if !opt.quiet && last_report.elapsed().as_secs_f64() > 2.0 {
             let el = start.elapsed().as_secs_f64();
             let rate = sim.steps as f64 / el;
@@ -183,6 +199,13 @@ pub fn run_setup<K: Kernel, const D: usize>(
             );
             last_report = Instant::now();
         }
+    }
+    if scene.file.output.pictures {
+        let t1 = Instant::now();
+        if let Err(e) = crate::io::pictures::render_all(&opt.out_dir, &sim.p, D, &sim.domain, sim.t, &history) {
+            eprintln!("warning: pictures not written: {e}");
+        }
+        sim.ws.times.output += t1.elapsed().as_secs_f64();
     }
     let wall = start.elapsed().as_secs_f64();
     Ok(RunSummary {

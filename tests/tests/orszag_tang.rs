@@ -104,3 +104,38 @@ fn runs_give_the_same_bits_with_one_and_two_threads() {
             && one.h == two.h
     );
 }
+
+#[test]
+fn euler_potentials_reproduce_the_orszag_tang_field_and_run_stably() {
+    // B = grad A x z from the potential A = B0 (cos 2 pi y / 2 pi + cos 4 pi x / 4 pi): at t = 0
+    // it must match the analytic field to the second-order gradient error (under 2% of B0 at
+    // 64 particles across), and a run to t = 0.1 stays finite with a small divergence.
+    let mut s = problems::orszag_tang_2d(64);
+    s.physics.cleaning = None;
+    s.physics.euler_potentials = true;
+    let b0 = 1.0 / (4.0 * std::f64::consts::PI).sqrt();
+    let mut sim = sim::<M4, 2>(&s);
+    let mut worst: f64 = 0.0;
+    for a in 0..sim.p.len() {
+        let [x, y, _] = sim.p.x[a];
+        let exact = [
+            -b0 * (2.0 * std::f64::consts::PI * y).sin(),
+            b0 * (4.0 * std::f64::consts::PI * x).sin(),
+        ];
+        for k in 0..2 {
+            worst = worst.max((sim.p.b[a][k] - exact[k]).abs() / b0);
+        }
+    }
+    assert!(
+        worst < 0.02,
+        "Euler-potential field differs from the analytic one by {worst:.3e} B0"
+    );
+    advance(&mut sim, 0.1);
+    let d = compute(&sim.p, &sim.physics, sim.t);
+    assert!(sim.p.b.iter().all(|b| b.iter().all(|c| c.is_finite())));
+    assert!(
+        d.div_b_mean < 1e-2,
+        "mean h|div B|/|B| = {:.3e} with Euler potentials",
+        d.div_b_mean
+    );
+}

@@ -39,6 +39,15 @@ enum Cmd {
     Validate { scene: String },
     /// Print the generated fused loops the scene will run.
     Kernels { scene: String },
+    /// Pictures from a snapshot: maps of density, |B| and log10 h|div B|/|B| (profiles in 1D),
+    /// and the diagnostics over time if the run's diagnostics.txt is beside it.
+    Render {
+        /// a snapshot that `spmhd run` wrote (runs/<scene>/snap_NNNNN.h5)
+        snapshot: PathBuf,
+        /// output folder (default: beside the snapshot, named after it)
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -58,6 +67,11 @@ fn main() -> ExitCode {
                     return ExitCode::from(2);
                 }
             };
+            // a missing or corrupt snapshot to restart from is bad input too
+            if let Err(e) = spmhd::io::check_restart(&sc) {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
             print_plan(&sc);
             let opt = spmhd::run::RunOptions {
                 out_dir: out.unwrap_or_else(|| spmhd::run::default_out_dir(&sc)),
@@ -113,6 +127,18 @@ fn main() -> ExitCode {
                 show(ops::force::SOURCE, "force", v.force.enabled());
                 if s.physics.cleaning.is_some() {
                     show(ops::cleaning_rate::SOURCE, "cleaning_rate", v.cleaning_rate.enabled());
+                }
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        },
+        Cmd::Render { snapshot, out } => match spmhd::io::render_snapshot(&snapshot, out.as_deref()) {
+            Ok(files) => {
+                for f in files {
+                    println!("wrote {}", f.display());
                 }
                 ExitCode::SUCCESS
             }

@@ -13,3 +13,39 @@ pub enum PairRule {
     OwnH,
     MaxH,
 }
+
+use crate::rt::{Boundary, NeighbourList};
+use rayon::prelude::*;
+
+/// The pairs of `list` within R max(h_a, h_b) for the current h (a list built with a margin
+/// on older h serves the force loop once h is known; deterministic order kept).
+pub fn filter_max_h<const D: usize>(
+    list: &NeighbourList,
+    x: &[[f64; 3]],
+    h: &[f64],
+    radius: f64,
+    bnd: &Boundary,
+) -> NeighbourList {
+    let lists: Vec<Vec<u32>> = (0..list.len())
+        .into_par_iter()
+        .with_min_len(256)
+        .map(|a| {
+            let ha = h[a];
+            list.of(a)
+                .iter()
+                .copied()
+                .filter(|&b| {
+                    let b = b as usize;
+                    let mut r2 = 0.0;
+                    for k in 0..D {
+                        let s = bnd.wrap(k, x[a][k] - x[b][k]);
+                        r2 += s * s;
+                    }
+                    let hh = radius * ha.max(h[b]);
+                    r2 < hh * hh
+                })
+                .collect()
+        })
+        .collect();
+    NeighbourList::from_lists(&lists)
+}

@@ -285,7 +285,21 @@ impl Scene {
             resistivity,
             conductivity,
             gradients: false,
+            euler_potentials: p.euler_potentials,
         };
+        if p.euler_potentials {
+            needs_mhd("physics.euler_potentials")?;
+            if p.cleaning.is_some() {
+                return Err(bad(
+                    origin,
+                    "physics.euler_potentials",
+                    "replaces divergence cleaning: remove `[physics.cleaning]` or set `euler_potentials = false`",
+                ));
+            }
+            if !(file.setup.problem == "orszag_tang" && s.dimension == 2) {
+                return Err(bad(origin, "physics.euler_potentials", format!("needs the potentials of the initial field: the built-in setups provide them for `orszag_tang` in 2D, not `{}` in {}D", file.setup.problem, s.dimension)));
+            }
+        }
         let numerics = Numerics {
             kernel,
             hfact,
@@ -393,6 +407,7 @@ pub fn build_setup(scene: &Scene) -> Result<Setup, SceneError> {
         "density_jump" => problems::divergence_advection(res, st.moving.unwrap_or(false), true),
         "mhd_blast" if d == 2 => problems::mhd_blast_2d(res, st.field.unwrap_or(3.0)),
         "mhd_blast" => problems::mhd_blast_3d(res, st.field.unwrap_or(10.0)),
+        "snapshot" => return crate::io::setup_from_snapshot(scene).map_err(SceneError),
         other => {
             return Err(SceneError(format!(
                 "setup `{other}` is read from a snapshot, not built"

@@ -104,6 +104,9 @@ pub struct EosSection {
 pub struct PhysicsSection {
     #[serde(default)]
     pub mhd: bool,
+    /// B = grad alpha x grad beta from advected potentials, instead of evolving B
+    #[serde(default)]
+    pub euler_potentials: bool,
     /// "always" (f = 1) or "beta_ramp" (Phantom)
     #[serde(default)]
     pub borve: Option<String>,

@@ -51,6 +51,11 @@ pub fn orszag_tang_2d(nx: usize) -> Setup {
         |p| [-b0 * (2.0 * PI * p[1]).sin(), b0 * (4.0 * PI * p[0]).sin(), 0.0],
         |_| rho0,
     );
+    // the Euler potential of the same field: B = grad A x z, A = B0 (cos 2 pi y / 2 pi + cos 4 pi x / 4 pi)
+    for a in 0..n {
+        let [x, y, _] = s.particles.x[a];
+        s.particles.alpha_ep[a] = b0 * ((2.0 * PI * y).cos() / (2.0 * PI) + (4.0 * PI * x).cos() / (4.0 * PI));
+    }
     s
 }
 
@@ -137,6 +142,7 @@ pub fn brio_wu(n: usize) -> Setup {
             }),
             conductivity: Some(1.0),
             gradients: false,
+            euler_potentials: false,
         },
         numerics: num,
         t_end: 0.1,
@@ -185,6 +191,7 @@ pub fn alfven_wave_2d(nx: usize) -> Setup {
             resistivity: None,
             conductivity: None,
             gradients: false,
+            euler_potentials: false,
         },
         numerics: num,
         t_end: 1.0,
@@ -263,6 +270,7 @@ pub fn divergence_advection(nx: usize, moving: bool, density_jump: bool) -> Setu
             resistivity: None,
             conductivity: None,
             gradients: false,
+            euler_potentials: false,
         },
         numerics: num,
         t_end: 1.0,

@@ -1,0 +1,222 @@
+//! Output and restart: HDF5 snapshots (pure Rust, no system library) and PNG pictures.
+//!
+//! - `snapshot`: `write_snapshot` / `read_snapshot`, in a layout that h5py reads directly and
+//!   that follows the SWIFT/Gadget names (`PartType0/Coordinates`, `Header` attributes) where it
+//!   can; a snapshot holds the whole particle state, so a restart continues bit for bit.
+//! - `pictures`: SPH-interpolated maps (SPLASH-style), 1D profiles and diagnostics plots.
+//! - restart: `setup_from_snapshot` (the `problem = "snapshot"` scenes) and `resume`, which
+//!   puts a simulation back at the snapshot's time, step and exact state.
+pub mod pictures;
+pub mod snapshot;
+
+pub use snapshot::{read_snapshot, write_snapshot, Snapshot};
+
+use crate::diagnostics::Diagnostics;
+use crate::integrate::Simulation;
+use crate::rt::Kernel;
+use crate::scene::Scene;
+use crate::setups::Setup;
+use std::path::{Path, PathBuf};
+
+/// The snapshot file a `problem = "snapshot"` scene starts from (None for other scenes).
+pub fn restart_file(scene: &Scene) -> Option<&str> {
+    if scene.file.setup.problem == "snapshot" {
+        scene.file.setup.file.as_deref()
+    } else {
+        None
+    }
+}
+
+/// Initial conditions read from the snapshot that a `problem = "snapshot"` scene names. The
+/// physics and numerics are the scene's; particles, box and boundaries are the snapshot's.
+/// The time and step are put back by `resume` once the simulation exists.
+pub fn setup_from_snapshot(scene: &Scene) -> Result<Setup, String> {
+    let file = restart_file(scene).ok_or_else(|| {
+        "`setup.file` is missing; `problem = \"snapshot\"` starts from the snapshot named there".to_string()
+    })?;
+    let snap = read_snapshot(Path::new(file)).map_err(|e| format!("`setup.file`: {e}"))?;
+    check_dimension(&snap, scene.dim(), file)?;
+    Ok(Setup {
+        name: scene.file.scene.name.clone(),
+        dim: snap.dim,
+        particles: snap.particles,
+        domain: snap.domain,
+        physics: scene.physics.clone(),
+        numerics: scene.numerics.clone(),
+        t_end: scene.file.scene.end_time,
+        relax: None,
+    })
+}
+
+/// For a `problem = "snapshot"` scene: check that its snapshot can be read and has the
+/// scene's dimension (the command line's exit status 2 for bad input). Other scenes: Ok.
+pub fn check_restart(scene: &Scene) -> Result<(), String> {
+    match restart_file(scene) {
+        None => Ok(()),
+        Some(file) => {
+            let snap = read_snapshot(Path::new(file)).map_err(|e| format!("`setup.file`: {e}"))?;
+            check_dimension(&snap, scene.dim(), file)
+        }
+    }
+}
+
+fn check_dimension(snap: &Snapshot, dim: usize, file: &str) -> Result<(), String> {
+    if snap.dim != dim {
+        return Err(format!(
+            "snapshot {file} is {}D but `scene.dimension` is {dim}; set `dimension = {}`",
+            snap.dim, snap.dim
+        ));
+    }
+    Ok(())
+}
+
+/// Put a simulation back at a snapshot: time, step and, when the snapshot holds the whole
+/// state (every snapshot this crate writes does), every particle field, including the rates
+/// of the last evaluation, which the next kick uses. `Simulation::new` has evaluated the
+/// rates at the corrected state; a straight run carries the ones evaluated at the predicted
+/// state, so they are restored rather than recomputed.
+pub fn restore<K: Kernel, const D: usize>(sim: &mut Simulation<K, D>, snap: &Snapshot) {
+    if snap.complete {
+        sim.p = snap.particles.clone();
+    }
+    sim.t = snap.t;
+    sim.steps = snap.step;
+}
+
+/// For a `problem = "snapshot"` scene: read its snapshot again and `restore` it into `sim`
+/// (returns whether it did). Other scenes: nothing.
+pub fn resume<K: Kernel, const D: usize>(scene: &Scene, sim: &mut Simulation<K, D>) -> Result<bool, String> {
+    let Some(file) = restart_file(scene) else {
+        return Ok(false);
+    };
+    let snap = read_snapshot(Path::new(file))?;
+    check_dimension(&snap, D, file)?;
+    restore(sim, &snap);
+    Ok(true)
+}
+
+/// Where a run's output clock stands at time t with outputs every `every`: the next output
+/// time and how many outputs lie at or before t. The next output time is accumulated as the
+/// run loop accumulates it (`next += every`), so a restarted run takes the same timesteps.
+pub fn output_clock(t: f64, every: f64) -> (f64, usize) {
+    let mut next = every;
+    let mut done = 0;
+    while t >= next * (1.0 - 1e-12) {
+        next += every;
+        done += 1;
+    }
+    (next, done)
+}
+
+/// The rows of a run's diagnostics.txt (see `diagnostics::HEADER`).
+pub fn read_diagnostics(path: &Path) -> Result<Vec<Diagnostics>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut rows = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .map(|w| w.parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| format!("{}, line {}: {e}", path.display(), i + 1))?;
+        if v.len() < 10 {
+            return Err(format!(
+                "{}, line {}: {} columns; expected 10",
+                path.display(),
+                i + 1,
+                v.len()
+            ));
+        }
+        rows.push(Diagnostics {
+            t: v[0],
+            e_kin: v[1],
+            e_th: v[2],
+            e_mag: v[3],
+            e_psi: v[4],
+            e_tot: v[5],
+            momentum: v[6],
+            momentum_scale: 0.0,
+            angular_momentum: v[7],
+            div_b_mean: v[8],
+            div_b_max: v[9],
+        });
+    }
+    Ok(rows)
+}
+
+/// `spmhd render`: the pictures of a snapshot, into `out` (default: a folder beside the
+/// snapshot named after it). The diagnostics plots come from the diagnostics.txt beside the
+/// snapshot, up to its time, if there is one.
+pub fn render_snapshot(path: &Path, out: Option<&Path>) -> Result<Vec<PathBuf>, String> {
+    let snap = read_snapshot(path)?;
+    let out = match out {
+        Some(o) => o.to_path_buf(),
+        None => {
+            let stem = path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "snapshot".into());
+            path.with_file_name(format!("{stem}_pictures"))
+        }
+    };
+    let diag_file = path.with_file_name("diagnostics.txt");
+    let diags: Vec<Diagnostics> = read_diagnostics(&diag_file)
+        .map(|d| d.into_iter().filter(|d| d.t <= snap.t * (1.0 + 1e-12)).collect())
+        .unwrap_or_default();
+    pictures::render_all(&out, &snap.particles, snap.dim, &snap.domain, snap.t, &diags)
+}
+
+/// The numbered snapshots of a run (`snap_00000.h5`, ...) in its output folder.
+pub struct SnapshotSeries {
+    pub dir: PathBuf,
+    pub enabled: bool,
+    /// index of the next snapshot
+    pub index: usize,
+    /// the last snapshot written completely
+    pub last_good: Option<PathBuf>,
+    scene_text: String,
+}
+
+impl SnapshotSeries {
+    pub fn new(scene: &Scene, dir: &Path) -> Self {
+        SnapshotSeries {
+            dir: dir.to_path_buf(),
+            enabled: scene.file.output.snapshots,
+            index: 0,
+            last_good: None,
+            scene_text: scene.text.clone(),
+        }
+    }
+
+    pub fn path(&self, index: usize) -> PathBuf {
+        self.dir.join(format!("snap_{index:05}.h5"))
+    }
+
+    /// Write the next snapshot of the series (if snapshots are on).
+    pub fn write<K: Kernel, const D: usize>(&mut self, sim: &Simulation<K, D>) -> Result<(), String> {
+        if !self.enabled {
+            return Ok(());
+        }
+        let path = self.path(self.index);
+        write_snapshot(&path, &sim.p, sim.t, sim.steps, D, &sim.domain, &self.scene_text)?;
+        self.index += 1;
+        self.last_good = Some(path);
+        Ok(())
+    }
+
+    /// After a failed step, with the state before it put back into `sim`: write that state
+    /// as `last_good.h5`, a snapshot to restart from. Returns the path of the
+    /// last good snapshot: that one, or the last of the series if it cannot be written.
+    pub fn write_last_good<K: Kernel, const D: usize>(&mut self, sim: &Simulation<K, D>) -> Option<PathBuf> {
+        if self.enabled {
+            let path = self.dir.join("last_good.h5");
+            if write_snapshot(&path, &sim.p, sim.t, sim.steps, D, &sim.domain, &self.scene_text).is_ok() {
+                self.last_good = Some(path);
+            }
+        }
+        self.last_good.clone()
+    }
+}

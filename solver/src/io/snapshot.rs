@@ -1,0 +1,579 @@
+//! HDF5 snapshots with `hdf5-pure` (no system library). The layout follows SWIFT/Gadget
+//! names where it can, so that h5py reads it directly and SPH loaders find what they expect:
+//!
+//! ```text
+//! /Header                  attributes: Time, Step, Dimension, BoxSize[3] (hi - lo), BoxLo[3],
+//!                          BoxHi[3], Periodic[3], NumPart_ThisFile[6], NumPart_Total[6],
+//!                          NumPart_Total_HighWord[6], MassTable[6], NumFilesPerSnapshot,
+//!                          Redshift, Units ("code units, mu0 = 1"), Code, Kernel, Scene (TOML),
+//!                          SnapshotVersion
+//! /PartType0/Coordinates               (n, 3) f64  x (all three components, whatever the dimension)
+//!           /Velocities                (n, 3) f64  v
+//!           /Masses                    (n)    f64  m
+//!           /SmoothingLengths          (n)    f64  h
+//!           /Densities                 (n)    f64  rho
+//!           /InternalEnergies          (n)    f64  u (specific)
+//!           /MagneticFluxDensities     (n, 3) f64  B = rho * (B/rho)
+//!           /MagneticFluxDensitiesPerDensity (n, 3) f64  B/rho, the evolved variable
+//!           /CleaningField             (n)    f64  psi/c_h (or psi in the TP12 form), evolved
+//!           /CleaningSpeed             (n)    f64  c_h
+//!           /DivergenceError           (n)    f64  h |div B| / |B| (0 where B = 0)
+//!           /ViscosityParameters       (n)    f64  alpha
+//!           /Pressures                 (n)    f64  P
+//!           /ParticleIDs               (n)    u64  0 .. n-1, the storage order
+//! /RestartState/<field>                the other fields of `Particles` under their Rust names
+//!                                      (rates of the last evaluation, B, grad B, ...), so that
+//!                                      a restart continues with the same bits (a field
+//!                                      the run does not use may be stored empty, (0,))
+//! ```
+//!
+//! Every value is stored as f64 exactly (no conversion). A file is built in memory, written
+//! to `<path>.tmp` and renamed over `<path>`, so a crash never leaves a torn snapshot.
+use crate::derivs::Domain;
+use crate::diagnostics::div_b_error;
+use crate::particles::Particles;
+use crate::rt::Boundary;
+use hdf5_pure::{AttrValue, DType, File, FileBuilder};
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+pub const UNITS: &str = "code units, mu0 = 1";
+pub const VERSION: i64 = 1;
+
+/// What a snapshot holds.
+#[derive(Clone, Debug)]
+pub struct Snapshot {
+    pub particles: Particles,
+    pub t: f64,
+    pub step: u64,
+    pub dim: usize,
+    pub domain: Domain,
+    /// the TOML text of the scene that wrote it
+    pub scene_text: String,
+    /// true if every particle field was read (a `RestartState` group): an exact restart
+    pub complete: bool,
+}
+
+fn flat3(v: &[[f64; 3]]) -> Vec<f64> {
+    v.iter().flat_map(|a| a.iter().copied()).collect()
+}
+fn flat9(v: &[[f64; 9]]) -> Vec<f64> {
+    v.iter().flat_map(|a| a.iter().copied()).collect()
+}
+
+/// The `.tmp` file a snapshot is first written to.
+pub fn tmp_path(path: &Path) -> PathBuf {
+    let mut s = path.as_os_str().to_os_string();
+    s.push(".tmp");
+    PathBuf::from(s)
+}
+
+/// The snapshot's bytes (the whole HDF5 file).
+pub fn snapshot_bytes(
+    p: &Particles,
+    t: f64,
+    step: u64,
+    dim: usize,
+    domain: &Domain,
+    scene_text: &str,
+) -> Result<Vec<u8>, String> {
+    // Destructured without `..`: a field added to `Particles` must be added here too.
+    let Particles {
+        x,
+        v,
+        u,
+        bevol,
+        psi_ev,
+        alpha,
+        alpha_ep,
+        beta_ep,
+        m,
+        h,
+        rho,
+        omega,
+        div_v,
+        curl_v,
+        p: pressure,
+        cs,
+        b,
+        vwave,
+        c_h,
+        psi,
+        f_borve,
+        alpha_b,
+        dvdt,
+        dudt,
+        dbevol,
+        div_b,
+        div_b_sym,
+        grad_b,
+        curl_b,
+        drhodt,
+        vsig_max,
+        dpsi,
+        dalpha,
+    } = p;
+    let n = p.len();
+    let nn = n as u64;
+    {
+        // the fields in PartType0 have n entries; the others n, or none if unused
+        let core: &[(&str, usize)] = &[
+            ("x", x.len()),
+            ("v", v.len()),
+            ("u", u.len()),
+            ("bevol", bevol.len()),
+            ("psi_ev", psi_ev.len()),
+            ("alpha", alpha.len()),
+            ("m", m.len()),
+            ("h", h.len()),
+            ("rho", rho.len()),
+            ("p", pressure.len()),
+        ];
+        if let Some((f, l)) = core.iter().find(|(_, l)| *l != n) {
+            return Err(format!("particle field `{f}` has {l} entries, not {n}"));
+        }
+        let rest: &[(&str, usize)] = &[
+            ("c_h", c_h.len()),
+            ("alpha_ep", alpha_ep.len()),
+            ("beta_ep", beta_ep.len()),
+            ("omega", omega.len()),
+            ("div_v", div_v.len()),
+            ("curl_v", curl_v.len()),
+            ("cs", cs.len()),
+            ("b", b.len()),
+            ("vwave", vwave.len()),
+            ("psi", psi.len()),
+            ("f_borve", f_borve.len()),
+            ("alpha_b", alpha_b.len()),
+            ("dvdt", dvdt.len()),
+            ("dudt", dudt.len()),
+            ("dbevol", dbevol.len()),
+            ("div_b", div_b.len()),
+            ("div_b_sym", div_b_sym.len()),
+            ("grad_b", grad_b.len()),
+            ("curl_b", curl_b.len()),
+            ("drhodt", drhodt.len()),
+            ("vsig_max", vsig_max.len()),
+            ("dpsi", dpsi.len()),
+            ("dalpha", dalpha.len()),
+        ];
+        if let Some((f, l)) = rest.iter().find(|(_, l)| *l != n && *l != 0) {
+            return Err(format!("particle field `{f}` has {l} entries, not {n} (or none)"));
+        }
+    }
+    if !(1..=3).contains(&dim) {
+        return Err(format!("dimension {dim} is not 1, 2 or 3"));
+    }
+    let mut fb = FileBuilder::new();
+
+    // header
+    let mut hd = fb.create_group("Header");
+    let size: Vec<f64> = (0..3).map(|k| domain.hi[k] - domain.lo[k]).collect();
+    let periodic: Vec<i32> = (0..3).map(|k| (domain.bnd.period[k] > 0.0) as i32).collect();
+    hd.set_attr("Time", AttrValue::F64(t));
+    hd.set_attr("Redshift", AttrValue::F64(0.0));
+    hd.set_attr("Step", AttrValue::I64(step as i64));
+    hd.set_attr("Dimension", AttrValue::I32(dim as i32));
+    hd.set_attr("BoxSize", AttrValue::F64Array(size));
+    hd.set_attr("BoxLo", AttrValue::F64Array(domain.lo.to_vec()));
+    hd.set_attr("BoxHi", AttrValue::F64Array(domain.hi.to_vec()));
+    hd.set_attr("Periodic", AttrValue::I32Array(periodic));
+    hd.set_attr("BoundaryPeriod", AttrValue::F64Array(domain.bnd.period.to_vec()));
+    hd.set_attr("NumPart_ThisFile", AttrValue::I64Array(vec![n as i64, 0, 0, 0, 0, 0]));
+    hd.set_attr("NumPart_Total", AttrValue::U32Array(vec![n as u32, 0, 0, 0, 0, 0]));
+    hd.set_attr(
+        "NumPart_Total_HighWord",
+        AttrValue::U32Array(vec![(nn >> 32) as u32, 0, 0, 0, 0, 0]),
+    );
+    hd.set_attr("MassTable", AttrValue::F64Array(vec![0.0; 6]));
+    hd.set_attr("NumFilesPerSnapshot", AttrValue::I32(1));
+    hd.set_attr("Units", AttrValue::VarLenString(UNITS.into()));
+    hd.set_attr("Code", AttrValue::VarLenString("spmhd".into()));
+    hd.set_attr("Scene", AttrValue::VarLenString(scene_text.into()));
+    hd.set_attr("SnapshotVersion", AttrValue::I64(VERSION));
+    fb.add_group(hd.finish());
+
+    // PartType0: what a reader wants
+    let mut g = fb.create_group("PartType0");
+    let vec3 = |g: &mut hdf5_pure::GroupBuilder, name: &str, data: &[[f64; 3]], what: &str| {
+        g.create_dataset(name)
+            .with_f64_data(&flat3(data))
+            .with_shape(&[nn, 3])
+            .set_attr("Description", AttrValue::VarLenString(what.into()));
+    };
+    let scal = |g: &mut hdf5_pure::GroupBuilder, name: &str, data: &[f64], what: &str| {
+        g.create_dataset(name)
+            .with_f64_data(data)
+            .with_shape(&[nn])
+            .set_attr("Description", AttrValue::VarLenString(what.into()));
+    };
+    let bfield: Vec<[f64; 3]> = (0..n)
+        .map(|a| [rho[a] * bevol[a][0], rho[a] * bevol[a][1], rho[a] * bevol[a][2]])
+        .collect();
+    let full = |l: usize| l == n;
+    let div_err: Vec<f64> = if full(b.len()) && full(div_b.len()) {
+        (0..n).map(|a| div_b_error(p, a)).collect()
+    } else {
+        vec![0.0; n]
+    };
+    let c_h_out: Vec<f64> = if full(c_h.len()) { c_h.clone() } else { vec![0.0; n] };
+    vec3(
+        &mut g,
+        "Coordinates",
+        x,
+        "positions (the first Dimension components are used)",
+    );
+    vec3(&mut g, "Velocities", v, "velocities");
+    scal(&mut g, "Masses", m, "masses");
+    scal(&mut g, "SmoothingLengths", h, "smoothing lengths h");
+    scal(&mut g, "Densities", rho, "SPH densities");
+    scal(&mut g, "InternalEnergies", u, "specific thermal energies");
+    vec3(&mut g, "MagneticFluxDensities", &bfield, "B = rho (B/rho), mu0 = 1");
+    vec3(
+        &mut g,
+        "MagneticFluxDensitiesPerDensity",
+        bevol,
+        "B/rho, the evolved variable",
+    );
+    scal(
+        &mut g,
+        "CleaningField",
+        psi_ev,
+        "the evolved cleaning field (psi/c_h, or psi in the TP12 form)",
+    );
+    scal(&mut g, "CleaningSpeed", &c_h_out, "cleaning wave speed c_h");
+    scal(&mut g, "DivergenceError", &div_err, "h |div B| / |B| (0 where B = 0)");
+    scal(&mut g, "ViscosityParameters", alpha, "artificial viscosity alpha");
+    scal(&mut g, "Pressures", pressure, "pressures");
+    let ids: Vec<u64> = (0..nn).collect();
+    g.create_dataset("ParticleIDs").with_u64_data(&ids).with_shape(&[nn]);
+    fb.add_group(g.finish());
+
+    // RestartState: the rest of the state, under the field names
+    let mut r = fb.create_group("RestartState");
+    r.set_attr(
+        "Description",
+        AttrValue::VarLenString(
+            "particle fields not in PartType0, by their names in spmhd's Particles; with PartType0 \
+             they are the whole state, so a restart continues bit for bit"
+                .into(),
+        ),
+    );
+    let rs3 = |r: &mut hdf5_pure::GroupBuilder, name: &str, d: &[[f64; 3]]| {
+        r.create_dataset(name)
+            .with_f64_data(&flat3(d))
+            .with_shape(&[d.len() as u64, 3]);
+    };
+    let rs1 = |r: &mut hdf5_pure::GroupBuilder, name: &str, d: &[f64]| {
+        r.create_dataset(name).with_f64_data(d).with_shape(&[d.len() as u64]);
+    };
+    rs1(&mut r, "c_h", c_h);
+    rs1(&mut r, "alpha_ep", alpha_ep);
+    rs1(&mut r, "beta_ep", beta_ep);
+    rs1(&mut r, "omega", omega);
+    rs1(&mut r, "div_v", div_v);
+    rs3(&mut r, "curl_v", curl_v);
+    rs1(&mut r, "cs", cs);
+    rs3(&mut r, "b", b);
+    rs1(&mut r, "vwave", vwave);
+    rs1(&mut r, "psi", psi);
+    rs1(&mut r, "f_borve", f_borve);
+    rs1(&mut r, "alpha_b", alpha_b);
+    rs3(&mut r, "dvdt", dvdt);
+    rs1(&mut r, "dudt", dudt);
+    rs3(&mut r, "dbevol", dbevol);
+    rs1(&mut r, "div_b", div_b);
+    rs1(&mut r, "div_b_sym", div_b_sym);
+    r.create_dataset("grad_b")
+        .with_f64_data(&flat9(grad_b))
+        .with_shape(&[grad_b.len() as u64, 9]);
+    rs3(&mut r, "curl_b", curl_b);
+    rs1(&mut r, "drhodt", drhodt);
+    rs1(&mut r, "vsig_max", vsig_max);
+    rs1(&mut r, "dpsi", dpsi);
+    rs1(&mut r, "dalpha", dalpha);
+    fb.add_group(r.finish());
+
+    fb.finish()
+        .map_err(|e| format!("cannot encode the snapshot as HDF5: {e}"))
+}
+
+/// Write a snapshot atomically: the file is built in memory, written to `<path>.tmp`, synced,
+/// and renamed to `path`.
+pub fn write_snapshot(
+    path: &Path,
+    p: &Particles,
+    t: f64,
+    step: u64,
+    dim: usize,
+    domain: &Domain,
+    scene_text: &str,
+) -> Result<(), String> {
+    let bytes =
+        snapshot_bytes(p, t, step, dim, domain, scene_text).map_err(|e| format!("snapshot {}: {e}", path.display()))?;
+    let tmp = tmp_path(path);
+    let res = (|| -> std::io::Result<()> {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(&bytes)?;
+        f.sync_all()?;
+        drop(f);
+        std::fs::rename(&tmp, path)
+    })();
+    res.map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        format!("cannot write snapshot {}: {e}", path.display())
+    })
+}
+
+/// Read a snapshot written by `write_snapshot` (or any file with the same `Header` and
+/// `PartType0` layout; without `RestartState` the derived fields are zero and `complete` is
+/// false). Every failure names the file and what is wrong.
+pub fn read_snapshot(path: &Path) -> Result<Snapshot, String> {
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read snapshot {name}: {e}"))?;
+    // the reader reports malformed files as errors; a panic on some unforeseen corruption is
+    // turned into an error as well
+    match std::panic::catch_unwind(move || parse(bytes)) {
+        Ok(r) => r.map_err(|e| format!("snapshot {name}: {e}")),
+        Err(_) => Err(format!("snapshot {name}: the HDF5 structure is corrupt")),
+    }
+}
+
+fn parse(bytes: Vec<u8>) -> Result<Snapshot, String> {
+    if bytes.is_empty() {
+        return Err("the file is empty".into());
+    }
+    if !hdf5_pure::is_hdf5_bytes(&bytes) {
+        return Err("not an HDF5 file (no HDF5 signature)".into());
+    }
+    let len = bytes.len() as u64;
+    let file = File::from_bytes(bytes).map_err(|e| format!("not a readable HDF5 file: {e}"))?;
+    // as the HDF5 C library does: a file shorter than its superblock's end-of-file address
+    // has been cut short
+    let sb = file.superblock();
+    let eof = sb.base_address.get().saturating_add(sb.eof_address);
+    if eof > len {
+        return Err(format!(
+            "the file is truncated: it has {len} bytes but its HDF5 superblock says {eof}"
+        ));
+    }
+    let header = file
+        .group("Header")
+        .map_err(|e| format!("no `Header` group ({e}); is it a snapshot?"))?;
+    let attrs = header
+        .attrs()
+        .map_err(|e| format!("cannot read the `Header` attributes: {e}"))?;
+    let t = attr_f64(&attrs, "Time")?;
+    let step = attr_i64(&attrs, "Step")?;
+    let dim = attr_i64(&attrs, "Dimension")?;
+    if !(1..=3).contains(&dim) {
+        return Err(format!("`Header/Dimension` is {dim}; it must be 1, 2 or 3"));
+    }
+    if step < 0 {
+        return Err(format!("`Header/Step` is {step}; it must be zero or positive"));
+    }
+    let dim = dim as usize;
+    let lo = attr_f64x3(&attrs, "BoxLo")?;
+    let hi = attr_f64x3(&attrs, "BoxHi")?;
+    let period = match attrs.get("BoundaryPeriod") {
+        Some(_) => attr_f64x3(&attrs, "BoundaryPeriod")?,
+        None => {
+            // a file from elsewhere: periodic axes from `Periodic`, period = hi - lo
+            let per = attrs.get("Periodic").and_then(|a| a.to_i64s()).unwrap_or_default();
+            let mut l = [0.0; 3];
+            for k in 0..3 {
+                if per.get(k).copied().unwrap_or(0) != 0 {
+                    l[k] = hi[k] - lo[k];
+                }
+            }
+            l
+        }
+    };
+    let mut lengths = [None; 3];
+    for k in 0..3 {
+        if !(period[k].is_finite() && period[k] >= 0.0) {
+            return Err(format!("`Header/BoundaryPeriod` has {}", period[k]));
+        }
+        if period[k] > 0.0 {
+            lengths[k] = Some(period[k]);
+        }
+    }
+    let domain = Domain {
+        bnd: Boundary::new(lengths),
+        lo,
+        hi,
+    };
+    let scene_text = match attrs.get("Scene") {
+        Some(a) => a
+            .as_str()
+            .ok_or_else(|| format!("`Header/Scene` is a {}, not a string", a.type_name()))?
+            .to_string(),
+        None => String::new(),
+    };
+
+    let pt = file
+        .group("PartType0")
+        .map_err(|e| format!("no `PartType0` group ({e})"))?;
+    let coords = pt
+        .dataset("Coordinates")
+        .map_err(|e| format!("no `PartType0/Coordinates` ({e})"))?;
+    let shape = coords
+        .shape()
+        .map_err(|e| format!("cannot read the shape of `PartType0/Coordinates`: {e}"))?;
+    if shape.len() != 2 || shape[1] != 3 {
+        return Err(format!("`PartType0/Coordinates` has shape {shape:?}; expected (n, 3)"));
+    }
+    let n = shape[0] as usize;
+    if let Ok(np) = attr_i64s(&attrs, "NumPart_ThisFile") {
+        if np.first().copied() != Some(n as i64) {
+            return Err(format!(
+                "`Header/NumPart_ThisFile` says {:?} particles but `PartType0/Coordinates` holds {n}",
+                np.first()
+            ));
+        }
+    }
+    let s1 = |g: &hdf5_pure::Group, gname: &str, name: &str| read_f64s(g, gname, name, n, None, false);
+    let s3 =
+        |g: &hdf5_pure::Group, gname: &str, name: &str| read_f64s(g, gname, name, n, Some(3), false).map(|v| to3(&v));
+
+    let mut p = Particles::new(
+        s3(&pt, "PartType0", "Coordinates")?,
+        s1(&pt, "PartType0", "Masses")?,
+        s1(&pt, "PartType0", "SmoothingLengths")?,
+    );
+    p.v = s3(&pt, "PartType0", "Velocities")?;
+    p.u = s1(&pt, "PartType0", "InternalEnergies")?;
+    p.rho = s1(&pt, "PartType0", "Densities")?;
+    p.bevol = s3(&pt, "PartType0", "MagneticFluxDensitiesPerDensity")?;
+    p.psi_ev = s1(&pt, "PartType0", "CleaningField")?;
+    p.c_h = s1(&pt, "PartType0", "CleaningSpeed")?;
+    p.alpha = s1(&pt, "PartType0", "ViscosityParameters")?;
+    p.p = s1(&pt, "PartType0", "Pressures")?;
+
+    let complete = match file.group("RestartState") {
+        Err(_) => false,
+        Ok(r) => {
+            let g = "RestartState";
+            // fields that a run does not use may be empty
+            let s1 = |g: &hdf5_pure::Group, gname: &str, name: &str| read_f64s(g, gname, name, n, None, true);
+            let s3 = |g: &hdf5_pure::Group, gname: &str, name: &str| {
+                read_f64s(g, gname, name, n, Some(3), true).map(|v| to3(&v))
+            };
+            p.c_h = s1(&r, g, "c_h")?;
+            p.alpha_ep = s1(&r, g, "alpha_ep")?;
+            p.beta_ep = s1(&r, g, "beta_ep")?;
+            p.omega = s1(&r, g, "omega")?;
+            p.div_v = s1(&r, g, "div_v")?;
+            p.curl_v = s3(&r, g, "curl_v")?;
+            p.cs = s1(&r, g, "cs")?;
+            p.b = s3(&r, g, "b")?;
+            p.vwave = s1(&r, g, "vwave")?;
+            p.psi = s1(&r, g, "psi")?;
+            p.f_borve = s1(&r, g, "f_borve")?;
+            p.alpha_b = s1(&r, g, "alpha_b")?;
+            p.dvdt = s3(&r, g, "dvdt")?;
+            p.dudt = s1(&r, g, "dudt")?;
+            p.dbevol = s3(&r, g, "dbevol")?;
+            p.div_b = s1(&r, g, "div_b")?;
+            p.div_b_sym = s1(&r, g, "div_b_sym")?;
+            p.grad_b = read_f64s(&r, g, "grad_b", n, Some(9), true)?
+                .chunks_exact(9)
+                .map(|c| c.try_into().unwrap())
+                .collect();
+            p.curl_b = s3(&r, g, "curl_b")?;
+            p.drhodt = s1(&r, g, "drhodt")?;
+            p.vsig_max = s1(&r, g, "vsig_max")?;
+            p.dpsi = s1(&r, g, "dpsi")?;
+            p.dalpha = s1(&r, g, "dalpha")?;
+            true
+        }
+    };
+    Ok(Snapshot {
+        particles: p,
+        t,
+        step: step as u64,
+        dim,
+        domain,
+        scene_text,
+        complete,
+    })
+}
+
+fn to3(v: &[f64]) -> Vec<[f64; 3]> {
+    v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+}
+
+/// An f64 dataset of n rows (and `cols` columns), read exactly; with `may_be_empty`, zero
+/// rows as well.
+fn read_f64s(
+    g: &hdf5_pure::Group,
+    gname: &str,
+    name: &str,
+    n: usize,
+    cols: Option<u64>,
+    may_be_empty: bool,
+) -> Result<Vec<f64>, String> {
+    let full = format!("{gname}/{name}");
+    let d = g.dataset(name).map_err(|e| format!("no `{full}` ({e})"))?;
+    let shape = d
+        .shape()
+        .map_err(|e| format!("cannot read the shape of `{full}`: {e}"))?;
+    let rows = if may_be_empty && shape.first() == Some(&0) {
+        0
+    } else {
+        n as u64
+    };
+    let want: Vec<u64> = match cols {
+        None => vec![rows],
+        Some(c) => vec![rows, c],
+    };
+    if shape != want {
+        return Err(format!("`{full}` has shape {shape:?}; expected {want:?}"));
+    }
+    match d.dtype() {
+        Ok(DType::F64) => {}
+        Ok(other) => return Err(format!("`{full}` holds {other:?}; expected 64-bit floats")),
+        Err(e) => return Err(format!("cannot read the type of `{full}`: {e}")),
+    }
+    let v = d.read_f64().map_err(|e| format!("cannot read `{full}`: {e}"))?;
+    let len = want.iter().product::<u64>() as usize;
+    if v.len() != len {
+        return Err(format!("`{full}` has {} values; expected {len}", v.len()));
+    }
+    Ok(v)
+}
+
+fn attr<'a>(attrs: &'a HashMap<String, AttrValue>, key: &str) -> Result<&'a AttrValue, String> {
+    attrs
+        .get(key)
+        .ok_or_else(|| format!("the `Header` has no attribute `{key}`"))
+}
+fn attr_f64(attrs: &HashMap<String, AttrValue>, key: &str) -> Result<f64, String> {
+    let a = attr(attrs, key)?;
+    a.as_f64()
+        .ok_or_else(|| format!("`Header/{key}` is a {}, not a number", a.type_name()))
+}
+fn attr_i64(attrs: &HashMap<String, AttrValue>, key: &str) -> Result<i64, String> {
+    let a = attr(attrs, key)?;
+    a.as_i64()
+        .ok_or_else(|| format!("`Header/{key}` is a {}, not an integer", a.type_name()))
+}
+fn attr_i64s(attrs: &HashMap<String, AttrValue>, key: &str) -> Result<Vec<i64>, String> {
+    let a = attr(attrs, key)?;
+    a.to_i64s()
+        .ok_or_else(|| format!("`Header/{key}` is a {}, not integers", a.type_name()))
+}
+fn attr_f64x3(attrs: &HashMap<String, AttrValue>, key: &str) -> Result<[f64; 3], String> {
+    let a = attr(attrs, key)?;
+    let v = a
+        .to_f64s()
+        .ok_or_else(|| format!("`Header/{key}` is a {}, not numbers", a.type_name()))?;
+    if v.len() != 3 {
+        return Err(format!("`Header/{key}` has {} values; expected 3", v.len()));
+    }
+    Ok([v[0], v[1], v[2]])
+}
+
+#[cfg(test)]
+mod tests;

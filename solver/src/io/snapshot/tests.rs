@@ -1,0 +1,314 @@
+use super::*;
+
+/// Particles with every field filled with distinct, awkward values (negative zero,
+/// subnormals, values with all mantissa bits used), so that a field written to the wrong
+/// place or converted on the way shows up.
+fn awkward_particles(n: usize) -> Particles {
+    let mut k = 0u64;
+    let mut next = || {
+        k += 1;
+        let s = (k as f64 * 0.6180339887498949).fract();
+        match k % 7 {
+            0 => -0.0,
+            1 => 5e-324 * k as f64,
+            2 => -s * 1e300,
+            _ => s * std::f64::consts::PI / (k as f64).sqrt(),
+        }
+    };
+    let mut p = Particles::new(vec![[0.0; 3]; n], vec![0.0; n], vec![0.0; n]);
+    macro_rules! fill {
+        ($($f:ident),*) => { $( for e in p.$f.iter_mut() { *e = next(); } )* };
+    }
+    macro_rules! fill3 {
+        ($($f:ident),*) => { $( for e in p.$f.iter_mut() { for c in e.iter_mut() { *c = next(); } } )* };
+    }
+    fill!(u, psi_ev, alpha, alpha_ep, beta_ep, m, h, rho, omega, div_v, p, cs, vwave, c_h, psi, f_borve, alpha_b);
+    fill!(dudt, div_b, div_b_sym, drhodt, vsig_max, dpsi, dalpha);
+    fill3!(x, v, bevol, curl_v, b, dvdt, dbevol, grad_b, curl_b);
+    p
+}
+
+fn bits_equal(a: &Particles, b: &Particles) -> Result<(), String> {
+    macro_rules! cmp {
+        ($($f:ident),*) => { $(
+            if a.$f.len() != b.$f.len() { return Err(format!("{}: length", stringify!($f))); }
+            for (i, (x, y)) in a.$f.iter().zip(&b.$f).enumerate() {
+                if x.to_bits() != y.to_bits() {
+                    return Err(format!("{}[{i}]: {x:e} vs {y:e}", stringify!($f)));
+                }
+            }
+        )* };
+    }
+    macro_rules! cmpn {
+        ($($f:ident),*) => { $(
+            if a.$f.len() != b.$f.len() { return Err(format!("{}: length", stringify!($f))); }
+            for (i, (x, y)) in a.$f.iter().zip(&b.$f).enumerate() {
+                for c in 0..x.len() {
+                    if x[c].to_bits() != y[c].to_bits() {
+                        return Err(format!("{}[{i}][{c}]: {:e} vs {:e}", stringify!($f), x[c], y[c]));
+                    }
+                }
+            }
+        )* };
+    }
+    cmp!(u, psi_ev, alpha, alpha_ep, beta_ep, m, h, rho, omega, div_v, p, cs, vwave, c_h, psi, f_borve, alpha_b);
+    cmp!(dudt, div_b, div_b_sym, drhodt, vsig_max, dpsi, dalpha);
+    cmpn!(x, v, bevol, curl_v, b, dvdt, dbevol, grad_b, curl_b);
+    Ok(())
+}
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("spmhd-io-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn sample_domain() -> Domain {
+    Domain::periodic_box([-0.5, -0.25, 0.0], [0.5, 0.75, 0.0], 2)
+}
+
+const SCENE: &str = "[scene]\nname = \"test\"\ndimension = 2\n# a comment with \"quotes\" and unicode: \u{3c8}/c_h\n";
+
+#[test]
+fn round_trip_is_bit_exact_for_every_field() {
+    let dir = tmpdir("roundtrip");
+    let path = dir.join("snap.h5");
+    let p = awkward_particles(257);
+    let dom = sample_domain();
+    write_snapshot(&path, &p, 0.123_456_789_012_345_68, 4242, 2, &dom, SCENE).unwrap();
+    assert!(!tmp_path(&path).exists(), "the temporary file is renamed away");
+    let s = read_snapshot(&path).unwrap();
+    bits_equal(&p, &s.particles).unwrap();
+    assert!(s.complete);
+    assert_eq!(s.t.to_bits(), 0.123_456_789_012_345_68f64.to_bits());
+    assert_eq!(s.step, 4242);
+    assert_eq!(s.dim, 2);
+    assert_eq!(s.domain, dom);
+    assert_eq!(s.scene_text, SCENE);
+    // an open box too, in 3D
+    let dom3 = Domain::open([-1.0, -2.0, -3.0], [1.0, 2.0, 3.0]);
+    write_snapshot(&path, &p, 1.0, 1, 3, &dom3, "").unwrap();
+    let s = read_snapshot(&path).unwrap();
+    assert_eq!(s.domain, dom3);
+    assert_eq!(s.dim, 3);
+    assert_eq!(s.scene_text, "");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn empty_particle_set_round_trips() {
+    let dir = tmpdir("empty");
+    let path = dir.join("snap.h5");
+    let p = Particles::new(vec![], vec![], vec![]);
+    write_snapshot(&path, &p, 0.0, 0, 1, &Domain::open([0.0; 3], [1.0, 0.0, 0.0]), "").unwrap();
+    let s = read_snapshot(&path).unwrap();
+    assert_eq!(s.particles.len(), 0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn derived_fields_are_what_the_header_says() {
+    let p = awkward_particles(10);
+    let bytes = snapshot_bytes(&p, 0.5, 3, 2, &sample_domain(), SCENE).unwrap();
+    let f = File::from_bytes(bytes).unwrap();
+    let b = f
+        .dataset("PartType0/MagneticFluxDensities")
+        .unwrap()
+        .read_f64()
+        .unwrap();
+    let e = f.dataset("PartType0/DivergenceError").unwrap().read_f64().unwrap();
+    for a in 0..10 {
+        for k in 0..3 {
+            assert_eq!(b[3 * a + k].to_bits(), (p.rho[a] * p.bevol[a][k]).to_bits());
+        }
+        assert_eq!(e[a].to_bits(), div_b_error(&p, a).to_bits());
+    }
+    let ids = f.dataset("PartType0/ParticleIDs").unwrap().read_u64().unwrap();
+    assert_eq!(ids, (0..10).collect::<Vec<u64>>());
+    let h = f.group("Header").unwrap().attrs().unwrap();
+    assert_eq!(h["Units"].as_str(), Some(UNITS));
+    assert_eq!(h["NumPart_ThisFile"].to_i64s().unwrap()[0], 10);
+    assert_eq!(h["BoxSize"].to_f64s().unwrap(), vec![1.0, 1.0, 0.0]);
+}
+
+#[test]
+fn missing_truncated_and_foreign_files_are_errors_naming_the_file() {
+    let dir = tmpdir("bad");
+    // missing
+    let missing = dir.join("nothing_here.h5");
+    let e = read_snapshot(&missing).unwrap_err();
+    assert!(e.contains("nothing_here.h5") && e.contains("cannot read"), "{e}");
+    // not HDF5
+    let text = dir.join("notes.h5");
+    std::fs::write(&text, "this is a text file, not a snapshot\n").unwrap();
+    let e = read_snapshot(&text).unwrap_err();
+    assert!(e.contains("notes.h5") && e.contains("not an HDF5 file"), "{e}");
+    // empty
+    let empty = dir.join("empty.h5");
+    std::fs::write(&empty, "").unwrap();
+    let e = read_snapshot(&empty).unwrap_err();
+    assert!(e.contains("empty.h5") && e.contains("empty"), "{e}");
+    // HDF5 but not a snapshot
+    let other = dir.join("other.h5");
+    let mut fb = FileBuilder::new();
+    fb.create_dataset("data").with_f64_data(&[1.0, 2.0]);
+    std::fs::write(&other, fb.finish().unwrap()).unwrap();
+    let e = read_snapshot(&other).unwrap_err();
+    assert!(e.contains("other.h5") && e.contains("Header"), "{e}");
+    // truncated at many lengths: always an error, never a panic or a wrong snapshot
+    let good = snapshot_bytes(&awkward_particles(50), 0.25, 7, 2, &sample_domain(), SCENE).unwrap();
+    let cut = dir.join("cut.h5");
+    let mut lengths: Vec<usize> = (1..64).map(|i| good.len() * i / 64).collect();
+    lengths.extend([good.len() - 1, good.len() - 8, 8, 512, 2048]);
+    for len in lengths {
+        std::fs::write(&cut, &good[..len]).unwrap();
+        match read_snapshot(&cut) {
+            Err(e) => assert!(e.contains("cut.h5"), "{e}"),
+            Ok(_) => panic!("a snapshot cut to {len} of {} bytes was read", good.len()),
+        }
+    }
+    // overwritten with garbage here and there: never a panic (the reader's errors, or the
+    // catch_unwind net, turn everything into messages); a damaged superblock is an error
+    let mut caught = 0;
+    for start in (0..good.len()).step_by(good.len() / 97 + 1).chain([0, 8, 16, 24]) {
+        let mut bad = good.clone();
+        for b in bad.iter_mut().skip(start).take(64) {
+            *b ^= 0xA5;
+        }
+        std::fs::write(&cut, &bad).unwrap();
+        if let Err(e) = read_snapshot(&cut) {
+            assert!(e.contains("cut.h5"), "{e}");
+            caught += 1;
+        } else {
+            assert!(start >= 64, "a snapshot with a damaged superblock at {start} was read");
+        }
+    }
+    assert!(caught > 4, "only {caught} damaged files were noticed");
+    // one truncated snapshot's message, for the record
+    std::fs::write(&cut, &good[..good.len() / 2]).unwrap();
+    eprintln!("truncated: {}", read_snapshot(&cut).unwrap_err());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_failed_write_leaves_the_old_snapshot() {
+    let dir = tmpdir("atomic");
+    let path = dir.join("snap.h5");
+    let p = awkward_particles(20);
+    write_snapshot(&path, &p, 1.0, 1, 2, &sample_domain(), "").unwrap();
+    // a particle set whose fields disagree in length cannot be written ...
+    let mut bad = p.clone();
+    bad.u.pop();
+    let e = write_snapshot(&path, &bad, 2.0, 2, 2, &sample_domain(), "").unwrap_err();
+    assert!(e.contains("`u`"), "{e}");
+    // ... and the file on disk is still the good one
+    let s = read_snapshot(&path).unwrap();
+    assert_eq!(s.step, 1);
+    // a folder that does not exist
+    let e = write_snapshot(&dir.join("no/such/dir/snap.h5"), &p, 1.0, 1, 2, &sample_domain(), "").unwrap_err();
+    assert!(e.contains("cannot write snapshot"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// h5py reads the file (checked where Python has h5py; SPMHD_PYTHON names another
+/// interpreter, for example a virtual environment's).
+#[test]
+fn h5py_reads_a_snapshot() {
+    let python = std::env::var("SPMHD_PYTHON").unwrap_or_else(|_| "python3".into());
+    let has = std::process::Command::new(&python)
+        .args(["-c", "import h5py"])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if !has {
+        eprintln!("note: `{python} -c \"import h5py\"` fails here; the h5py check is skipped");
+        return;
+    }
+    let dir = tmpdir("h5py");
+    let path = dir.join("snap.h5");
+    let mut p = awkward_particles(30);
+    // values that print exactly as repr() of a Python float
+    for a in 0..30 {
+        p.x[a] = [a as f64 * 0.1, 1.0 / (a as f64 + 3.0), 0.0];
+        p.rho[a] = 1.0 + a as f64;
+        p.bevol[a] = [0.5, -0.25, a as f64];
+    }
+    write_snapshot(&path, &p, 0.375, 12, 2, &sample_domain(), SCENE).unwrap();
+    let script = r#"
+import sys, h5py
+f = h5py.File(sys.argv[1], "r")
+h = f["Header"].attrs
+g = f["PartType0"]
+def s(v):
+    return v.decode() if isinstance(v, bytes) else str(v)
+print("time", repr(float(h["Time"])))
+print("step", int(h["Step"]))
+print("dim", int(h["Dimension"]))
+print("npart", int(h["NumPart_ThisFile"][0]))
+print("box", " ".join(repr(float(b)) for b in h["BoxSize"]))
+print("units", s(h["Units"]))
+print("scene_ok", s(h["Scene"]) == sys.argv[2])
+print("coords", g["Coordinates"].shape, repr(float(g["Coordinates"][7, 1])))
+print("B", g["MagneticFluxDensities"].shape, repr(float(g["MagneticFluxDensities"][5, 2])))
+print("names", ",".join(sorted(g.keys())))
+print("restart", len(f["RestartState"].keys()))
+print("allx", " ".join(repr(float(c)) for c in g["Coordinates"][()].ravel()))
+print("allh", " ".join(repr(float(c)) for c in g["SmoothingLengths"][()]))
+"#;
+    let out = std::process::Command::new(&python)
+        .args(["-c", script, path.to_str().unwrap(), SCENE])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "h5py failed: {}\n{stdout}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprintln!("{stdout}");
+    let line = |k: &str| {
+        stdout
+            .lines()
+            .find(|l| l.starts_with(&format!("{k} ")))
+            .unwrap_or_else(|| panic!("no `{k}` in {stdout}"))
+            .to_string()
+    };
+    assert_eq!(line("time"), "time 0.375");
+    assert_eq!(line("step"), "step 12");
+    assert_eq!(line("dim"), "dim 2");
+    assert_eq!(line("npart"), "npart 30");
+    assert_eq!(line("box"), "box 1.0 1.0 0.0");
+    assert_eq!(line("units"), format!("units {UNITS}"));
+    assert_eq!(line("scene_ok"), "scene_ok True");
+    assert_eq!(line("coords"), format!("coords (30, 3) {:?}", 1.0 / 10.0f64));
+    assert_eq!(line("B"), format!("B (30, 3) {:?}", 6.0 * 5.0f64));
+    for name in [
+        "Coordinates",
+        "Velocities",
+        "Masses",
+        "SmoothingLengths",
+        "Densities",
+        "InternalEnergies",
+        "MagneticFluxDensities",
+        "MagneticFluxDensitiesPerDensity",
+        "CleaningField",
+        "CleaningSpeed",
+        "DivergenceError",
+        "ParticleIDs",
+    ] {
+        assert!(line("names").contains(name), "{name} missing: {}", line("names"));
+    }
+    assert_eq!(line("restart"), "restart 23");
+    // every value exactly (Python's repr round-trips, Rust's parse rounds correctly)
+    let vals = |k: &str| -> Vec<u64> {
+        line(k)
+            .split_whitespace()
+            .skip(1)
+            .map(|w| w.parse::<f64>().unwrap().to_bits())
+            .collect()
+    };
+    let bits = |v: &[f64]| -> Vec<u64> { v.iter().map(|x| x.to_bits()).collect() };
+    assert_eq!(vals("allx"), bits(&flat3(&p.x)));
+    assert_eq!(vals("allh"), bits(&p.h));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -1,0 +1,260 @@
+//! Stopping and restarting gives the same bits as running straight through: the 2D
+//! Orszag-Tang vortex for 20 steps, against 10 steps, a snapshot, a new simulation read from
+//! it, and 10 more steps with the same timesteps. Also through the scene files and the run
+//! loop (`problem = "snapshot"`).
+use spmhd::config::*;
+use spmhd::integrate::Simulation;
+use spmhd::io::{self, read_snapshot, write_snapshot};
+use spmhd::kernels::M4;
+use spmhd::particles::Particles;
+use spmhd::setups::{problems, Setup};
+use std::path::{Path, PathBuf};
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("spmhd-restart-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The first field (and particle) where two states differ in their bits.
+fn first_difference(a: &Particles, b: &Particles) -> Option<String> {
+    macro_rules! cmp {
+        ($($f:ident),*) => { $(
+            if a.$f.len() != b.$f.len() {
+                return Some(format!("{}: {} vs {} entries", stringify!($f), a.$f.len(), b.$f.len()));
+            }
+            for (i, (x, y)) in a.$f.iter().zip(&b.$f).enumerate() {
+                if bits(x) != bits(y) {
+                    return Some(format!("{}[{i}]: {x:?} vs {y:?}", stringify!($f)));
+                }
+            }
+        )* };
+    }
+    cmp!(x, v, u, bevol, psi_ev, alpha, alpha_ep, beta_ep, m, h, rho, omega, div_v, curl_v, p, cs, b);
+    cmp!(vwave, c_h, psi, f_borve, alpha_b, dvdt, dudt, dbevol, div_b, div_b_sym, grad_b, curl_b);
+    cmp!(drhodt, vsig_max, dpsi, dalpha);
+    None
+}
+
+trait Bits {
+    fn bits(&self) -> Vec<u64>;
+}
+impl Bits for f64 {
+    fn bits(&self) -> Vec<u64> {
+        vec![self.to_bits()]
+    }
+}
+impl<const N: usize> Bits for [f64; N] {
+    fn bits(&self) -> Vec<u64> {
+        self.iter().map(|x| x.to_bits()).collect()
+    }
+}
+fn bits<T: Bits>(x: &T) -> Vec<u64> {
+    x.bits()
+}
+
+/// Run `setup` for 20 steps straight, and for 10 + snapshot + restart + 10; compare.
+fn straight_vs_restarted(setup: Setup, name: &str) {
+    let dir = tmpdir(name);
+    let (physics, numerics) = (setup.physics.clone(), setup.numerics.clone());
+    // straight through, recording the timesteps
+    let mut a = setup.clone().start::<M4, 2>().unwrap();
+    let mut dts = Vec::new();
+    for _ in 0..20 {
+        let dt = a.timestep();
+        dts.push(dt);
+        a.step(dt).unwrap();
+    }
+    // 10 steps, a snapshot
+    let mut b = setup.start::<M4, 2>().unwrap();
+    for &dt in &dts[..10] {
+        assert_eq!(b.timestep().to_bits(), dt.to_bits());
+        b.step(dt).unwrap();
+    }
+    let path = dir.join("snap.h5");
+    write_snapshot(&path, &b.p, b.t, b.steps, 2, &b.domain, "test").unwrap();
+    let t_stop = b.t;
+    drop(b);
+    // a new simulation from the file, with the same physics, numerics and domain
+    let snap = read_snapshot(&path).unwrap();
+    assert!(snap.complete);
+    assert_eq!(snap.step, 10);
+    let mut c = Simulation::<M4, 2>::new(snap.particles.clone(), physics, numerics, snap.domain.clone()).unwrap();
+    io::restore(&mut c, &snap);
+    assert_eq!(c.t.to_bits(), t_stop.to_bits());
+    for &dt in &dts[10..] {
+        // the restarted run chooses the same timesteps by itself
+        assert_eq!(c.timestep().to_bits(), dt.to_bits());
+        c.step(dt).unwrap();
+    }
+    assert_eq!(c.steps, 20);
+    assert_eq!(c.t.to_bits(), a.t.to_bits(), "time");
+    if let Some(d) = first_difference(&a.p, &c.p) {
+        panic!("{name}: restarted run differs from the straight one at {d}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn orszag_tang_restart_is_bit_identical() {
+    straight_vs_restarted(problems::orszag_tang_2d(24), "orszag_tang");
+}
+
+/// With the switches on, alpha and the alpha_B switch's grad B carry state between steps.
+#[test]
+fn orszag_tang_with_switches_restart_is_bit_identical() {
+    let mut s = problems::orszag_tang_2d(24);
+    s.physics.viscosity = Some(Viscosity {
+        alpha: 1.0,
+        beta: 2.0,
+        switch: ViscositySwitch::MorrisMonaghan {
+            alpha_min: 0.1,
+            alpha_max: 1.0,
+        },
+    });
+    s.physics.resistivity = Some(Resistivity {
+        alpha_b: 1.0,
+        switch: ResistivitySwitch::TriccoPrice,
+        signal: ResistivitySignal::Wave,
+    });
+    straight_vs_restarted(s, "orszag_tang_switches");
+}
+
+/// The evolved fields alone do not restart exactly: the kick after a restart uses the rates
+/// evaluated at the predicted state of the last step, which re-evaluation at the corrected
+/// state does not reproduce. This is why snapshots carry `RestartState`.
+#[test]
+fn evolved_fields_alone_do_not_restart_exactly() {
+    let setup = problems::orszag_tang_2d(24);
+    let (physics, numerics) = (setup.physics.clone(), setup.numerics.clone());
+    let mut a = setup.start::<M4, 2>().unwrap();
+    for _ in 0..10 {
+        let dt = a.timestep();
+        a.step(dt).unwrap();
+    }
+    let mut q = Particles::new(a.p.x.clone(), a.p.m.clone(), a.p.h.clone());
+    q.v = a.p.v.clone();
+    q.u = a.p.u.clone();
+    q.bevol = a.p.bevol.clone();
+    q.psi_ev = a.p.psi_ev.clone();
+    q.alpha = a.p.alpha.clone();
+    q.alpha_ep = a.p.alpha_ep.clone();
+    q.beta_ep = a.p.beta_ep.clone();
+    let c = Simulation::<M4, 2>::new(q, physics, numerics, a.domain.clone()).unwrap();
+    assert!(first_difference(&a.p, &c.p).is_some());
+}
+
+fn scene_text(setup: &str, end: f64) -> String {
+    format!(
+        r#"
+[scene]
+name = "restart_test"
+dimension = 2
+end_time = {end}
+
+[setup]
+{setup}
+
+[eos]
+type = "adiabatic"
+gamma = 1.6666666666666667
+
+[physics]
+mhd = true
+borve = "beta_ramp"
+
+[physics.cleaning]
+sigma = 0.2
+
+[physics.viscosity]
+alpha = 1.0
+beta = 2.0
+
+[physics.resistivity]
+alpha_b = 1.0
+
+[physics.conductivity]
+alpha_u = 1.0
+
+[output]
+every = 0.01
+pictures = false
+"#
+    )
+}
+
+fn run(text: &str, out: &Path) -> spmhd::run::RunSummary {
+    let scene = spmhd::scene::parse(text, "test scene").unwrap();
+    let opt = spmhd::run::RunOptions {
+        out_dir: out.to_path_buf(),
+        quiet: true,
+        max_steps: None,
+    };
+    spmhd::run::run_scene(&scene, &opt).unwrap()
+}
+
+/// Through scene files and the run loop: a run to t = 0.03, and a run from its snapshot at
+/// t = 0.01 to the same end, write the same final particles.
+#[test]
+fn a_scene_restarts_from_a_snapshot_through_the_run_loop() {
+    let dir = tmpdir("scene");
+    let straight = dir.join("straight");
+    let sum = run(
+        &scene_text("problem = \"orszag_tang\"\nresolution = 16", 0.03),
+        &straight,
+    );
+    assert!(sum.steps > 3);
+    for i in 0..4 {
+        assert!(straight.join(format!("snap_{i:05}.h5")).exists(), "snapshot {i}");
+    }
+    let from = straight.join("snap_00001.h5");
+    let restarted = dir.join("restarted");
+    let text = scene_text(&format!("problem = \"snapshot\"\nfile = \"{}\"", from.display()), 0.03);
+    let sum2 = run(&text, &restarted);
+    assert_eq!(sum2.steps, sum.steps);
+    // the restarted run numbers its snapshots on from where it started
+    assert!(!restarted.join("snap_00000.h5").exists());
+    let a = read_snapshot(&straight.join("snap_00003.h5")).unwrap();
+    let b = read_snapshot(&restarted.join("snap_00003.h5")).unwrap();
+    assert_eq!(a.t.to_bits(), b.t.to_bits());
+    assert_eq!(a.step, b.step);
+    if let Some(d) = first_difference(&a.particles, &b.particles) {
+        panic!("restarted scene differs at {d}");
+    }
+    // a missing snapshot is a scene error naming the key and the file
+    let bad = scene_text("problem = \"snapshot\"\nfile = \"/nonexistent/snap.h5\"", 0.03);
+    let scene = spmhd::scene::parse(&bad, "test scene").unwrap();
+    let e = spmhd::scene::build_setup(&scene).unwrap_err().0;
+    assert!(e.contains("setup.file") && e.contains("/nonexistent/snap.h5"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A step that goes non-finite: the state before it is written as `last_good.h5`, a snapshot
+/// that restarts exactly, and the numbered snapshots already written are left as they were.
+#[test]
+fn a_failed_step_keeps_the_last_good_snapshot() {
+    let dir = tmpdir("last_good");
+    let scene = spmhd::scene::parse(&scene_text("problem = \"orszag_tang\"\nresolution = 16", 0.03), "t").unwrap();
+    let mut sim = spmhd::scene::build_setup(&scene).unwrap().start::<M4, 2>().unwrap();
+    let mut series = io::SnapshotSeries::new(&scene, &dir);
+    series.write(&sim).unwrap();
+    assert_eq!(series.last_good.as_deref(), Some(dir.join("snap_00000.h5").as_path()));
+    for _ in 0..3 {
+        let dt = sim.timestep();
+        sim.step(dt).unwrap();
+    }
+    // as the run loop does: keep the state, break the step, put the state back
+    let before = sim.p.clone();
+    sim.p.u[5] = f64::NAN;
+    let dt = sim.timestep();
+    assert!(sim.step(dt).is_err());
+    sim.p = before.clone();
+    let last = series.write_last_good(&sim).unwrap();
+    assert_eq!(last, dir.join("last_good.h5"));
+    let snap = read_snapshot(&last).unwrap();
+    assert_eq!(snap.step, 3);
+    assert!(first_difference(&snap.particles, &before).is_none());
+    assert_eq!(read_snapshot(&dir.join("snap_00000.h5")).unwrap().step, 0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -1,41 +1,29 @@
-use spmhd::config::*;
-use spmhd::diagnostics::compute;
 use spmhd::kernels::M4;
+use spmhd::neighbours::{filter_max_h, CellGrid, PairRule};
+use spmhd::rt::Kernel;
 use spmhd::setups::problems;
+use std::time::Instant;
 fn main() {
-    let nx: usize = std::env::args().nth(1).map(|s| s.parse().unwrap()).unwrap_or(64);
-    for mode in ["clean", "resist", "none"] {
-        let mut s = problems::orszag_tang_2d(nx);
-        s.physics.cleaning = if mode == "clean" {
-            Some(Cleaning {
-                sigma: 0.2,
-                ..Default::default()
-            })
-        } else {
-            None
-        };
-        s.physics.resistivity = if mode == "none" {
-            None
-        } else {
-            Some(Resistivity {
-                alpha_b: 1.0,
-                switch: ResistivitySwitch::Constant,
-                signal: ResistivitySignal::Wave,
-            })
-        };
-        let mut sim = s.start::<M4, 2>().unwrap();
-        let t0 = std::time::Instant::now();
-        while sim.t < 0.5 - 1e-12 {
-            let dt = sim.timestep().min(0.5 - sim.t);
-            sim.step(dt).unwrap();
-        }
-        let d = compute(&sim.p, &sim.physics, sim.t);
+    let s = problems::orszag_tang_2d(128);
+    let sim = s.start::<M4, 2>().unwrap();
+    let p = &sim.p;
+    let bnd = &sim.domain.bnd;
+    let hmean = p.h.iter().sum::<f64>() / p.len() as f64;
+    for _ in 0..3 {
+        let t = Instant::now();
+        let g = CellGrid::<2>::build(&p.x, bnd, sim.domain.lo, 0.5 * M4::RADIUS * hmean * 1.15);
+        let t1 = t.elapsed().as_secs_f64();
+        let l = g.list(&p.x, &p.h, M4::RADIUS * 1.15, bnd, PairRule::MaxH);
+        let t2 = t.elapsed().as_secs_f64();
+        let f = filter_max_h::<2>(&l, &p.x, &p.h, M4::RADIUS, bnd);
+        let t3 = t.elapsed().as_secs_f64();
         println!(
-            "{mode}: nx={nx} mean={:.3e} max={:.3e} steps={} wall={:.1}s",
-            d.div_b_mean,
-            d.div_b_max,
-            sim.steps,
-            t0.elapsed().as_secs_f64()
+            "grid {:.2} ms, list {:.2} ms ({} pairs), filter {:.2} ms ({} pairs)",
+            t1 * 1e3,
+            (t2 - t1) * 1e3,
+            l.pairs(),
+            (t3 - t2) * 1e3,
+            f.pairs()
         );
     }
 }

@@ -231,11 +231,11 @@ pub fn evaluate<K: Kernel, const D: usize>(
     ws.evaluations += 1;
     // --- h iteration with the density loop
     let t0 = Instant::now();
-    let hmax0 = p.h.iter().cloned().fold(0.0, f64::max);
     // a Verlet list with a margin on h, rebuilt only when particles have moved or h has grown
     // too much for it: it seeds the h iteration and, filtered to the new h, serves the force loop
     // cells of half the search radius: 5^d cells searched, fewer candidates than 3^d of the full radius
-    let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, 0.5 * K::RADIUS * hmax0 * H_MARGIN);
+    let hmean = p.h.iter().sum::<f64>() / n.max(1) as f64;
+    let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, 0.5 * K::RADIUS * hmean * H_MARGIN);
     let mut dmax = verlet_drift::<D>(ws, &p.x, &dom.bnd);
     if !verlet_covers(ws, &p.h, dmax, K::RADIUS) {
         if std::env::var("SPMHD_DEBUG_VERLET").is_ok() && dmax.is_finite() {
@@ -292,8 +292,8 @@ pub fn evaluate<K: Kernel, const D: usize>(
     let _ = &h_start;
     if !verlet_covers(ws, &p.h, dmax, K::RADIUS) {
         // h grew beyond the list's margin
-        let hmax = p.h.iter().cloned().fold(0.0, f64::max);
-        let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmax * H_MARGIN);
+        let hmean = p.h.iter().sum::<f64>() / n.max(1) as f64;
+        let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, 0.5 * K::RADIUS * hmean * H_MARGIN);
         rebuild_verlet::<K, D>(ws, &grid, p, dom);
     }
     ws.force_list = filter_max_h::<D>(&ws.cand, &p.x, &p.h, K::RADIUS, &dom.bnd);

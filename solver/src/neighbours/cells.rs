@@ -120,7 +120,18 @@ impl<const D: usize> CellGrid<D> {
                 range[k] = ((c - span).max(0), (c + span).min(n - 1));
             }
         }
-        let wrap = |k: usize, c: i64| -> usize { c.rem_euclid(self.nc[k] as i64) as usize };
+        // ranges reach at most one box length outside: wrap by adding or subtracting (an integer
+        // remainder per cell visited costs more than the distance tests it guards)
+        let wrap = |k: usize, c: i64| -> usize {
+            let n = self.nc[k] as i64;
+            (if c < 0 {
+                c + n
+            } else if c >= n {
+                c - n
+            } else {
+                c
+            }) as usize
+        };
         let mut visit = |cell: usize, out: &mut Vec<u32>| {
             for &b in &self.order[self.start[cell]..self.start[cell + 1]] {
                 let b = b as usize;
@@ -156,37 +167,66 @@ impl<const D: usize> CellGrid<D> {
     }
 
     /// Neighbour lists for every particle under the pair rule (parallel, deterministic order).
+    /// Each particle searches only its own reach R h_a; the pairs that only b's larger h
+    /// reaches come from transposing the lists, so one large h does not widen every search.
     pub fn list(&self, x: &[[f64; 3]], h: &[f64], radius: f64, bnd: &Boundary, rule: PairRule) -> NeighbourList {
-        let hmax = h.iter().cloned().fold(0.0, f64::max);
-        let lists: Vec<Vec<u32>> = (0..x.len())
+        let own: Vec<Vec<u32>> = (0..x.len())
             .into_par_iter()
             .with_min_len(256)
             .map(|a| {
                 let mut out = Vec::new();
                 let ha = h[a];
-                let reach = match rule {
-                    PairRule::OwnH => radius * ha,
-                    PairRule::MaxH => radius * ha.max(hmax),
-                };
-                self.gather(
-                    x,
-                    bnd,
-                    a,
-                    reach,
-                    |b, r2| {
-                        let hh = match rule {
-                            PairRule::OwnH => ha,
-                            PairRule::MaxH => ha.max(h[b]),
-                        };
-                        r2 < (radius * hh) * (radius * hh)
-                    },
-                    &mut out,
-                );
+                let r2max = (radius * ha) * (radius * ha);
+                self.gather(x, bnd, a, radius * ha, |_, r2| r2 < r2max, &mut out);
                 out.sort_unstable();
                 out
             })
             .collect();
-        NeighbourList::from_lists(&lists)
+        if rule == PairRule::OwnH {
+            return NeighbourList::from_lists(&own);
+        }
+        // transpose: a appears in b's list => b is a neighbour of a under max(h_a, h_b)
+        let n = x.len();
+        let mut start = vec![0usize; n + 1];
+        for l in &own {
+            for &a in l {
+                start[a as usize + 1] += 1;
+            }
+        }
+        for a in 0..n {
+            start[a + 1] += start[a];
+        }
+        let mut fill = start.clone();
+        let mut trans = vec![0u32; start[n]];
+        for (b, l) in own.iter().enumerate() {
+            for &a in l {
+                trans[fill[a as usize]] = b as u32;
+                fill[a as usize] += 1;
+            }
+        }
+        let merged: Vec<Vec<u32>> = (0..n)
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|a| {
+                let (p, q) = (&own[a], &trans[start[a]..start[a + 1]]);
+                let mut out = Vec::with_capacity(p.len() + q.len());
+                let (mut i, mut j) = (0, 0);
+                while i < p.len() || j < q.len() {
+                    let next = if j >= q.len() || (i < p.len() && p[i] <= q[j]) {
+                        i += 1;
+                        p[i - 1]
+                    } else {
+                        j += 1;
+                        q[j - 1]
+                    };
+                    if out.last() != Some(&next) {
+                        out.push(next);
+                    }
+                }
+                out
+            })
+            .collect();
+        NeighbourList::from_lists(&merged)
     }
 }
 

@@ -78,22 +78,7 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
     });
     // the force loop
     let nl = &sim.ws.force_list;
-    let finp = force::Inputs {
-        x: &p.x,
-        h: &p.h,
-        m: &p.m,
-        v: &p.v,
-        B: &p.b,
-        rho: &p.rho,
-        omega: &p.omega,
-        P: &p.p,
-        vwave: &p.vwave,
-        u: &p.u,
-        psi: &p.psi,
-        alpha: &p.alpha,
-        alpha_b: &p.alpha_b,
-        f_borve: &p.f_borve,
-    };
+    let finp = spmhd::derivs::force_inputs(p);
     let par = force::Params {
         beta_av: 2.0,
         alpha_u: 1.0,

@@ -435,22 +435,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
         ph.viscosity.as_ref().map(|v| v.beta).unwrap_or(2.0),
         ph.conductivity.unwrap_or(0.0),
     );
-    let finp = force::Inputs {
-        x: &p.x,
-        h: &p.h,
-        m: &p.m,
-        v: &p.v,
-        B: &p.b,
-        rho: &p.rho,
-        omega: &p.omega,
-        P: &p.p,
-        vwave: &p.vwave,
-        u: &p.u,
-        psi: &p.psi,
-        alpha: &p.alpha,
-        alpha_b: &p.alpha_b,
-        f_borve: &p.f_borve,
-    };
+    let finp = force_inputs(p);
     ws.force_out.resize(n, Default::default());
     force::run::<K, D>(
         &var.force,
@@ -504,6 +489,26 @@ pub fn evaluate<K: Kernel, const D: usize>(
     ws.times.local += t5.elapsed().as_secs_f64();
     check_finite(p)?;
     Ok(())
+}
+
+/// The force loop's inputs: slices of the particle storage.
+pub fn force_inputs(p: &Particles) -> force::Inputs<'_> {
+    force::Inputs {
+        x: &p.x,
+        h: &p.h,
+        m: &p.m,
+        v: &p.v,
+        B: &p.b,
+        rho: &p.rho,
+        omega: &p.omega,
+        P: &p.p,
+        vwave: &p.vwave,
+        u: &p.u,
+        psi: &p.psi,
+        alpha: &p.alpha,
+        alpha_b: &p.alpha_b,
+        f_borve: &p.f_borve,
+    }
 }
 
 /// Newton-Raphson on rho_sum(h) = m (hfact/h)^d, steps limited to [0.8 h, 1.2 h] (Phantom),

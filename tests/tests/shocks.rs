@@ -7,9 +7,8 @@ use spmhd::setups::problems;
 use spmhd_tests::{advance, sim};
 
 fn reference() -> Reference1D {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/reference/briowu/briowu_t0.1_grid16000.csv");
-    Reference1D::read(&path).expect("the Brio-Wu reference solution beside the repository (shared/reference/briowu)")
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/briowu_t0.1_grid16000.csv"); // a copy of shared/reference/briowu/ kept in the repository
+    Reference1D::read(&path).expect("the Brio-Wu reference solution in tests/data")
 }
 
 #[test]

@@ -333,6 +333,12 @@ pub fn evaluate<K: Kernel, const D: usize>(
         Eos::Isothermal { cs } => (1.0, cs),
     };
     let cl = ph.cleaning.clone().unwrap_or_default();
+    let prim_inp = primitives::Inputs {
+        rho: &p.rho,
+        u: &p.u,
+        bevol: &p.bevol,
+        psi_ev: &p.psi_ev,
+    };
     let mut prim_out = vec![primitives::Out::default(); n];
     let c_h_global = if var.primitives.global_c_h {
         // the wave speed first, without the global speed, to take its maximum
@@ -344,17 +350,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
             over_clean: cl.over_clean,
             c_h_global: 0.0,
         };
-        primitives::run::<D>(
-            &e,
-            &primitives::Inputs {
-                rho: &p.rho,
-                u: &p.u,
-                bevol: &p.bevol,
-                psi_ev: &p.psi_ev,
-            },
-            &par,
-            &mut prim_out,
-        )?;
+        primitives::run::<D>(&e, &prim_inp, &par, &mut prim_out)?;
         cl.over_clean * prim_out.iter().map(|o| o.vwave).fold(0.0, f64::max)
     } else {
         0.0
@@ -365,17 +361,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
         over_clean: cl.over_clean,
         c_h_global,
     };
-    primitives::run::<D>(
-        &var.primitives,
-        &primitives::Inputs {
-            rho: &p.rho,
-            u: &p.u,
-            bevol: &p.bevol,
-            psi_ev: &p.psi_ev,
-        },
-        &par,
-        &mut prim_out,
-    )?;
+    primitives::run::<D>(&var.primitives, &prim_inp, &par, &mut prim_out)?;
     for (a, o) in prim_out.iter().enumerate() {
         p.p[a] = o.P;
         p.cs[a] = o.cs;

@@ -514,7 +514,9 @@ fn solve_h<K: Kernel, const D: usize>(
     let m = inp.m[a];
     let h0 = ai.h;
     // the step's list holds every particle within R H_MARGIN h0
-    let mut cand: Vec<u32> = initial.to_vec();
+    // the step's list is used in place; a copy is made only when h outgrows it
+    let mut cand: Vec<u32> = Vec::new();
+    let mut owned = false;
     let mut cand_h = initial_reach;
     let gather = |h: f64, cand: &mut Vec<u32>, cand_h: &mut f64| {
         cand.clear();
@@ -527,9 +529,11 @@ fn solve_h<K: Kernel, const D: usize>(
     for it in 0..60 {
         if h > cand_h {
             gather(h, &mut cand, &mut cand_h);
+            owned = true;
         }
         ai.h = h;
-        let out = eval(inp, &density::Params {}, bnd, &ai, &cand);
+        let list: &[u32] = if owned { &cand } else { initial };
+        let out = eval(inp, &density::Params {}, bnd, &ai, list);
         let f = out.rho - rhoh(h);
         let fp = out.drhodh + D as f64 * rhoh(h) / h;
         if !(fp > 0.0) || !f.is_finite() {
@@ -542,6 +546,9 @@ fn solve_h<K: Kernel, const D: usize>(
         h = hn;
     }
     // bisection on f(h) = rho_sum(h) - rho(h): negative for small h, positive for large h
+    if !owned {
+        cand = initial.to_vec();
+    }
     let f_at = |h: f64, cand: &mut Vec<u32>, cand_h: &mut f64| {
         if h > *cand_h || h < 0.5 * *cand_h {
             gather(h, cand, cand_h);

@@ -15,6 +15,7 @@ pub mod kernels;
 pub mod neighbours;
 pub mod ops;
 pub mod particles;
+pub mod progress;
 pub mod rt;
 pub mod run;
 pub mod scene;

@@ -8,6 +8,8 @@ use crate::scene::Scene;
 use crate::setups::Setup;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// What a finished (or stopped) run reports.
@@ -21,6 +23,10 @@ pub struct RunSummary {
     pub phases: crate::derivs::PhaseTimes,
     pub mean_neighbours: f64,
     pub out_dir: PathBuf,
+    /// the run was interrupted (Ctrl-C) before its end time; its state is in `snapshot`
+    pub interrupted: bool,
+    /// the last snapshot written
+    pub snapshot: Option<PathBuf>,
 }
 
 impl RunSummary {
@@ -91,6 +97,19 @@ pub struct RunOptions {
     pub quiet: bool,
     /// stop after this many steps (benchmarks)
     pub max_steps: Option<u64>,
+    /// set from outside (Ctrl-C) to stop after the current step, writing a snapshot
+    pub interrupt: Option<Arc<AtomicBool>>,
+}
+
+impl RunOptions {
+    pub fn new(out_dir: impl Into<PathBuf>) -> Self {
+        RunOptions {
+            out_dir: out_dir.into(),
+            quiet: true,
+            max_steps: None,
+            interrupt: None,
+        }
+    }
 }
 
 /// Run a scene's setup to its end time with kernel K in D dimensions.
@@ -138,12 +157,18 @@ pub fn run_setup<K: Kernel, const D: usize>(
     snaps.write(&sim).map_err(RunError::Io)?;
     // the diagnostics of every step, for the pictures' time series
     let mut history = diags.clone();
-    let mut last_report = Instant::now();
+    let mut progress = crate::progress::Progress::new(t_end, opt.quiet);
+    let first_step = sim.steps;
+    let mut interrupted = false;
     while sim.t < t_end * (1.0 - 1e-12) {
         if let Some(m) = opt.max_steps {
             if sim.steps >= m {
                 break;
             }
+        }
+        if opt.interrupt.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
+            interrupted = true;
+            break;
         }
         let mut dt = sim.timestep();
         if !(dt.is_finite() && dt > 0.0) {
@@ -185,19 +210,16 @@ pub fn run_setup<K: Kernel, const D: usize>(
             }
             sim.ws.times.diagnostics += t0.elapsed().as_secs_f64();
         }
-        if !opt.quiet && last_report.elapsed().as_secs_f64() > 2.0 {
-            let el = start.elapsed().as_secs_f64();
-            let rate = sim.steps as f64 / el;
-            let eta = if sim.t > 0.0 {
-                el * (t_end - sim.t) / sim.t
-            } else {
-                f64::NAN
-            };
-            eprintln!(
-                "t = {:.4} / {t_end}  step {}  dt = {dt:.3e}  {rate:.1} steps/s  ETA {eta:.0} s",
-                sim.t, sim.steps
-            );
-            last_report = Instant::now();
+        progress.update(sim.t, sim.steps, sim.steps - first_step, dt);
+    }
+    progress.finish();
+    // a run stopped early (Ctrl-C, max_steps) keeps its final state unless it was just written
+    if sim.t < t_end * (1.0 - 1e-12) && snaps.written_at != Some(sim.steps) {
+        let t1 = Instant::now();
+        snaps.write_stopped(&sim).map_err(RunError::Io)?;
+        sim.ws.times.output += t1.elapsed().as_secs_f64();
+        if history.last().is_none_or(|d| d.t < sim.t) {
+            history.push(diagnostics::compute(&sim.p, &sim.physics, sim.t));
         }
     }
     if scene.file.output.pictures {
@@ -217,6 +239,8 @@ pub fn run_setup<K: Kernel, const D: usize>(
         phases: sim.ws.times.clone(),
         mean_neighbours: sim.ws.force_list.pairs() as f64 / n.max(1) as f64,
         out_dir: opt.out_dir.clone(),
+        interrupted,
+        snapshot: snaps.last_good.clone(),
     })
 }
 

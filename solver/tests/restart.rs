@@ -186,11 +186,7 @@ pictures = false
 
 fn run(text: &str, out: &Path) -> spmhd::run::RunSummary {
     let scene = spmhd::scene::parse(text, "test scene").unwrap();
-    let opt = spmhd::run::RunOptions {
-        out_dir: out.to_path_buf(),
-        quiet: true,
-        max_steps: None,
-    };
+    let opt = spmhd::run::RunOptions::new(out);
     spmhd::run::run_scene(&scene, &opt).unwrap()
 }
 

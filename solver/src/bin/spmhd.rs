@@ -3,6 +3,8 @@ use clap::{Parser, Subcommand};
 use spmhd::scene;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 #[derive(Parser)]
 #[command(
@@ -73,21 +75,48 @@ fn main() -> ExitCode {
                 return ExitCode::from(2);
             }
             print_plan(&sc);
+            // Ctrl-C: finish the current step, write a snapshot, exit (a second Ctrl-C kills)
+            let interrupt = Arc::new(AtomicBool::new(false));
+            let flag = interrupt.clone();
+            let _ = ctrlc::set_handler(move || {
+                if flag.swap(true, Ordering::Relaxed) {
+                    std::process::exit(130);
+                }
+            });
             let opt = spmhd::run::RunOptions {
                 out_dir: out.unwrap_or_else(|| spmhd::run::default_out_dir(&sc)),
                 quiet,
                 max_steps,
+                interrupt: Some(interrupt),
             };
             match spmhd::run::run_scene(&sc, &opt) {
                 Ok(sum) => {
-                    println!(
-                        "finished at t = {:.6} after {} steps; output in {}",
-                        sum.t,
-                        sum.steps,
-                        sum.out_dir.display()
-                    );
+                    let snap = sum.snapshot.as_ref().map(|p| p.display().to_string());
+                    let snap = snap.unwrap_or_else(|| "none (snapshots are off)".into());
+                    if sum.interrupted {
+                        println!(
+                            "interrupted at t = {:.6} after {} steps; state written to {snap}",
+                            sum.t, sum.steps
+                        );
+                    } else if sum.t < sc.file.scene.end_time * (1.0 - 1e-12) {
+                        println!(
+                            "stopped at the step limit, t = {:.6} after {} steps; state written to {snap}",
+                            sum.t, sum.steps
+                        );
+                    } else {
+                        println!(
+                            "finished at t = {:.6} after {} steps; output in {}",
+                            sum.t,
+                            sum.steps,
+                            sum.out_dir.display()
+                        );
+                    }
                     println!("{}", sum.cost_line());
-                    ExitCode::SUCCESS
+                    if sum.interrupted {
+                        ExitCode::from(130)
+                    } else {
+                        ExitCode::SUCCESS
+                    }
                 }
                 Err(e) => {
                     eprintln!("error: {e}");

@@ -177,6 +177,8 @@ pub struct SnapshotSeries {
     pub index: usize,
     /// the last snapshot written completely
     pub last_good: Option<PathBuf>,
+    /// the step count of the last snapshot written
+    pub written_at: Option<u64>,
     scene_text: String,
 }
 
@@ -187,6 +189,7 @@ impl SnapshotSeries {
             enabled: scene.file.output.snapshots,
             index: 0,
             last_good: None,
+            written_at: None,
             scene_text: scene.text.clone(),
         }
     }
@@ -204,6 +207,7 @@ impl SnapshotSeries {
         write_snapshot(&path, &sim.p, sim.t, sim.steps, D, &sim.domain, &self.scene_text)?;
         self.index += 1;
         self.last_good = Some(path);
+        self.written_at = Some(sim.steps);
         Ok(())
     }
 
@@ -211,12 +215,28 @@ impl SnapshotSeries {
     /// as `last_good.h5`, a snapshot to restart from. Returns the path of the
     /// last good snapshot: that one, or the last of the series if it cannot be written.
     pub fn write_last_good<K: Kernel, const D: usize>(&mut self, sim: &Simulation<K, D>) -> Option<PathBuf> {
-        if self.enabled {
-            let path = self.dir.join("last_good.h5");
-            if write_snapshot(&path, &sim.p, sim.t, sim.steps, D, &sim.domain, &self.scene_text).is_ok() {
-                self.last_good = Some(path);
-            }
-        }
+        let _ = self.write_outside_series(sim, "last_good.h5");
         self.last_good.clone()
+    }
+
+    /// A run stopped before its end (Ctrl-C, a step limit): write its state as `stopped.h5`,
+    /// outside the numbered series so that a restart's outputs keep their numbers and times.
+    pub fn write_stopped<K: Kernel, const D: usize>(&mut self, sim: &Simulation<K, D>) -> Result<(), String> {
+        self.write_outside_series(sim, "stopped.h5")
+    }
+
+    fn write_outside_series<K: Kernel, const D: usize>(
+        &mut self,
+        sim: &Simulation<K, D>,
+        name: &str,
+    ) -> Result<(), String> {
+        if !self.enabled {
+            return Ok(());
+        }
+        let path = self.dir.join(name);
+        write_snapshot(&path, &sim.p, sim.t, sim.steps, D, &sim.domain, &self.scene_text)?;
+        self.last_good = Some(path);
+        self.written_at = Some(sim.steps);
+        Ok(())
     }
 }

@@ -23,12 +23,37 @@ pub fn parse(text: &str, origin: &str) -> Result<Scene, SceneError> {
     let file: SceneFile = toml::from_str(text).map_err(|e| {
         let mut msg = format!("{origin}: {}", e.message());
         if let Some(span) = e.span() {
-            let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
-            msg = format!("{origin}, line {line}: {}", e.message());
+            let at = span.start.min(text.len());
+            let line = text[..at].matches('\n').count() + 1;
+            msg = match key_at(text, at) {
+                Some(key) => format!("{origin}, line {line}, `{key}`: {}", e.message()),
+                None => format!("{origin}, line {line}: {}", e.message()),
+            };
         }
         SceneError(msg)
     })?;
     Scene::from_file(file, origin)
+}
+
+/// The dotted key (`table.key`) written on the line holding byte `at`, if that line is a
+/// `key = value` line: TOML's type errors point at the value and do not name it.
+fn key_at(text: &str, at: usize) -> Option<String> {
+    let start = text[..at].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[start..].lines().next()?;
+    let key = line.split_once('=')?.0.trim();
+    if key.is_empty() || key.starts_with('#') || key.starts_with('[') {
+        return None;
+    }
+    let table = text[..start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('[') && !l.starts_with("[["))
+        .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim());
+    Some(match table {
+        Some(t) => format!("{t}.{key}"),
+        None => key.to_string(),
+    })
 }
 
 /// Read a scene file, or a built-in scene by name (see `builtin`).

@@ -1,0 +1,193 @@
+//! The command line as a user meets it: each kind of bad input gets one message naming the
+//! key (and line) and what is allowed, and exit status 2; a good scene validates with 0;
+//! Ctrl-C stops a run with a snapshot that a restart continues from.
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_spmhd");
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("spmhd-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn spmhd(args: &[&str]) -> Output {
+    Command::new(BIN).args(args).output().expect("spawn spmhd")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+const GOOD: &str = r#"[scene]
+name = "cli_test"
+dimension = 2
+end_time = 0.02
+
+[setup]
+problem = "orszag_tang"
+resolution = 16
+
+[eos]
+type = "adiabatic"
+gamma = 1.4
+
+[physics]
+mhd = true
+
+[physics.cleaning]
+sigma = 0.2
+
+[output]
+every = 0.01
+pictures = false
+"#;
+
+fn write_scene(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+/// Each bad scene: (what it breaks, the replacement, words the message must contain).
+#[test]
+fn every_kind_of_bad_scene_exits_2_naming_the_key() {
+    let dir = tmpdir("bad");
+    let cases: &[(&str, &str, &[&str])] = &[
+        ("[setup]", "[setup\n", &["line 6"]),
+        ("sigma = 0.2", "sigma = 0.2\nsigmaa = 1", &["sigmaa", "line 19"]),
+        ("gamma = 1.4", "gamma = 1.0", &["eos.gamma", "greater than 1"]),
+        ("sigma = 0.2", "sigma = -0.1", &["physics.cleaning.sigma"]),
+        ("resolution = 16", "resolution = 0", &["setup.resolution"]),
+        ("end_time = 0.02", "end_time = -1.0", &["scene.end_time"]),
+        ("[eos]", "[numerics]\nhfact = 0.3\n\n[eos]", &["numerics.hfact"]),
+        ("[eos]", "[numerics]\nhfact = 9.0\n\n[eos]", &["numerics.hfact"]),
+        ("gamma = 1.4", "gamma = \"big\"", &["eos.gamma", "line 12"]),
+        (
+            "problem = \"orszag_tang\"\nresolution = 16",
+            "problem = \"snapshot\"\nfile = \"/nonexistent/s.h5\"",
+            &["setup.file", "/nonexistent/s.h5"],
+        ),
+    ];
+    for (i, (from, to, words)) in cases.iter().enumerate() {
+        let text = GOOD.replacen(from, to, 1);
+        assert_ne!(text, GOOD, "case {i} did not change the scene");
+        let path = write_scene(&dir, &format!("bad{i}.toml"), &text);
+        for cmd in ["validate", "run"] {
+            let o =
+                spmhd(&[cmd, &path, "--out", dir.join("out").to_str().unwrap()][..if cmd == "run" { 4 } else { 2 }]);
+            let e = stderr(&o);
+            assert_eq!(o.status.code(), Some(2), "case {i} ({cmd}): {e}");
+            assert!(e.starts_with("error: "), "case {i} ({cmd}): {e}");
+            assert_eq!(e.trim_end().lines().count(), 1, "one message, case {i} ({cmd}): {e}");
+            for w in *words {
+                assert!(e.contains(w), "case {i} ({cmd}): missing {w:?} in {e}");
+            }
+            assert!(!e.contains("panicked"), "{e}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn missing_scenes_and_corrupt_snapshots_exit_2() {
+    let dir = tmpdir("missing");
+    let o = spmhd(&["run", "no_such_scene"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no_such_scene"), "{}", stderr(&o));
+    // a truncated snapshot: to restart from, and to render
+    let corrupt = dir.join("corrupt.h5");
+    std::fs::write(&corrupt, b"\x89HDF\r\n\x1a\nnot really").unwrap();
+    let text = GOOD.replacen(
+        "problem = \"orszag_tang\"\nresolution = 16",
+        &format!("problem = \"snapshot\"\nfile = \"{}\"", corrupt.display()),
+        1,
+    );
+    let path = write_scene(&dir, "restart.toml", &text);
+    for args in [vec!["run", &path], vec!["validate", &path]] {
+        let o = spmhd(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains("corrupt.h5"), "{args:?}: {}", stderr(&o));
+    }
+    let o = spmhd(&["render", corrupt.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("corrupt.h5"), "{}", stderr(&o));
+    let o = spmhd(&["render", dir.join("absent.h5").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_good_scene_validates_and_prints_its_plan() {
+    let dir = tmpdir("good");
+    let path = write_scene(&dir, "good.toml", GOOD);
+    let o = spmhd(&["validate", &path]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(out.contains("divergence cleaning") && out.contains("force:"), "{out}");
+    // an effect the scene does not name is not in the plan
+    assert!(!out.contains("viscosity") && !out.contains("resistivity"), "{out}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Ctrl-C (SIGINT) stops the run after its current step with `stopped.h5` and status 130;
+/// a scene that restarts from that file runs on to the end time.
+#[cfg(unix)]
+#[test]
+fn ctrl_c_writes_a_snapshot_that_restarts() {
+    use std::time::{Duration, Instant};
+    let dir = tmpdir("sigint");
+    let long = GOOD
+        .replace("end_time = 0.02", "end_time = 50.0")
+        .replace("every = 0.01", "every = 10.0");
+    let path = write_scene(&dir, "long.toml", &long);
+    let out = dir.join("out");
+    let child = Command::new(BIN)
+        .args(["run", &path, "--quiet", "--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // wait until the run is stepping (its first snapshot is written before the first step)
+    let t0 = Instant::now();
+    while !out.join("snap_00000.h5").exists() && t0.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let o = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(130), "{stdout}\n{}", stderr(&o));
+    assert!(stdout.contains("interrupted at t ="), "{stdout}");
+    let stopped = out.join("stopped.h5");
+    let snap = spmhd::io::read_snapshot(&stopped).expect("stopped.h5 reads back");
+    assert!(
+        snap.step > 0 && snap.t > 0.0 && snap.t < 50.0,
+        "step {} t {}",
+        snap.step,
+        snap.t
+    );
+    // restart from it to a near end time
+    let t_end = snap.t + 0.005;
+    let restart = GOOD
+        .replace("end_time = 0.02", &format!("end_time = {t_end}"))
+        .replacen(
+            "problem = \"orszag_tang\"\nresolution = 16",
+            &format!("problem = \"snapshot\"\nfile = \"{}\"", stopped.display()),
+            1,
+        );
+    let rpath = write_scene(&dir, "restart.toml", &restart);
+    let o = spmhd(&["run", &rpath, "--quiet", "--out", dir.join("out2").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("finished at t"),
+        "restart did not finish"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

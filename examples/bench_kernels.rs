@@ -77,7 +77,20 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
         hand: Some(hand),
     });
     // the force loop
-    let nl = &sim.ws.force_list;
+    // the force loop on exactly its pairs (the solver runs it on its Verlet list, with a margin)
+    let nl = &spmhd::neighbours::filter_max_h::<D>(sim.ws.force_list(), &p.x, &p.h, K::RADIUS, bnd);
+    // building a list: the cell grid, then every pair within R max(h_a, h_b)
+    let build = best(reps, || {
+        let g = CellGrid::<D>::build(&p.x, bnd, sim.domain.lo, K::RADIUS * hmax);
+        std::hint::black_box(g.list(&p.x, &p.h, K::RADIUS, bnd, PairRule::MaxH));
+    });
+    rows.push(Row {
+        name: format!("{label} neighbour list (cells + MaxH list)"),
+        n,
+        pairs: nl.pairs(),
+        gen: build,
+        hand: None,
+    });
     let finp = spmhd::derivs::force_inputs(p);
     let par = force::Params {
         beta_av: 2.0,

@@ -34,7 +34,9 @@ fn run<K: Kernel, const D: usize>(s: &Setup, steps: u64, threads: usize) -> Resu
             n: sim.p.len(),
             steps,
             wall: t0.elapsed().as_secs_f64(),
-            neighbours: sim.ws.force_list.pairs() as f64 / sim.p.len() as f64,
+            neighbours: sim
+                .ws
+                .mean_neighbours::<D>(&sim.p.x, &sim.p.h, K::RADIUS, &sim.domain.bnd),
             builds: sim.ws.list_builds,
             phases: sim.ws.times.clone(),
         }

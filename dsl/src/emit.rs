@@ -450,10 +450,7 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
     for k in 0..d {
         let v = format_ident!("dx{}", k);
         dx.extend(quote! {
-            let #v = {
-                let s = ai.#xf[#k] - xb[#k];
-                s - bnd.period[#k] * ((2.0 * s * bnd.inv_period[#k]) as i32 as f64)
-            };
+            let #v = bnd.wrap(#k, ai.#xf[#k] - xb[#k]);
         });
         if k > 0 {
             r2.extend(quote!(+));

@@ -205,7 +205,6 @@ impl Variants {
 /// Work space kept between evaluations (neighbour lists, output buffers, timers).
 #[derive(Default)]
 pub struct Workspace {
-    pub force_list: NeighbourList,
     /// Verlet list kept across steps: every pair within R H_MARGIN max(h_a, h_b) at its build
     pub cand: NeighbourList,
     cand_x: Vec<[f64; 3]>,
@@ -216,6 +215,19 @@ pub struct Workspace {
     pub times: PhaseTimes,
     pub h_iterations: usize,
     pub evaluations: usize,
+}
+
+impl Workspace {
+    /// The list the force loop runs on: every pair within R max(h_a, h_b), and some more
+    /// (the Verlet margin), which every pair loop skips by its own distance test.
+    pub fn force_list(&self) -> &NeighbourList {
+        &self.cand
+    }
+
+    /// Mean number of neighbours within R max(h_a, h_b) (a statistic; filters the list).
+    pub fn mean_neighbours<const D: usize>(&self, x: &[[f64; 3]], h: &[f64], radius: f64, bnd: &Boundary) -> f64 {
+        filter_max_h::<D>(&self.cand, x, h, radius, bnd).pairs() as f64 / x.len().max(1) as f64
+    }
 }
 
 /// Evaluate every derivative for the current state.
@@ -233,9 +245,8 @@ pub fn evaluate<K: Kernel, const D: usize>(
     let t0 = Instant::now();
     // a Verlet list with a margin on h, rebuilt only when particles have moved or h has grown
     // too much for it: it seeds the h iteration and, filtered to the new h, serves the force loop
-    // cells of half the search radius: 5^d cells searched, fewer candidates than 3^d of the full radius
     let hmean = p.h.iter().sum::<f64>() / n.max(1) as f64;
-    let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, 0.5 * K::RADIUS * hmean * H_MARGIN);
+    let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmean * H_MARGIN);
     let mut dmax = verlet_drift::<D>(ws, &p.x, &dom.bnd);
     if !verlet_covers(ws, &p.h, dmax, K::RADIUS) {
         if std::env::var("SPMHD_DEBUG_VERLET").is_ok() && dmax.is_finite() {
@@ -293,10 +304,11 @@ pub fn evaluate<K: Kernel, const D: usize>(
     if !verlet_covers(ws, &p.h, dmax, K::RADIUS) {
         // h grew beyond the list's margin
         let hmean = p.h.iter().sum::<f64>() / n.max(1) as f64;
-        let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, 0.5 * K::RADIUS * hmean * H_MARGIN);
+        let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmean * H_MARGIN);
         rebuild_verlet::<K, D>(ws, &grid, p, dom);
     }
-    ws.force_list = filter_max_h::<D>(&ws.cand, &p.x, &p.h, K::RADIUS, &dom.bnd);
+    // the force loop runs on the Verlet list itself: its kernels skip pairs beyond
+    // R max(h_a, h_b) (a distance test per extra candidate, cheaper than filtering a new list)
     ws.times.neighbours += t3.elapsed().as_secs_f64();
     // --- Euler potentials: B from the advected potentials, before the primitives
     if ph.mhd && ph.euler_potentials {
@@ -317,7 +329,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
             &inp,
             &euler_potentials::Params {},
             &dom.bnd,
-            &ws.force_list,
+            ws.force_list(),
             &mut out,
         )?;
         for (a, o) in out.iter().enumerate() {
@@ -428,7 +440,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
         &finp,
         &force::Params { beta_av, alpha_u },
         &dom.bnd,
-        &ws.force_list,
+        &ws.cand,
         &mut ws.force_out,
     )?;
     for (a, o) in ws.force_out.iter().enumerate() {

@@ -8,7 +8,8 @@ use crate::rt::{Kernel, NeighbourList};
 use std::time::Instant;
 
 /// A research operator plugged in from outside the solver: it runs after the solver's own
-/// loops at every derivative evaluation, on the same neighbour list, and adds to the rates
+/// loops at every derivative evaluation, on the same neighbour list (every pair within
+/// R max(h_a, h_b) and some beyond it: skip those by distance, as generated loops do), and adds to the rates
 /// (for example a generated loop for a physical resistivity). The solver's loops are not
 /// edited to add one.
 pub trait Extension<K: Kernel, const D: usize>: Send {
@@ -54,7 +55,7 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
     pub fn evaluate(&mut self) -> Result<(), SolverError> {
         evaluate::<K, D>(&mut self.p, &self.physics, &self.numerics, &self.domain, &mut self.ws)?;
         for e in &mut self.extensions {
-            e.add_rates(&mut self.p, &self.ws.force_list, &self.domain)?;
+            e.add_rates(&mut self.p, self.ws.force_list(), &self.domain)?;
         }
         Ok(())
     }

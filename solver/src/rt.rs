@@ -37,10 +37,15 @@ impl Boundary {
         }
         b
     }
-    /// Minimum-image separation, as the generated loops compute it.
-    #[inline]
+    /// Minimum-image separation, as the generated loops compute it: s - L round(s / L)
+    /// on a periodic axis (inv_period = 1/L), s on an open one (inv_period = 0). The rounding
+    /// adds and subtracts 1.5 2^52 instead of an integer conversion: plain float arithmetic,
+    /// which vectorises, where a saturating `as i32` does not.
+    #[inline(always)]
     pub fn wrap(&self, k: usize, s: f64) -> f64 {
-        s - self.period[k] * ((2.0 * s * self.inv_period[k]) as i32 as f64)
+        const ROUND: f64 = 6755399441055744.0; // 1.5 * 2^52
+        let r = (s * self.inv_period[k] + ROUND) - ROUND;
+        s - self.period[k] * r
     }
 }
 

@@ -237,7 +237,9 @@ pub fn run_setup<K: Kernel, const D: usize>(
         wall,
         diagnostics: diags,
         phases: sim.ws.times.clone(),
-        mean_neighbours: sim.ws.force_list.pairs() as f64 / n.max(1) as f64,
+        mean_neighbours: sim
+            .ws
+            .mean_neighbours::<D>(&sim.p.x, &sim.p.h, K::RADIUS, &sim.domain.bnd),
         out_dir: opt.out_dir.clone(),
         interrupted,
         snapshot: snaps.last_good.clone(),

@@ -12,7 +12,7 @@ fn min_separation(s: &Simulation<M4, 2>) -> f64 {
     let bnd = &s.domain.bnd;
     let mut m = f64::INFINITY;
     for a in 0..p.len() {
-        for &b in s.ws.force_list.of(a) {
+        for &b in s.ws.force_list().of(a) {
             let b = b as usize;
             let dx = bnd.wrap(0, p.x[a][0] - p.x[b][0]);
             let dy = bnd.wrap(1, p.x[a][1] - p.x[b][1]);

@@ -11,6 +11,8 @@ pub struct CellGrid<const D: usize> {
     periodic: [bool; 3],
     /// particle indices ordered by cell; cell c holds `order[start[c]..start[c + 1]]`
     order: Vec<u32>,
+    /// positions in the same order: a cell's candidates are read contiguously
+    xs: Vec<[f64; 3]>,
     start: Vec<usize>,
 }
 
@@ -57,6 +59,7 @@ impl<const D: usize> CellGrid<D> {
             nc,
             periodic,
             order: Vec::new(),
+            xs: Vec::new(),
             start: vec![0; ncell + 1],
         };
         let cells: Vec<usize> = x.iter().map(|p| grid.cell_of(p)).collect();
@@ -72,6 +75,7 @@ impl<const D: usize> CellGrid<D> {
             grid.order[fill[c]] = i as u32;
             fill[c] += 1;
         }
+        grid.xs = grid.order.iter().map(|&i| x[i as usize]).collect();
         grid
     }
 
@@ -133,14 +137,15 @@ impl<const D: usize> CellGrid<D> {
             }) as usize
         };
         let mut visit = |cell: usize, out: &mut Vec<u32>| {
-            for &b in &self.order[self.start[cell]..self.start[cell + 1]] {
+            let (lo, hi) = (self.start[cell], self.start[cell + 1]);
+            for (&b, xb) in self.order[lo..hi].iter().zip(&self.xs[lo..hi]) {
                 let b = b as usize;
                 if b == a {
                     continue;
                 }
                 let mut r2 = 0.0;
                 for k in 0..D {
-                    let s = bnd.wrap(k, p[k] - x[b][k]);
+                    let s = bnd.wrap(k, p[k] - xb[k]);
                     r2 += s * s;
                 }
                 if keep(b, r2) {
@@ -166,68 +171,199 @@ impl<const D: usize> CellGrid<D> {
         }
     }
 
+    /// The cells within `span` cells of cell coordinates `c` on each axis (wrapped on
+    /// periodic axes, clipped on open ones), each once, in a fixed order.
+    fn cells_around(&self, c: [i64; 3], span: i64, out: &mut Vec<usize>) {
+        out.clear();
+        let mut range = [(0i64, 0i64); 3];
+        for k in 0..D {
+            let n = self.nc[k] as i64;
+            range[k] = if self.periodic[k] {
+                if 2 * span + 1 >= n {
+                    (0, n - 1)
+                } else {
+                    (c[k] - span, c[k] + span)
+                }
+            } else {
+                ((c[k] - span).max(0), (c[k] + span).min(n - 1))
+            };
+        }
+        let wrap = |k: usize, v: i64| -> usize { v.rem_euclid(self.nc[k] as i64) as usize };
+        for cz in range[2].0..=range[2].1 {
+            for cy in range[1].0..=range[1].1 {
+                for cx in range[0].0..=range[0].1 {
+                    out.push(wrap(0, cx) + self.nc[0] * (wrap(1, cy) + self.nc[1] * wrap(2, cz)));
+                }
+            }
+        }
+    }
+
     /// Neighbour lists for every particle under the pair rule (parallel, deterministic order).
-    /// Each particle searches only its own reach R h_a; the pairs that only b's larger h
-    /// reaches come from transposing the lists, so one large h does not widen every search.
+    /// Work goes by cell: the candidates around a cell are copied once into a contiguous
+    /// buffer that each of its particles scans. Each particle keeps only pairs within its
+    /// own reach R h_a, so one large h does not widen every search; under `MaxH`, a pair that
+    /// only b's larger h reaches (r_ab >= R h_a) is found by b and handed to a.
     pub fn list(&self, x: &[[f64; 3]], h: &[f64], radius: f64, bnd: &Boundary, rule: PairRule) -> NeighbourList {
-        let own: Vec<Vec<u32>> = (0..x.len())
-            .into_par_iter()
-            .with_min_len(256)
-            .map(|a| {
-                let mut out = Vec::new();
-                let ha = h[a];
-                let r2max = (radius * ha) * (radius * ha);
-                self.gather(x, bnd, a, radius * ha, |_, r2| r2 < r2max, &mut out);
-                out.sort_unstable();
-                out
-            })
-            .collect();
-        if rule == PairRule::OwnH {
-            return NeighbourList::from_lists(&own);
-        }
-        // transpose: a appears in b's list => b is a neighbour of a under max(h_a, h_b)
         let n = x.len();
-        let mut start = vec![0usize; n + 1];
-        for l in &own {
-            for &a in l {
-                start[a as usize + 1] += 1;
-            }
+        let ncell = self.start.len() - 1;
+        // per chunk of cells: the hits of its particles (in cell order), their counts, and the
+        // pairs handed over
+        struct Chunk {
+            idx: Vec<u32>,
+            who: Vec<(u32, u32)>,
+            handed: Vec<(u32, u32)>,
         }
-        for a in 0..n {
-            start[a + 1] += start[a];
-        }
-        let mut fill = start.clone();
-        let mut trans = vec![0u32; start[n]];
-        for (b, l) in own.iter().enumerate() {
-            for &a in l {
-                trans[fill[a as usize]] = b as u32;
-                fill[a as usize] += 1;
-            }
-        }
-        let merged: Vec<Vec<u32>> = (0..n)
+        let chunks: Vec<Chunk> = (0..ncell)
             .into_par_iter()
-            .with_min_len(256)
-            .map(|a| {
-                let (p, q) = (&own[a], &trans[start[a]..start[a + 1]]);
-                let mut out = Vec::with_capacity(p.len() + q.len());
-                let (mut i, mut j) = (0, 0);
-                while i < p.len() || j < q.len() {
-                    let next = if j >= q.len() || (i < p.len() && p[i] <= q[j]) {
-                        i += 1;
-                        p[i - 1]
-                    } else {
-                        j += 1;
-                        q[j - 1]
-                    };
-                    if out.last() != Some(&next) {
-                        out.push(next);
+            .step_by(CELL_CHUNK)
+            .map(|first| {
+                let mut ch = Chunk {
+                    idx: Vec::new(),
+                    who: Vec::new(),
+                    handed: Vec::new(),
+                };
+                let mut around = Vec::new();
+                let mut buf_b: Vec<u32> = Vec::new();
+                // candidate positions by axis, so that the distance pass vectorises
+                let mut buf_x: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+                let mut r2s: Vec<f64> = Vec::new();
+                for c in first..(first + CELL_CHUNK).min(ncell) {
+                    let (lo, hi) = (self.start[c], self.start[c + 1]);
+                    if lo == hi {
+                        continue;
+                    }
+                    let members = &self.order[lo..hi];
+                    let hmax = members.iter().map(|&a| h[a as usize]).fold(0.0, f64::max);
+                    let span = ((radius * hmax / self.cell).ceil() as i64).max(1);
+                    let mut cc = [0i64; 3];
+                    let mut rest = c;
+                    for (k, v) in cc.iter_mut().enumerate().take(D) {
+                        *v = (rest % self.nc[k]) as i64;
+                        rest /= self.nc[k];
+                    }
+                    self.cells_around(cc, span, &mut around);
+                    buf_b.clear();
+                    for b in buf_x.iter_mut() {
+                        b.clear();
+                    }
+                    for &o in &around {
+                        let (l, r) = (self.start[o], self.start[o + 1]);
+                        buf_b.extend_from_slice(&self.order[l..r]);
+                        for k in 0..D {
+                            buf_x[k].extend(self.xs[l..r].iter().map(|p| p[k]));
+                        }
+                    }
+                    r2s.resize(buf_b.len(), 0.0);
+                    for &a in members {
+                        let au = a as usize;
+                        let before = ch.idx.len();
+                        let pa = x[au];
+                        let r2max = (radius * h[au]) * (radius * h[au]);
+                        // pass 1: distances (branch-free, vectorised); pass 2: the hits
+                        r2s.iter_mut().for_each(|r| *r = 0.0);
+                        for k in 0..D {
+                            let pk = pa[k];
+                            for (r, &xb) in r2s.iter_mut().zip(&buf_x[k]) {
+                                let s = bnd.wrap(k, pk - xb);
+                                *r += s * s;
+                            }
+                        }
+                        for (&b, &r2) in buf_b.iter().zip(&r2s) {
+                            if r2 < r2max && b != a {
+                                ch.idx.push(b);
+                            }
+                        }
+                        // in order of index, so that sums do not depend on the grid a list was
+                        // built on (a restarted run rebuilds at another step, and gives the same bits)
+                        ch.idx[before..].sort_unstable();
+                        if rule == PairRule::MaxH {
+                            for &b in &ch.idx[before..] {
+                                let rb = radius * h[b as usize];
+                                if r2_between::<D>(x, bnd, au, b as usize) >= rb * rb {
+                                    ch.handed.push((b, a));
+                                }
+                            }
+                        }
+                        ch.who.push((a, (ch.idx.len() - before) as u32));
                     }
                 }
-                out
+                ch
             })
             .collect();
-        NeighbourList::from_lists(&merged)
+        // where each particle's own hits are: (chunk, offset, count)
+        let mut own = vec![(0u32, 0usize, 0u32); n];
+        for (ci, ch) in chunks.iter().enumerate() {
+            let mut off = 0;
+            for &(a, l) in &ch.who {
+                own[a as usize] = (ci as u32, off, l);
+                off += l as usize;
+            }
+        }
+        // counts: own hits plus the pairs handed over
+        let mut extra = vec![0u32; n];
+        for ch in &chunks {
+            for &(a, _) in &ch.handed {
+                extra[a as usize] += 1;
+            }
+        }
+        let mut start = Vec::with_capacity(n + 1);
+        start.push(0usize);
+        for a in 0..n {
+            start.push(start[a] + own[a].2 as usize + extra[a] as usize);
+        }
+        // the handed pairs per recipient, in increasing b: a stable counting sort on the giver
+        let mut by_giver: Vec<(u32, u32)> = chunks.iter().flat_map(|ch| ch.handed.iter().copied()).collect();
+        by_giver.sort_unstable_by_key(|&(a, b)| (b, a));
+        let mut hstart = vec![0usize; n + 1];
+        for a in 0..n {
+            hstart[a + 1] = hstart[a] + extra[a] as usize;
+        }
+        let mut hfill = hstart.clone();
+        let mut hidx = vec![0u32; hstart[n]];
+        for &(a, b) in &by_giver {
+            hidx[hfill[a as usize]] = b;
+            hfill[a as usize] += 1;
+        }
+        // each list: its own hits merged with the handed pairs (disjoint sets), in index order
+        let mut out = vec![0u32; start[n]];
+        for a in 0..n {
+            let (ci, off, l) = own[a];
+            let mine = &chunks[ci as usize].idx[off..off + l as usize];
+            merge_sorted(mine, &hidx[hstart[a]..hstart[a + 1]], &mut out[start[a]..start[a + 1]]);
+        }
+        NeighbourList { start, idx: out }
     }
+}
+
+/// Merge two sorted disjoint index lists into `out` (of their total length).
+fn merge_sorted(p: &[u32], q: &[u32], out: &mut [u32]) {
+    if q.is_empty() {
+        out.copy_from_slice(p);
+        return;
+    }
+    let (mut i, mut j) = (0, 0);
+    for o in out.iter_mut() {
+        if j >= q.len() || (i < p.len() && p[i] < q[j]) {
+            *o = p[i];
+            i += 1;
+        } else {
+            *o = q[j];
+            j += 1;
+        }
+    }
+}
+
+/// Cells per parallel work item of a list build.
+const CELL_CHUNK: usize = 64;
+
+#[inline]
+fn r2_between<const D: usize>(x: &[[f64; 3]], bnd: &Boundary, a: usize, b: usize) -> f64 {
+    let mut r2 = 0.0;
+    for k in 0..D {
+        let s = bnd.wrap(k, x[a][k] - x[b][k]);
+        r2 += s * s;
+    }
+    r2
 }
 
 #[cfg(test)]

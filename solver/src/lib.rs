@@ -20,3 +20,4 @@ pub mod rt;
 pub mod run;
 pub mod scene;
 pub mod setups;
+pub mod study;

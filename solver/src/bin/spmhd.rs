@@ -37,6 +37,12 @@ enum Cmd {
         #[arg(long)]
         max_steps: Option<u64>,
     },
+    /// Run a study: a set of runs answering one question, written as a report folder
+    /// (report.md with tables and PNG figures).
+    Study {
+        #[command(subcommand)]
+        which: StudyCmd,
+    },
     /// Check a scene without running it.
     Validate { scene: String },
     /// Print the generated fused loops the scene will run.
@@ -50,6 +56,63 @@ enum Cmd {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+}
+
+#[derive(Subcommand)]
+enum StudyCmd {
+    /// Divergence control compared, as in Tricco & Price (2012): Orszag-Tang, MHD blast,
+    /// divergence advection with a sweep of sigma, density jump, variable c_h.
+    Divergence {
+        /// report folder
+        #[arg(long, default_value = "reports/divergence")]
+        out: PathBuf,
+        /// CI-sized resolutions (about a minute) instead of the report's (several minutes)
+        #[arg(long)]
+        quick: bool,
+    },
+    /// What accuracy costs in time: error against wall time over resolution, kernel, hfact,
+    /// cleaning and dissipation, with the Pareto front.
+    AccuracyCost {
+        /// report folder
+        #[arg(long, default_value = "reports/accuracy-cost")]
+        out: PathBuf,
+        /// a smaller sweep (about a minute)
+        #[arg(long)]
+        quick: bool,
+    },
+}
+
+fn study(which: StudyCmd) -> ExitCode {
+    let (name, out, quick) = match &which {
+        StudyCmd::Divergence { out, quick } => ("divergence", out.clone(), *quick),
+        StudyCmd::AccuracyCost { out, quick } => ("accuracy-cost", out.clone(), *quick),
+    };
+    let opt = spmhd::study::StudyOptions {
+        out: Some(out),
+        quick,
+        verbose: true,
+    };
+    eprintln!("study {name}{}", if quick { " (quick)" } else { "" });
+    let t0 = std::time::Instant::now();
+    let r = match which {
+        StudyCmd::Divergence { .. } => spmhd::study::divergence::run(&opt).map(|s| (s.report, s.lines)),
+        StudyCmd::AccuracyCost { .. } => spmhd::study::accuracy_cost::run(&opt).map(|s| (s.report, s.lines)),
+    };
+    match r {
+        Ok((report, lines)) => {
+            for l in lines {
+                println!("{l}");
+            }
+            if let Some(p) = report {
+                println!("report: {} ({:.0} s)", p.display(), t0.elapsed().as_secs_f64());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -124,6 +187,7 @@ fn main() -> ExitCode {
                 }
             }
         }
+        Cmd::Study { which } => study(which),
         Cmd::Validate { scene } => {
             match scene::load(&scene).and_then(|s| scene::build_setup(&s).map(|setup| (s, setup))) {
                 Ok((s, setup)) => {

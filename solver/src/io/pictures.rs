@@ -480,12 +480,14 @@ fn line_plot(
     ylabel: &str,
     xr: [f64; 2],
     yr: [f64; 2],
-    log_y: bool,
+    log: [bool; 2],
     series: &[Series],
     legend: bool,
+    notes: &[(f64, f64, String)],
 ) -> Result<(), String> {
     let e = err(path);
-    let (xr, yr) = (pad(xr, false), pad(yr, log_y));
+    let [log_x, log_y] = log;
+    let (xr, yr) = (pad(xr, log_x), pad(yr, log_y));
     area.draw_text(title, &(FONT, 24).into_font().color(&BLACK), (84, 14))
         .map_err(&e)?;
     let mut cb = ChartBuilder::on(area);
@@ -513,7 +515,6 @@ fn line_plot(
                 mesh.x_desc(xlabel)
                     .x_labels(nxl)
                     .y_labels(nyl)
-                    .x_label_formatter(&fx)
                     .label_style((FONT, 18))
                     .axis_desc_style((FONT, 22))
                     .bold_line_style(RGBColor(225, 225, 225).stroke_width(1))
@@ -524,7 +525,18 @@ fn line_plot(
                 } else {
                     mesh.y_label_formatter(&fy);
                 }
+                if log_x {
+                    mesh.x_label_formatter(&fylog);
+                } else {
+                    mesh.x_label_formatter(&fx);
+                }
                 mesh.draw().map_err(&e)?;
+            }
+            let note_font = (FONT, 15).into_font().color(&RGBColor(60, 60, 60));
+            for (x, y, text) in notes {
+                chart
+                    .draw_series(std::iter::once(Text::new(text.clone(), (*x, *y), note_font.clone())))
+                    .map_err(&e)?;
             }
             for s in series {
                 let c = s.colour;
@@ -545,12 +557,17 @@ fn line_plot(
             }
         }};
     }
-    if log_y {
-        finish!(cb
+    match (log_x, log_y) {
+        (false, true) => finish!(cb
             .build_cartesian_2d(xr[0]..xr[1], (yr[0]..yr[1]).log_scale())
-            .map_err(&e)?);
-    } else {
-        finish!(cb.build_cartesian_2d(xr[0]..xr[1], yr[0]..yr[1]).map_err(&e)?);
+            .map_err(&e)?),
+        (true, true) => finish!(cb
+            .build_cartesian_2d((xr[0]..xr[1]).log_scale(), (yr[0]..yr[1]).log_scale())
+            .map_err(&e)?),
+        (true, false) => finish!(cb
+            .build_cartesian_2d((xr[0]..xr[1]).log_scale(), yr[0]..yr[1])
+            .map_err(&e)?),
+        (false, false) => finish!(cb.build_cartesian_2d(xr[0]..xr[1], yr[0]..yr[1]).map_err(&e)?),
     }
     // the y quantity, written horizontally above the axis (ab_glyph text does not rotate)
     area.draw_text(ylabel, &(FONT, 22).into_font().color(&BLACK), (20, 40))
@@ -648,6 +665,50 @@ fn range_of<'a>(s: impl Iterator<Item = &'a Series<'a>>, pick: impl Fn(&(f64, f6
     r
 }
 
+/// One curve of a `curves_plot`: a line through its points, or dots.
+#[derive(Clone, Debug)]
+pub struct Curve {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+    pub dots: bool,
+}
+
+/// Several curves on one set of axes (log axes where asked; points that a log axis cannot
+/// show are left out), with a legend and optional text notes at data coordinates.
+#[allow(clippy::too_many_arguments)]
+pub fn curves_plot(
+    path: &Path,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    log: [bool; 2],
+    curves: &[Curve],
+    notes: &[(f64, f64, String)],
+) -> Result<(), String> {
+    font()?;
+    let e = err(path);
+    let legend = curves.len() > 1 || curves.iter().any(|c| !c.label.is_empty());
+    let width = if legend { 1060 } else { 900 };
+    let root = BitMapBackend::new(path, (width, 620)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let ok = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite() && (!log[0] || p.0 > 0.0) && (!log[1] || p.1 > 0.0);
+    let series: Vec<Series> = curves
+        .iter()
+        .enumerate()
+        .map(|(i, c)| Series {
+            name: &c.label,
+            points: c.points.iter().copied().filter(ok).collect(),
+            colour: LINE_COLOURS[i % LINE_COLOURS.len()],
+            dots: c.dots,
+        })
+        .collect();
+    let xr = range_of(series.iter(), |p| p.0);
+    let yr = range_of(series.iter(), |p| p.1);
+    line_plot(&root, path, title, xlabel, ylabel, xr, yr, log, &series, legend, notes)?;
+    root.present().map_err(&e)?;
+    Ok(())
+}
+
 /// The energies over time: kinetic, thermal, magnetic, cleaning and total.
 pub fn energies_plot(path: &Path, diags: &[Diagnostics]) -> Result<(), String> {
     font()?;
@@ -672,7 +733,19 @@ pub fn energies_plot(path: &Path, diags: &[Diagnostics]) -> Result<(), String> {
     let xr = range_of(series.iter(), |p| p.0);
     let mut yr = range_of(series.iter(), |p| p.1);
     yr[0] = yr[0].min(0.0);
-    line_plot(&root, path, "Energies", "t", "E", xr, yr, false, &series, true)?;
+    line_plot(
+        &root,
+        path,
+        "Energies",
+        "t",
+        "E",
+        xr,
+        yr,
+        [false, false],
+        &series,
+        true,
+        &[],
+    )?;
     root.present().map_err(&e)?;
     Ok(())
 }
@@ -718,9 +791,10 @@ pub fn div_b_plot(path: &Path, diags: &[Diagnostics]) -> Result<(), String> {
         "h|∇·B|/|B|",
         xr,
         yr,
-        true,
+        [false, true],
         &series,
         true,
+        &[],
     )?;
     root.present().map_err(&e)?;
     Ok(())
@@ -755,9 +829,10 @@ pub fn profile_1d(path: &Path, p: &Particles, domain: &Domain, t: f64) -> Result
         "ρ",
         ex,
         yr,
-        false,
+        [false, false],
         std::slice::from_ref(&rho),
         false,
+        &[],
     )?;
     let yr = range_of(std::iter::once(&by), |q| q.1);
     line_plot(
@@ -768,9 +843,10 @@ pub fn profile_1d(path: &Path, p: &Particles, domain: &Domain, t: f64) -> Result
         "B_y",
         ex,
         yr,
-        false,
+        [false, false],
         std::slice::from_ref(&by),
         false,
+        &[],
     )?;
     root.present().map_err(&e)?;
     Ok(())

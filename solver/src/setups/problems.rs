@@ -304,6 +304,12 @@ pub fn divergence_advection(nx: usize, moving: bool, density_jump: bool) -> Setu
 /// P = 10 inside r < 0.1 and 0.1 outside (smoothed over about one spacing), B = (b0, 0, 0).
 /// `b0 = 3` gives plasma beta 0.022 outside.
 pub fn mhd_blast_2d(nx: usize, b0: f64) -> Setup {
+    mhd_blast_2d_with(nx, b0, 10.0, 0.1, 0.1)
+}
+
+/// The 2D blast with pressure `p_in` inside radius `r0` and `p_out` outside; ndspmhd's
+/// `terryparams` branch (probably TP12's choice) is b0 = 10, p_in = 100, p_out = 1, r0 = 0.125.
+pub fn mhd_blast_2d_with(nx: usize, b0: f64, p_in: f64, p_out: f64, r0: f64) -> Setup {
     let gamma = 5.0 / 3.0;
     let (x, _) = lattice::hexagonal(-0.5, 0.5, -0.75, 0.75, nx);
     let n = x.len();
@@ -332,7 +338,7 @@ pub fn mhd_blast_2d(nx: usize, b0: f64) -> Setup {
         gamma,
         move |q| {
             let r = (q[0] * q[0] + q[1] * q[1]).sqrt();
-            0.1 + 9.9 / (1.0 + ((r - 0.1) / dx).exp())
+            p_out + (p_in - p_out) / (1.0 + ((r - r0) / dx).exp())
         },
         |_| 1.0,
     );
@@ -414,5 +420,68 @@ pub fn mhd_blast_3d(nx: usize, b0: f64) -> Setup {
     );
     let c = b0 / 2f64.sqrt();
     set_b(&mut s, move |_| [c, 0.0, c], |_| 1.0);
+    s
+}
+
+/// A magnetised blob with a free surface (TP12's free-boundary case, SPEC.md 6.2): a disc of
+/// radius 0.25 cut from a hexagonal lattice (nx across [-0.5, 0.5]), rho = 1, P = 1, no
+/// ghosts and open boundaries, so it expands into vacuum; B = (b0, 0, 0) plus the
+/// divergence-advection bump in B_x, so the cleaning has work to do at the vacuum edge.
+pub fn magnetised_blob_2d(nx: usize, b0: f64) -> Setup {
+    let gamma = 5.0 / 3.0;
+    let (all, _) = lattice::hexagonal(-0.5, 0.5, -0.5, 0.5, nx);
+    let r_blob = 0.25;
+    let x: Vec<[f64; 3]> = all
+        .into_iter()
+        .filter(|p| p[0] * p[0] + p[1] * p[1] < r_blob * r_blob)
+        .collect();
+    // the lattice's density: mass per area of the full square
+    let m = 1.0 / (nx as f64 * nx as f64 * 2.0 / 3f64.sqrt());
+    let num = Numerics::default();
+    let mut s = Setup {
+        name: "magnetised_blob_2d".into(),
+        dim: 2,
+        particles: particles_from(x, m, |_| 1.0, num.hfact, 2),
+        domain: Domain::open([-1.0, -1.0, 0.0], [1.0, 1.0, 0.0]),
+        physics: Physics {
+            eos: Eos::Adiabatic { gamma },
+            mhd: true,
+            // no Borve term: at beta = 8 there is no tensile instability to stop, and at a vacuum
+            // edge the symmetric div B it subtracts is an edge effect: it injected 9% of the
+            // total energy by t = 0.1 in this test (the term is not conservative)
+            borve: None,
+            cleaning: Some(Cleaning {
+                sigma: 0.2,
+                ..Default::default()
+            }),
+            viscosity: Some(Viscosity {
+                alpha: 1.0,
+                beta: 2.0,
+                switch: ViscositySwitch::Constant,
+            }),
+            resistivity: None,
+            conductivity: None,
+            gradients: false,
+            euler_potentials: false,
+        },
+        numerics: num,
+        t_end: 0.1,
+        relax: None,
+    };
+    set_u(&mut s, gamma, |_| 1.0, |_| 1.0);
+    let r0 = 0.125;
+    set_b(
+        &mut s,
+        move |q| {
+            let r = (q[0] * q[0] + q[1] * q[1]).sqrt();
+            let bump = if r < r0 {
+                (r / r0).powi(8) - 2.0 * (r / r0).powi(4) + 1.0
+            } else {
+                0.0
+            };
+            [b0 * (1.0 + bump), 0.0, 0.0]
+        },
+        |_| 1.0,
+    );
     s
 }

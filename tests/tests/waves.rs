@@ -14,17 +14,7 @@ fn alfven_l1<K: Kernel>(nx: usize) -> f64 {
     s.numerics.hfact = hf;
     let mut sim = sim::<K, 2>(&s);
     advance(&mut sim, 1.0);
-    let ang = std::f64::consts::PI / 6.0;
-    let n = sim.p.len();
-    let mut e = 0.0;
-    for a in 0..n {
-        let (_, b) = problems::alfven_exact(&sim.p.x[a], 1.0);
-        let rho = sim.p.rho[a];
-        let bb = [rho * sim.p.bevol[a][0], rho * sim.p.bevol[a][1]];
-        let perp = -bb[0] * ang.sin() + bb[1] * ang.cos();
-        e += (perp - (-b[0] * ang.sin() + b[1] * ang.cos())).abs();
-    }
-    e / n as f64
+    spmhd::analysis::alfven::alfven_l1(&sim.p, 2, 1.0)
 }
 
 #[test]

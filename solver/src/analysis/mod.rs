@@ -1,5 +1,6 @@
 //! Scoring runs against known answers: L1 norms against reference solutions and analytic
 //! fields (SPEC.md 7), convergence orders.
+pub mod alfven;
 pub mod reference;
 
 /// order p = log(e1/e2) / log(dx1/dx2)

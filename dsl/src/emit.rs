@@ -229,7 +229,8 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
         used_names.insert(p.to_string());
     }
     let mut pre = TokenStream::new();
-    let mut pair = TokenStream::new();
+    let mut pair_stmts: std::collections::BTreeMap<Id, TokenStream> = Default::default();
+    let mut selects: std::collections::BTreeMap<Id, crate::branches::Select> = Default::default();
     let mut post = TokenStream::new();
     let e = |names: &Names, id: Id| names.expr[id as usize].clone().expect("node emitted before use");
     for (i, node) in g.nodes.iter().enumerate() {
@@ -368,11 +369,41 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
         let stmt = quote!(let #var = #value;);
         match g.levels[i] {
             Level::Const | Level::A => pre.extend(stmt),
-            Level::Pair => pair.extend(stmt),
+            Level::Pair => {
+                pair_stmts.insert(id, stmt);
+                if let Node::Select(c, a, b) = node {
+                    let (cond, a, b) = (*c, *a, *b);
+                    selects.insert(
+                        id,
+                        crate::branches::Select {
+                            var: var.clone(),
+                            cond,
+                            a,
+                            b,
+                        },
+                    );
+                }
+            }
             Level::Post => post.extend(stmt),
         }
         names.expr[i] = Some(var.into_token_stream());
     }
+    // pair statements, with conditional terms inside branches on their condition
+    let mut roots: Vec<Id> = ir.outputs.iter().flat_map(|o| o.finals.iter().copied()).collect();
+    for c in &ir.contribs {
+        if mode.active(&g.conds[c.cond]) != Some(false) {
+            roots.extend(&c.values);
+        }
+    }
+    let pair = crate::branches::arrange(
+        g,
+        &seen,
+        |id| is_off_gate(g, mode, id),
+        &pair_stmts,
+        &selects,
+        &names.expr,
+        &roots,
+    );
     // accumulators
     let mut accs = TokenStream::new();
     let mut adds = TokenStream::new();

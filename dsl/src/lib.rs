@@ -6,6 +6,7 @@
 //! factors are marked for hoisting), [`emit`] (unrolled Rust). The proc-macro crate
 //! `sphdsl-macros` is a thin wrapper over [`expand`].
 pub mod ast;
+pub mod branches;
 pub mod check;
 pub mod emit;
 pub mod ir;

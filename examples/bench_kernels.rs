@@ -12,6 +12,20 @@ use spmhd::rt::{Kernel, NeighbourList};
 use spmhd::setups::problems;
 use std::time::Instant;
 
+/// Best times of several loops measured in alternation, so that a burst of load on this
+/// shared machine hits them alike.
+fn best_interleaved(reps: usize, fs: &mut [&mut dyn FnMut()]) -> Vec<f64> {
+    let mut t = vec![f64::INFINITY; fs.len()];
+    for _ in 0..reps {
+        for (i, f) in fs.iter_mut().enumerate() {
+            let s = Instant::now();
+            f();
+            t[i] = t[i].min(s.elapsed().as_secs_f64());
+        }
+    }
+    t
+}
+
 fn best(reps: usize, mut f: impl FnMut()) -> f64 {
     let mut t = f64::INFINITY;
     for _ in 0..reps {
@@ -62,13 +76,15 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
     let deff = density::Effects {
         velocity_gradients: true,
     };
-    let mut dout = vec![density::Out::default(); n];
-    let gen = best(reps, || {
-        density::run::<K, D>(&deff, &dinp, &density::Params {}, bnd, &own, &mut dout).unwrap()
-    });
-    let hand = best(reps, || {
-        handwritten::density::run::<K, D>(&dinp, bnd, &own, &mut dout).unwrap()
-    });
+    let (mut d1, mut d2) = (vec![density::Out::default(); n], vec![density::Out::default(); n]);
+    let t = best_interleaved(
+        reps,
+        &mut [
+            &mut || density::run::<K, D>(&deff, &dinp, &density::Params {}, bnd, &own, &mut d1).unwrap(),
+            &mut || handwritten::density::run::<K, D>(&dinp, bnd, &own, &mut d2).unwrap(),
+        ],
+    );
+    let (gen, hand) = (t[0], t[1]);
     rows.push(Row {
         name: format!("{label} density"),
         n,
@@ -96,14 +112,30 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
         beta_av: 2.0,
         alpha_u: 1.0,
     };
-    let mut fout = vec![force::Out::default(); n];
     let eff = full_mhd();
-    let gen = best(reps, || {
-        force::run::<K, D>(&eff, &finp, &par, bnd, nl, &mut fout).unwrap()
-    });
-    let hand = best(reps, || {
-        handwritten::force::run_full_mhd::<K, D>(&finp, &par, bnd, nl, &mut fout).unwrap()
-    });
+    let mut no_clean = full_mhd();
+    no_clean.cleaning = false;
+    let hydro = force::Effects {
+        viscosity: true,
+        energy: true,
+        conductivity: true,
+        ..Default::default()
+    };
+    let mut o: Vec<Vec<force::Out>> = (0..5).map(|_| vec![force::Out::default(); n]).collect();
+    let [o1, o2, o3, o4, o5] = &mut o[..] else {
+        unreachable!()
+    };
+    let t = best_interleaved(
+        reps,
+        &mut [
+            &mut || force::run::<K, D>(&eff, &finp, &par, bnd, nl, o1).unwrap(),
+            &mut || handwritten::force::run_full_mhd::<K, D>(&finp, &par, bnd, nl, o2).unwrap(),
+            &mut || force::run::<K, D>(&hydro, &finp, &par, bnd, nl, o3).unwrap(),
+            &mut || handwritten::force::run_hydro::<K, D>(&finp, &par, bnd, nl, o4).unwrap(),
+            &mut || force::run::<K, D>(&no_clean, &finp, &par, bnd, nl, o5).unwrap(),
+        ],
+    );
+    let (gen, hand) = (t[0], t[1]);
     rows.push(Row {
         name: format!("{label} force, full MHD + cleaning"),
         n,
@@ -111,18 +143,7 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
         gen,
         hand: Some(hand),
     });
-    let hydro = force::Effects {
-        viscosity: true,
-        energy: true,
-        conductivity: true,
-        ..Default::default()
-    };
-    let gen = best(reps, || {
-        force::run::<K, D>(&hydro, &finp, &par, bnd, nl, &mut fout).unwrap()
-    });
-    let hand = best(reps, || {
-        handwritten::force::run_hydro::<K, D>(&finp, &par, bnd, nl, &mut fout).unwrap()
-    });
+    let (gen, hand) = (t[2], t[3]);
     rows.push(Row {
         name: format!("{label} force, hydro only"),
         n,
@@ -130,11 +151,7 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
         gen,
         hand: Some(hand),
     });
-    let mut no_clean = full_mhd();
-    no_clean.cleaning = false;
-    let gen = best(reps, || {
-        force::run::<K, D>(&no_clean, &finp, &par, bnd, nl, &mut fout).unwrap()
-    });
+    let gen = t[4];
     rows.push(Row {
         name: format!("{label} force, full MHD without cleaning"),
         n,

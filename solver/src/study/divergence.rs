@@ -395,7 +395,7 @@ Divergence error ε = h|∇·B|/|B| with the difference operator, averaged over 
     let main = orszag_tang(top, 0.5, &all, opt);
     rep.text(&format!(
         "Scene `orszag_tang_2d` at {top} x {} particles to t = 0.5, with the setup's viscosity (α = 1, β = 2), \
-conductivity (α_u = 1), Borve correction and artificial resistivity (α_B = 1, Phantom's signal speed). \
+conductivity (α_u = 1) and Borve correction (plasma-β ramp); the artificial resistivity is ndspmhd's `morstang.in` α_B = 0.1 with the wave signal speed. \
 No control: neither cleaning nor resistivity. Euler potentials: B = ∇α × ∇β, no resistivity. \
 The cleaning runs keep the resistivity of the resistivity-only run and use the psi/c_h form with the \
 difference div B and symmetric grad psi (constrained).",

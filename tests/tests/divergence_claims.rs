@@ -38,3 +38,17 @@ fn the_damping_sweep_has_its_optimum_between_0_15_and_0_4() {
     let at = |s: f64| sw.points.iter().find(|p| (p.0 - s).abs() < 1e-9).unwrap().1;
     assert!(at(0.0) > 2.0 * at(sw.optimum));
 }
+
+#[test]
+fn over_cleaned_constrained_cleaning_beats_resistivity_twice_and_no_control_tenfold_on_orszag_tang() {
+    // TP12 abstract: average h|div B|/|B| of 0.1-1% with cleaning, "up to an order of magnitude
+    // better than artificial resistivity". Issue 5's bounds at t = 0.5, nx = 64, with the
+    // cleaning runs keeping the resistivity-only run's resistivity (alpha_B = 0.1). They hold
+    // with c_h = 4 v_fast; with c_h = v_fast the ratio to resistivity is 0.8 (see the report).
+    let r = divergence::orszag_tang(64, 0.5, &[0, 1, 5], &StudyOptions::numbers_only());
+    let (none, res, over) = (r.mean(0), r.mean(1), r.mean(2));
+    println!("none {none:.3e}, resistivity {res:.3e}, over-cleaned {over:.3e}");
+    assert!(over <= 0.5 * res, "cleaning {over:.3e} vs resistivity {res:.3e}");
+    assert!(over <= 0.1 * none, "cleaning {over:.3e} vs no control {none:.3e}");
+    assert!(over < 0.01, "cleaning {over:.3e} not below 1%");
+}

@@ -13,12 +13,13 @@ use crate::setups::{problems, Setup};
 // Orszag-Tang: divergence control compared
 
 /// The divergence-control variants of the Orszag-Tang comparison, in report order.
-pub const OT_VARIANTS: [&str; 5] = [
+pub const OT_VARIANTS: [&str; 6] = [
     "no control",
     "resistivity only",
     "Euler potentials",
     "cleaning, undamped (σ = 0)",
     "cleaning, damped (σ = 0.2)",
+    "cleaning, damped, c_h = 4 v_fast",
 ];
 
 /// The physics of one variant. Every variant keeps the setup's viscosity, conductivity and
@@ -49,7 +50,14 @@ pub fn ot_physics(base: &Physics, variant: usize) -> Physics {
             ph.euler_potentials = true;
         }
         3 => ph.cleaning = cleaning(0.0),
-        _ => ph.cleaning = cleaning(0.2),
+        4 => ph.cleaning = cleaning(0.2),
+        _ => {
+            ph.cleaning = Some(Cleaning {
+                sigma: 0.2,
+                over_clean: 4.0,
+                ..Default::default()
+            })
+        }
     }
     ph
 }
@@ -398,7 +406,8 @@ Divergence error ε = h|∇·B|/|B| with the difference operator, averaged over 
 conductivity (α_u = 1) and Borve correction (plasma-β ramp); the artificial resistivity is ndspmhd's `morstang.in` α_B = 0.1 with the wave signal speed. \
 No control: neither cleaning nor resistivity. Euler potentials: B = ∇α × ∇β, no resistivity. \
 The cleaning runs keep the resistivity of the resistivity-only run and use the psi/c_h form with the \
-difference div B and symmetric grad psi (constrained).",
+difference div B and symmetric grad psi (constrained), with c_h = v_fast and, in the last variant, \
+over-cleaning c_h = 4 v_fast (Tricco, Price & Bate 2016; Phantom's `overcleanfac`).",
         main.traces[0].particles / top
     ));
     let curves: Vec<Curve> = main
@@ -457,25 +466,28 @@ difference div B and symmetric grad psi (constrained).",
         let r = if nx == top {
             main.clone()
         } else {
-            orszag_tang(nx, 0.5, &[0, 1, 4], opt)
+            orszag_tang(nx, 0.5, &[0, 1, 4, 5], opt)
         };
-        let (none, res, cl) = if nx == top {
-            (r.mean(0), r.mean(1), r.mean(4))
-        } else {
-            (r.mean(0), r.mean(1), r.mean(2))
+        let pick = |v: usize| {
+            let l = OT_VARIANTS[v];
+            r.at_end.iter().find(|x| x.0 == l).map_or(f64::NAN, |x| x.1)
         };
+        let (none, res, cl, over) = (pick(0), pick(1), pick(4), pick(5));
         rows.push(vec![
             nx.to_string(),
             fmt(none),
             fmt(res),
             fmt(cl),
-            format!("{:.2}", cl / res),
-            format!("{:.3}", cl / none),
+            fmt(over),
+            format!("{:.2} / {:.2}", cl / res, over / res),
+            format!("{:.3} / {:.3}", cl / none, over / none),
         ]);
         lines.push(format!(
-            "Orszag-Tang {nx}: mean eps at t = 0.5: none {none:.3e}, resistivity {res:.3e}, damped cleaning {cl:.3e} (cleaning/resistivity {:.2}, cleaning/none {:.3})",
+            "Orszag-Tang {nx}: mean eps at t = 0.5: none {none:.3e}, resistivity {res:.3e}, damped cleaning {cl:.3e}, over-cleaned x4 {over:.3e} (cleaning/resistivity {:.2} and {:.2}, cleaning/none {:.3} and {:.3})",
             cl / res,
-            cl / none
+            over / res,
+            cl / none,
+            over / none
         ));
     }
     rep.text("How the ratios change with resolution (TP12: cleaning up to an order of magnitude better than resistivity alone):");

@@ -26,6 +26,20 @@ pub struct Viscosity {
     pub switch: ViscositySwitch,
 }
 
+impl Viscosity {
+    /// The usual switched viscosity: beta = 2, Morris & Monaghan alpha in [0.1, 1], starting at 1.
+    pub fn morris_monaghan() -> Self {
+        Viscosity {
+            alpha: 1.0,
+            beta: 2.0,
+            switch: ViscositySwitch::MorrisMonaghan {
+                alpha_min: 0.1,
+                alpha_max: 1.0,
+            },
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub enum ResistivitySwitch {
     Constant,

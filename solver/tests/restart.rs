@@ -105,14 +105,7 @@ fn orszag_tang_restart_is_bit_identical() {
 #[test]
 fn orszag_tang_with_switches_restart_is_bit_identical() {
     let mut s = problems::orszag_tang_2d(24);
-    s.physics.viscosity = Some(Viscosity {
-        alpha: 1.0,
-        beta: 2.0,
-        switch: ViscositySwitch::MorrisMonaghan {
-            alpha_min: 0.1,
-            alpha_max: 1.0,
-        },
-    });
+    s.physics.viscosity = Some(Viscosity::morris_monaghan());
     s.physics.resistivity = Some(Resistivity {
         alpha_b: 1.0,
         switch: ResistivitySwitch::TriccoPrice,

@@ -84,14 +84,7 @@ fn ten_thousand_steps_of_divergence_advection() {
     // with the usual dissipation (Morris-Monaghan switch): with none at all, particle noise
     // grows unchecked over this many steps
     let mut s = problems::divergence_advection(16, true, false);
-    s.physics.viscosity = Some(Viscosity {
-        alpha: 1.0,
-        beta: 2.0,
-        switch: ViscositySwitch::MorrisMonaghan {
-            alpha_min: 0.1,
-            alpha_max: 1.0,
-        },
-    });
+    s.physics.viscosity = Some(Viscosity::morris_monaghan());
     let mut to = TraceOptions::to(f64::INFINITY);
     to.max_steps = Some(10_000);
     let tr = trace::<M4, 2>("divergence advection, 10 000 steps", s, &to);

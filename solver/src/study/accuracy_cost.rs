@@ -252,14 +252,7 @@ pub fn run(opt: &StudyOptions) -> Result<AccuracyCostSummary, String> {
             })
         }),
         ("viscosity MM switch", |ph| {
-            ph.viscosity = Some(Viscosity {
-                alpha: 1.0,
-                beta: 2.0,
-                switch: ViscositySwitch::MorrisMonaghan {
-                    alpha_min: 0.1,
-                    alpha_max: 1.0,
-                },
-            })
+            ph.viscosity = Some(Viscosity::morris_monaghan())
         }),
         ("resistivity α_B=1", |ph| {
             ph.resistivity = Some(Resistivity {

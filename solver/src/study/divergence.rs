@@ -376,6 +376,33 @@ fn curve(label: &str, points: Vec<(f64, f64)>) -> Curve {
     }
 }
 
+/// An energy comparison in the report: the curves, the figure, the table of largest rises
+/// (of the quantity `energy` holds) and a summary line per run.
+fn energy_section(
+    rep: &mut Report,
+    lines: &mut Vec<String>,
+    runs: &[EnergyNumbers],
+    (file, title, ylabel): (&str, &str, &str),
+    caption: &str,
+    what: &str,
+    tag: &str,
+) -> Result<(), String> {
+    let curves: Vec<Curve> = runs.iter().map(|e| curve(&e.label, e.energy.clone())).collect();
+    plot(rep, file, title, "t", ylabel, [false, false], &curves)?;
+    rep.figure(file, caption);
+    rep.table(
+        &[what, &format!("largest rise of {ylabel} over its initial value")],
+        &runs
+            .iter()
+            .map(|e| vec![e.label.clone(), fmt(e.max_rise)])
+            .collect::<Vec<_>>(),
+    );
+    for e in runs {
+        lines.push(format!("{tag}, {}: max rise {:.3e}", e.label, e.max_rise));
+    }
+    Ok(())
+}
+
 /// What the whole study found, for the command's summary.
 pub struct DivergenceSummary {
     pub report: Option<std::path::PathBuf>,
@@ -639,29 +666,15 @@ on a frozen fluid for {} steps, σ = 0.2. With conjugate operators the cleaning 
 (TPB16); the non-conjugate pair can create it at the jump.",
         sz.jump, sz.energy_steps
     ));
-    let curves: Vec<Curve> = dj.iter().map(|e| curve(&e.label, e.energy.clone())).collect();
-    plot(
-        &rep,
-        "jump_energy.png",
-        "Density jump: E_mag + E_ψ",
-        "t",
-        "E_mag + E_ψ",
-        [false, false],
-        &curves,
-    )?;
-    rep.figure(
-        "jump_energy.png",
+    energy_section(
+        &mut rep,
+        &mut lines,
+        &dj,
+        ("jump_energy.png", "Density jump: E_mag + E_ψ", "E_mag + E_ψ"),
         "Magnetic plus cleaning energy against time, density jump",
-    );
-    rep.table(
-        &["operators", "largest rise of E_mag + E_ψ over E(0)"],
-        &dj.iter()
-            .map(|e| vec![e.label.clone(), fmt(e.max_rise)])
-            .collect::<Vec<_>>(),
-    );
-    for e in &dj {
-        lines.push(format!("density jump, {}: max rise {:.3e}", e.label, e.max_rise));
-    }
+        "operators",
+        "density jump",
+    )?;
 
     // variable c_h
     rep.section("Variable cleaning speed: ψ against ψ/c_h");
@@ -674,29 +687,15 @@ E_kin + E_th + E_mag + E_ψ. At this contrast both forms give the same total to 
 difference TPB16 describe needs a stronger change of c_h than this problem has.",
         sz.jump
     ));
-    let curves: Vec<Curve> = vc.iter().map(|e| curve(&e.label, e.energy.clone())).collect();
-    plot(
-        &rep,
-        "variable_ch_energy.png",
-        "Variable c_h: E_mag + E_ψ",
-        "t",
-        "E_mag + E_ψ",
-        [false, false],
-        &curves,
+    energy_section(
+        &mut rep,
+        &mut lines,
+        &vc,
+        ("variable_ch_energy.png", "Variable c_h: total energy", "E_tot"),
+        "Total energy, psi against psi/c_h, moving density jump",
+        "form",
+        "variable c_h",
     )?;
-    rep.figure(
-        "variable_ch_energy.png",
-        "Magnetic plus cleaning energy, psi against psi/c_h",
-    );
-    rep.table(
-        &["form", "largest rise of E_mag + E_ψ over E(0)"],
-        &vc.iter()
-            .map(|e| vec![e.label.clone(), fmt(e.max_rise)])
-            .collect::<Vec<_>>(),
-    );
-    for e in &vc {
-        lines.push(format!("variable c_h, {}: max rise {:.3e}", e.label, e.max_rise));
-    }
     let report = rep.finish()?;
     Ok(DivergenceSummary { report, lines })
 }

@@ -74,6 +74,9 @@ fn main() {
     let nx2: usize = arg("--nx2").and_then(|v| v.parse().ok()).unwrap_or(128);
     let nx3: usize = arg("--nx3").and_then(|v| v.parse().ok()).unwrap_or(64);
     let only = arg("--only").unwrap_or_default();
+    // --threads N: run only N threads (both columns show it), for profiling one configuration
+    let threads: Option<usize> = arg("--threads").and_then(|v| v.parse().ok());
+    let (t1, t2) = threads.map(|t| (t, t)).unwrap_or((1, 2));
     println!("| problem | particles | neighbours | steps | us/particle-step, 1 thread | 2 threads | parallel efficiency | peer (1 thread) | phases (1 thread) |");
     println!("|---|---|---|---|---|---|---|---|---|");
     if only != "3d" {
@@ -83,13 +86,13 @@ fn main() {
             sigma: 0.2,
             ..Default::default()
         });
-        let (a, b) = (run::<M4, 2>(&s, steps, 1), run::<M4, 2>(&s, steps, 2));
+        let (a, b) = (run::<M4, 2>(&s, steps, t1), run::<M4, 2>(&s, steps, t2));
         report("2D Orszag-Tang", "NDSPMHD 2.7", &a, &b);
     }
     if only != "2d" {
         // Phantom's scheme (PEERS.md): sigma = 1, alpha_B = 1 with |v x rhat|, conductivity, Borve ramp
         let s = problems::orszag_tang_3d(nx3);
-        let (a, b) = (run::<M4, 3>(&s, steps, 1), run::<M4, 3>(&s, steps, 2));
+        let (a, b) = (run::<M4, 3>(&s, steps, t1), run::<M4, 3>(&s, steps, t2));
         report("3D Orszag-Tang slab", "Phantom 14.1 (7.4 on 2)", &a, &b);
     }
 }

@@ -5,11 +5,14 @@ use crate::config::*;
 use crate::neighbours::{filter_max_h, CellGrid, PairRule};
 
 /// Margin on h of the step's neighbour list (its radius is R H_MARGIN max(h_a, h_b)).
-const H_MARGIN: f64 = 1.15;
+pub const H_MARGIN: f64 = 1.15;
 use crate::ops::{cleaning_rate, density, euler_potentials, force, primitives, switches};
 use crate::particles::Particles;
 use crate::rt::{Boundary, Kernel, NeighbourList};
 use rayon::prelude::*;
+
+/// Particles per parallel work item of the copies into particle storage.
+const COPY_CHUNK: usize = 2048;
 use std::time::Instant;
 
 /// Where a run is, for error messages and the cost line.
@@ -210,7 +213,6 @@ pub struct Workspace {
     cand_x: Vec<[f64; 3]>,
     cand_h: Vec<f64>,
     pub list_builds: usize,
-    pub dens_out: Vec<density::Out>,
     pub force_out: Vec<force::Out>,
     pub times: PhaseTimes,
     pub h_iterations: usize,
@@ -245,8 +247,6 @@ pub fn evaluate<K: Kernel, const D: usize>(
     let t0 = Instant::now();
     // a Verlet list with a margin on h, rebuilt only when particles have moved or h has grown
     // too much for it: it seeds the h iteration and, filtered to the new h, serves the force loop
-    let hmean = p.h.iter().sum::<f64>() / n.max(1) as f64;
-    let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmean * H_MARGIN);
     let mut dmax = verlet_drift::<D>(ws, &p.x, &dom.bnd);
     if !verlet_covers(ws, &p.h, dmax, K::RADIUS) {
         if std::env::var("SPMHD_DEBUG_VERLET").is_ok() && dmax.is_finite() {
@@ -257,10 +257,9 @@ pub fn evaluate<K: Kernel, const D: usize>(
                     .fold(0.0, f64::max);
             eprintln!("verlet rebuild: dmax = {dmax:e}, worst ratio {worst}");
         }
-        rebuild_verlet::<K, D>(ws, &grid, p, dom);
+        rebuild_verlet::<K, D>(ws, p, dom);
         dmax = 0.0;
     }
-    let h_start = p.h.clone();
     ws.times.neighbours += t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let dens_eval = density::select::<K, D>(&var.density)?;
@@ -272,6 +271,14 @@ pub fn evaluate<K: Kernel, const D: usize>(
     };
     let hfact = num.hfact;
     let tol = num.h_tol;
+    // a grid for the rare particle whose h outgrows its list, built by the first that needs it
+    let grid = LazyGrid::<D> {
+        grid: std::sync::OnceLock::new(),
+        x: &p.x,
+        h: &p.h,
+        dom,
+        min_cell: K::RADIUS * H_MARGIN,
+    };
     let results: Vec<Result<(f64, density::Out, usize), SolverError>> = (0..n)
         .into_par_iter()
         .with_min_len(64)
@@ -281,31 +288,42 @@ pub fn evaluate<K: Kernel, const D: usize>(
             solve_h::<K, D>(a, &inp, &dom.bnd, &grid, ws.cand.of(a), reach, dens_eval, hfact, tol)
         })
         .collect();
-    ws.dens_out.resize(n, Default::default());
-    let mut iters = 0;
-    for (a, r) in results.into_iter().enumerate() {
-        let (h, out, it) = r?;
-        p.h[a] = h;
-        ws.dens_out[a] = out;
-        iters += it;
+    if let Some(e) = results.iter().find_map(|r| r.as_ref().err()) {
+        return Err(e.clone());
     }
-    ws.h_iterations += iters;
-    for (a, o) in ws.dens_out.iter().enumerate() {
-        p.rho[a] = o.rho;
-        p.omega[a] = o.omega;
-        if var.density.velocity_gradients {
-            p.div_v[a] = o.div_v;
-            p.curl_v[a] = o.curl_v;
-        }
-    }
+    ws.h_iterations += results
+        .iter()
+        .map(|r| r.as_ref().map(|r| r.2).unwrap_or(0))
+        .sum::<usize>();
+    let results = &results;
+    let vel_grad = var.density.velocity_gradients;
+    (
+        p.h.par_chunks_mut(COPY_CHUNK),
+        p.rho.par_chunks_mut(COPY_CHUNK),
+        p.omega.par_chunks_mut(COPY_CHUNK),
+        p.div_v.par_chunks_mut(COPY_CHUNK),
+        p.curl_v.par_chunks_mut(COPY_CHUNK),
+    )
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(c, (h, rho, omega, div_v, curl_v))| {
+            for i in 0..h.len() {
+                let a = c * COPY_CHUNK + i;
+                let Ok((ha, o, _)) = &results[a] else { unreachable!() };
+                h[i] = *ha;
+                rho[i] = o.rho;
+                omega[i] = o.omega;
+                if vel_grad {
+                    div_v[i] = o.div_v;
+                    curl_v[i] = o.curl_v;
+                }
+            }
+        });
     ws.times.density += t1.elapsed().as_secs_f64();
     let t3 = Instant::now();
-    let _ = &h_start;
     if !verlet_covers(ws, &p.h, dmax, K::RADIUS) {
         // h grew beyond the list's margin
-        let hmean = p.h.iter().sum::<f64>() / n.max(1) as f64;
-        let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmean * H_MARGIN);
-        rebuild_verlet::<K, D>(ws, &grid, p, dom);
+        rebuild_verlet::<K, D>(ws, p, dom);
     }
     // the force loop runs on the Verlet list itself: its kernels skip pairs beyond
     // R max(h_a, h_b) (a distance test per extra candidate, cheaper than filtering a new list)
@@ -374,17 +392,31 @@ pub fn evaluate<K: Kernel, const D: usize>(
         c_h_global,
     };
     primitives::run::<D>(&var.primitives, &prim_inp, &par, &mut prim_out)?;
-    for (a, o) in prim_out.iter().enumerate() {
-        p.p[a] = o.P;
-        p.cs[a] = o.cs;
-        p.vwave[a] = o.vwave;
-        if ph.mhd {
-            p.b[a] = o.B;
-            p.c_h[a] = o.c_h;
-            p.psi[a] = o.psi;
-            p.f_borve[a] = o.f_borve;
-        }
-    }
+    let mhd = ph.mhd;
+    (
+        prim_out.par_chunks(COPY_CHUNK),
+        p.p.par_chunks_mut(COPY_CHUNK),
+        p.cs.par_chunks_mut(COPY_CHUNK),
+        p.vwave.par_chunks_mut(COPY_CHUNK),
+        p.b.par_chunks_mut(COPY_CHUNK),
+        p.c_h.par_chunks_mut(COPY_CHUNK),
+        p.psi.par_chunks_mut(COPY_CHUNK),
+        p.f_borve.par_chunks_mut(COPY_CHUNK),
+    )
+        .into_par_iter()
+        .for_each(|(out, pr, cs, vwave, b, c_h, psi, f_borve)| {
+            for (i, o) in out.iter().enumerate() {
+                pr[i] = o.P;
+                cs[i] = o.cs;
+                vwave[i] = o.vwave;
+                if mhd {
+                    b[i] = o.B;
+                    c_h[i] = o.c_h;
+                    psi[i] = o.psi;
+                    f_borve[i] = o.f_borve;
+                }
+            }
+        });
     // switches that the force loop reads (alpha_B from the latest grad B)
     let mut sw_out = vec![switches::Out::default(); n];
     if var.switches.tricco_price || var.switches.morris_monaghan {
@@ -413,18 +445,12 @@ pub fn evaluate<K: Kernel, const D: usize>(
         Some(Resistivity {
             switch: ResistivitySwitch::TriccoPrice,
             ..
-        }) => {
-            for (a, o) in sw_out.iter().enumerate() {
-                p.alpha_b[a] = o.alpha_b;
-            }
-        }
-        Some(Resistivity { alpha_b, .. }) => p.alpha_b.iter_mut().for_each(|x| *x = *alpha_b),
+        }) => p.alpha_b.par_iter_mut().zip(&sw_out).for_each(|(x, o)| *x = o.alpha_b),
+        Some(Resistivity { alpha_b, .. }) => p.alpha_b.par_iter_mut().for_each(|x| *x = *alpha_b),
         None => {}
     }
     if var.switches.morris_monaghan {
-        for (a, o) in sw_out.iter().enumerate() {
-            p.dalpha[a] = o.dalpha;
-        }
+        p.dalpha.par_iter_mut().zip(&sw_out).for_each(|(x, o)| *x = o.dalpha);
     }
     ws.times.local += t2.elapsed().as_secs_f64();
     // --- force loop
@@ -443,19 +469,37 @@ pub fn evaluate<K: Kernel, const D: usize>(
         &ws.cand,
         &mut ws.force_out,
     )?;
-    for (a, o) in ws.force_out.iter().enumerate() {
-        p.dvdt[a] = o.dvdt;
-        p.dudt[a] = o.dudt;
-        p.drhodt[a] = o.drhodt;
-        p.vsig_max[a] = o.vsig_max;
-        if ph.mhd {
-            p.dbevol[a] = o.dbevol;
-            p.div_b[a] = o.div_b;
-            p.div_b_sym[a] = o.div_b_sym;
-            p.grad_b[a] = o.grad_b;
-            p.curl_b[a] = o.curl_b;
-        }
-    }
+    let mhd = ph.mhd;
+    (
+        ws.force_out.par_chunks(COPY_CHUNK),
+        p.dvdt.par_chunks_mut(COPY_CHUNK),
+        p.dudt.par_chunks_mut(COPY_CHUNK),
+        p.drhodt.par_chunks_mut(COPY_CHUNK),
+        p.vsig_max.par_chunks_mut(COPY_CHUNK),
+        p.dbevol.par_chunks_mut(COPY_CHUNK),
+        p.div_b.par_chunks_mut(COPY_CHUNK),
+        p.div_b_sym.par_chunks_mut(COPY_CHUNK),
+        p.grad_b.par_chunks_mut(COPY_CHUNK),
+        p.curl_b.par_chunks_mut(COPY_CHUNK),
+    )
+        .into_par_iter()
+        .for_each(
+            |(out, dvdt, dudt, drhodt, vsig, dbevol, div_b, div_b_sym, grad_b, curl_b)| {
+                for (i, o) in out.iter().enumerate() {
+                    dvdt[i] = o.dvdt;
+                    dudt[i] = o.dudt;
+                    drhodt[i] = o.drhodt;
+                    vsig[i] = o.vsig_max;
+                    if mhd {
+                        dbevol[i] = o.dbevol;
+                        div_b[i] = o.div_b;
+                        div_b_sym[i] = o.div_b_sym;
+                        grad_b[i] = o.grad_b;
+                        curl_b[i] = o.curl_b;
+                    }
+                }
+            },
+        );
     ws.times.force += t4.elapsed().as_secs_f64();
     // --- cleaning field rate
     let t5 = Instant::now();
@@ -466,7 +510,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
             &p.div_b
         };
         // div v from the force loop's continuity sum, as Phantom does
-        let div_v: Vec<f64> = p.drhodt.iter().zip(&p.rho).map(|(d, r)| -d / r).collect();
+        let div_v: Vec<f64> = p.drhodt.par_iter().zip(&p.rho).map(|(d, r)| -d / r).collect();
         let mut out = vec![cleaning_rate::Out::default(); n];
         cleaning_rate::run::<D>(
             &var.cleaning_rate,
@@ -480,9 +524,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
             &cleaning_rate::Params { sigma: c.sigma },
             &mut out,
         )?;
-        for (a, o) in out.iter().enumerate() {
-            p.dpsi[a] = o.dpsi;
-        }
+        p.dpsi.par_iter_mut().zip(&out).for_each(|(x, o)| *x = o.dpsi);
     }
     ws.times.local += t5.elapsed().as_secs_f64();
     check_finite(p)?;
@@ -515,7 +557,7 @@ fn solve_h<K: Kernel, const D: usize>(
     a: usize,
     inp: &density::Inputs,
     bnd: &Boundary,
-    grid: &CellGrid<D>,
+    grid: &LazyGrid<D>,
     initial: &[u32],
     initial_reach: f64,
     eval: density::EvalFn,
@@ -534,7 +576,8 @@ fn solve_h<K: Kernel, const D: usize>(
         cand.clear();
         *cand_h = 1.25 * h;
         let r2max = (K::RADIUS * *cand_h).powi(2);
-        grid.gather(inp.x, bnd, a, K::RADIUS * *cand_h, |_, r2| r2 < r2max, cand);
+        grid.get()
+            .gather(inp.x, bnd, a, K::RADIUS * *cand_h, |_, r2| r2 < r2max, cand);
     };
     let rhoh = |h: f64| m * (hfact / h).powi(D as i32);
     let mut h = h0;
@@ -637,7 +680,28 @@ fn verlet_covers(ws: &Workspace, h: &[f64], dmax: f64, radius: f64) -> bool {
             .all(|(h, h0)| radius * h + 2.0 * dmax <= radius * H_MARGIN * h0)
 }
 
-fn rebuild_verlet<K: Kernel, const D: usize>(ws: &mut Workspace, grid: &CellGrid<D>, p: &Particles, dom: &Domain) {
+/// A cell grid built on first use, with cells R h_margin hmean wide.
+struct LazyGrid<'a, const D: usize> {
+    grid: std::sync::OnceLock<CellGrid<D>>,
+    x: &'a [[f64; 3]],
+    h: &'a [f64],
+    dom: &'a Domain,
+    /// cell size over the mean h
+    min_cell: f64,
+}
+
+impl<const D: usize> LazyGrid<'_, D> {
+    fn get(&self) -> &CellGrid<D> {
+        self.grid.get_or_init(|| {
+            let hmean = self.h.iter().sum::<f64>() / self.h.len().max(1) as f64;
+            CellGrid::<D>::build(self.x, &self.dom.bnd, self.dom.lo, self.min_cell * hmean)
+        })
+    }
+}
+
+fn rebuild_verlet<K: Kernel, const D: usize>(ws: &mut Workspace, p: &Particles, dom: &Domain) {
+    let hmean = p.h.iter().sum::<f64>() / p.len().max(1) as f64;
+    let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmean * H_MARGIN);
     ws.cand = grid.list(&p.x, &p.h, K::RADIUS * H_MARGIN, &dom.bnd, PairRule::MaxH);
     ws.cand_x = p.x.clone();
     ws.cand_h = p.h.clone();
@@ -645,23 +709,26 @@ fn rebuild_verlet<K: Kernel, const D: usize>(ws: &mut Workspace, grid: &CellGrid
 }
 
 fn check_finite(p: &Particles) -> Result<(), SolverError> {
-    for a in 0..p.len() {
-        let checks: [(&'static str, f64); 5] = [
+    let checks = |a: usize| -> [(&'static str, f64); 5] {
+        [
             ("density", p.rho[a]),
             ("acceleration", p.dvdt[a][0] + p.dvdt[a][1] + p.dvdt[a][2]),
             ("du/dt", p.dudt[a]),
             ("d(B/rho)/dt", p.dbevol[a][0] + p.dbevol[a][1] + p.dbevol[a][2]),
             ("d(psi)/dt", p.dpsi[a]),
-        ];
-        for (q, v) in checks {
-            if !v.is_finite() {
-                return Err(SolverError::NonFinite {
-                    particle: a,
-                    quantity: q,
-                    value: v,
-                });
-            }
-        }
+        ]
+    };
+    // the first bad particle, found in parallel (the lowest index: the report is deterministic)
+    let bad = (0..p.len())
+        .into_par_iter()
+        .with_min_len(COPY_CHUNK)
+        .find_first(|&a| checks(a).iter().any(|(_, v)| !v.is_finite()));
+    match bad.and_then(|a| checks(a).into_iter().find(|(_, v)| !v.is_finite()).map(|q| (a, q))) {
+        Some((particle, (quantity, value))) => Err(SolverError::NonFinite {
+            particle,
+            quantity,
+            value,
+        }),
+        None => Ok(()),
     }
-    Ok(())
 }

@@ -5,6 +5,7 @@ use crate::config::*;
 use crate::derivs::{evaluate, Domain, SolverError, Workspace};
 use crate::particles::Particles;
 use crate::rt::{Kernel, NeighbourList};
+use rayon::prelude::*;
 use std::time::Instant;
 
 /// A research operator plugged in from outside the solver: it runs after the solver's own
@@ -27,6 +28,8 @@ pub struct Simulation<K: Kernel, const D: usize> {
     pub steps: u64,
     pub ws: Workspace,
     pub extensions: Vec<Box<dyn Extension<K, D>>>,
+    /// the half-step values, kept between steps so that a step allocates nothing
+    half: Vec<HalfStep>,
     _k: std::marker::PhantomData<K>,
 }
 
@@ -42,6 +45,7 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
             steps: 0,
             ws: Workspace::default(),
             extensions: Vec::new(),
+            half: Vec::new(),
             _k: Default::default(),
         };
         s.domain.wrap_positions(&mut s.p.x);
@@ -72,25 +76,31 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
         let c = self.numerics.courant;
         let fc = self.numerics.force_factor;
         let over = self.physics.cleaning.as_ref().map(|c| c.over_clean).unwrap_or(1.0);
-        let mut dt = f64::INFINITY;
-        for a in 0..p.len() {
-            let h = p.h[a];
-            let vs = p.vsig_max[a].max(p.vwave[a]);
-            if vs > 0.0 {
-                dt = dt.min(c * h / vs);
-            }
-            if self.physics.cleaning.is_some() {
-                let ch = p.c_h[a].max(over * p.vwave[a]);
-                if ch > 0.0 {
-                    dt = dt.min(c * h / ch);
+        let clean = self.physics.cleaning.is_some();
+        // a minimum is exact in any order: the same dt with any number of threads
+        (0..p.len())
+            .into_par_iter()
+            .with_min_len(CHUNK)
+            .map(|a| {
+                let mut dt = f64::INFINITY;
+                let h = p.h[a];
+                let vs = p.vsig_max[a].max(p.vwave[a]);
+                if vs > 0.0 {
+                    dt = dt.min(c * h / vs);
                 }
-            }
-            let acc = (p.dvdt[a][0].powi(2) + p.dvdt[a][1].powi(2) + p.dvdt[a][2].powi(2)).sqrt();
-            if acc > 0.0 {
-                dt = dt.min(fc * (h / acc).sqrt());
-            }
-        }
-        dt
+                if clean {
+                    let ch = p.c_h[a].max(over * p.vwave[a]);
+                    if ch > 0.0 {
+                        dt = dt.min(c * h / ch);
+                    }
+                }
+                let acc = (p.dvdt[a][0].powi(2) + p.dvdt[a][1].powi(2) + p.dvdt[a][2].powi(2)).sqrt();
+                if acc > 0.0 {
+                    dt = dt.min(fc * (h / acc).sqrt());
+                }
+                dt
+            })
+            .reduce(|| f64::INFINITY, f64::min)
     }
 
     /// One KDK step of size dt.
@@ -108,76 +118,119 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
             }) => Some((*alpha_min, *alpha_max)),
             _ => None,
         };
-        let p = &mut self.p;
-        let n = p.len();
+        let n = self.p.len();
+        self.half.resize(n, HalfStep::default());
+        let domain = &self.domain;
+        let Particles {
+            x,
+            v,
+            u,
+            bevol,
+            psi_ev,
+            alpha,
+            h,
+            dvdt,
+            dudt,
+            dbevol,
+            dpsi,
+            dalpha,
+            rho,
+            drhodt,
+            ..
+        } = &mut self.p;
+        let (dvdt, dudt, dbevol, dpsi, dalpha, rho, drhodt) =
+            (&*dvdt, &*dudt, &*dbevol, &*dpsi, &*dalpha, &*rho, &*drhodt);
         // half kick, drift, and prediction of the end-of-step values with the old rates
-        let mut half = Half {
-            v: p.v.clone(),
-            u: p.u.clone(),
-            bevol: p.bevol.clone(),
-            psi: p.psi_ev.clone(),
-            alpha: p.alpha.clone(),
-        };
-        for a in 0..n {
-            for k in 0..3 {
-                half.v[a][k] += hdt * p.dvdt[a][k];
-            }
-            for k in 0..D {
-                p.x[a][k] += dt * half.v[a][k];
-            }
-            for k in 0..3 {
-                p.v[a][k] = half.v[a][k] + hdt * p.dvdt[a][k];
-            }
-            if energy {
-                half.u[a] += hdt * p.dudt[a];
-                p.u[a] = half.u[a] + hdt * p.dudt[a];
-            }
-            if mhd {
-                for k in 0..3 {
-                    half.bevol[a][k] += hdt * p.dbevol[a][k];
-                    p.bevol[a][k] = half.bevol[a][k] + hdt * p.dbevol[a][k];
+        (
+            self.half.par_chunks_mut(CHUNK),
+            x.par_chunks_mut(CHUNK),
+            v.par_chunks_mut(CHUNK),
+            u.par_chunks_mut(CHUNK),
+            bevol.par_chunks_mut(CHUNK),
+            psi_ev.par_chunks_mut(CHUNK),
+            alpha.par_chunks_mut(CHUNK),
+            h.par_chunks_mut(CHUNK),
+        )
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(c, (half, x, v, u, bevol, psi_ev, alpha, h))| {
+                for i in 0..half.len() {
+                    let a = c * CHUNK + i;
+                    let hs = &mut half[i];
+                    for k in 0..3 {
+                        hs.v[k] = v[i][k] + hdt * dvdt[a][k];
+                    }
+                    for k in 0..D {
+                        x[i][k] += dt * hs.v[k];
+                    }
+                    for k in 0..3 {
+                        v[i][k] = hs.v[k] + hdt * dvdt[a][k];
+                    }
+                    if energy {
+                        hs.u = u[i] + hdt * dudt[a];
+                        u[i] = hs.u + hdt * dudt[a];
+                    }
+                    if mhd {
+                        for k in 0..3 {
+                            hs.bevol[k] = bevol[i][k] + hdt * dbevol[a][k];
+                            bevol[i][k] = hs.bevol[k] + hdt * dbevol[a][k];
+                        }
+                    }
+                    if clean {
+                        hs.psi = psi_ev[i] + hdt * dpsi[a];
+                        psi_ev[i] = hs.psi + hdt * dpsi[a];
+                    }
+                    if let Some((lo, hi)) = mm {
+                        hs.alpha = (alpha[i] + hdt * dalpha[a]).clamp(lo, hi);
+                        alpha[i] = (hs.alpha + hdt * dalpha[a]).clamp(lo, hi);
+                    }
+                    // predicted h from the continuity equation, as the iteration's first guess
+                    let dhdt = -h[i] / (D as f64 * rho[a]) * drhodt[a];
+                    let hp = h[i] + dt * dhdt;
+                    if hp > 0.5 * h[i] && hp < 2.0 * h[i] {
+                        h[i] = hp;
+                    }
                 }
-            }
-            if clean {
-                half.psi[a] += hdt * p.dpsi[a];
-                p.psi_ev[a] = half.psi[a] + hdt * p.dpsi[a];
-            }
-            if let Some((lo, hi)) = mm {
-                half.alpha[a] = (half.alpha[a] + hdt * p.dalpha[a]).clamp(lo, hi);
-                p.alpha[a] = (half.alpha[a] + hdt * p.dalpha[a]).clamp(lo, hi);
-            }
-            // predicted h from the continuity equation, as the iteration's first guess
-            let dhdt = -p.h[a] / (D as f64 * p.rho[a]) * p.drhodt[a];
-            let hp = p.h[a] + dt * dhdt;
-            if hp > 0.5 * p.h[a] && hp < 2.0 * p.h[a] {
-                p.h[a] = hp;
-            }
-        }
-        self.domain.wrap_positions(&mut p.x);
+                domain.wrap_positions(x);
+            });
         self.ws.times.integrate += t0.elapsed().as_secs_f64();
         self.evaluate()?;
         let t1 = Instant::now();
         let p = &mut self.p;
+        let (dvdt, dudt, dbevol, dpsi, dalpha) = (&p.dvdt, &p.dudt, &p.dbevol, &p.dpsi, &p.dalpha);
         // corrector: second half kick with the new rates
-        for a in 0..n {
-            for k in 0..3 {
-                p.v[a][k] = half.v[a][k] + hdt * p.dvdt[a][k];
-            }
-            if energy {
-                p.u[a] = half.u[a] + hdt * p.dudt[a];
-            }
-            if mhd {
-                for k in 0..3 {
-                    p.bevol[a][k] = half.bevol[a][k] + hdt * p.dbevol[a][k];
+        (
+            self.half.par_chunks(CHUNK),
+            p.v.par_chunks_mut(CHUNK),
+            p.u.par_chunks_mut(CHUNK),
+            p.bevol.par_chunks_mut(CHUNK),
+            p.psi_ev.par_chunks_mut(CHUNK),
+            p.alpha.par_chunks_mut(CHUNK),
+        )
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(c, (half, v, u, bevol, psi_ev, alpha))| {
+                for (i, hs) in half.iter().enumerate() {
+                    let a = c * CHUNK + i;
+                    for k in 0..3 {
+                        v[i][k] = hs.v[k] + hdt * dvdt[a][k];
+                    }
+                    if energy {
+                        u[i] = hs.u + hdt * dudt[a];
+                    }
+                    if mhd {
+                        for k in 0..3 {
+                            bevol[i][k] = hs.bevol[k] + hdt * dbevol[a][k];
+                        }
+                    }
+                    if clean {
+                        psi_ev[i] = hs.psi + hdt * dpsi[a];
+                    }
+                    if let Some((lo, hi)) = mm {
+                        alpha[i] = (hs.alpha + hdt * dalpha[a]).clamp(lo, hi);
+                    }
                 }
-            }
-            if clean {
-                p.psi_ev[a] = half.psi[a] + hdt * p.dpsi[a];
-            }
-            if let Some((lo, hi)) = mm {
-                p.alpha[a] = (half.alpha[a] + hdt * p.dalpha[a]).clamp(lo, hi);
-            }
-        }
+            });
         self.t += dt;
         self.steps += 1;
         self.ws.times.integrate += t1.elapsed().as_secs_f64();
@@ -214,10 +267,15 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
     }
 }
 
-struct Half {
-    v: Vec<[f64; 3]>,
-    u: Vec<f64>,
-    bevol: Vec<[f64; 3]>,
-    psi: Vec<f64>,
-    alpha: Vec<f64>,
+/// The half-kicked evolved values of one particle, kept for the corrector.
+#[derive(Clone, Copy, Debug, Default)]
+struct HalfStep {
+    v: [f64; 3],
+    u: f64,
+    bevol: [f64; 3],
+    psi: f64,
+    alpha: f64,
 }
+
+/// Particles per parallel work item of the integrator.
+const CHUNK: usize = 2048;

@@ -49,36 +49,57 @@ impl Boundary {
     }
 }
 
-/// Neighbours of every particle in compressed rows: `of(a)` lists the b != a within range.
-#[derive(Clone, Debug, Default, PartialEq)]
+/// Neighbours of every particle: `of(a)` lists the b != a within range, in increasing index.
+/// The lists are stored in blocks (a parallel build writes one block per work item, so no
+/// serial pass copies them into one array); `at[a]` says where a's list is.
+#[derive(Clone, Debug, Default)]
 pub struct NeighbourList {
-    pub start: Vec<usize>,
-    pub idx: Vec<u32>,
+    blocks: Vec<Vec<u32>>,
+    /// (block, start, end) of each particle's list
+    at: Vec<(u32, u32, u32)>,
+    pairs: usize,
 }
 
 impl NeighbourList {
     pub fn from_lists(lists: &[Vec<u32>]) -> Self {
-        let mut start = Vec::with_capacity(lists.len() + 1);
+        let mut at = Vec::with_capacity(lists.len());
         let mut idx = Vec::with_capacity(lists.iter().map(|l| l.len()).sum());
-        start.push(0);
         for l in lists {
+            let s = idx.len() as u32;
             idx.extend_from_slice(l);
-            start.push(idx.len());
+            at.push((0, s, idx.len() as u32));
         }
-        Self { start, idx }
+        Self::from_blocks(vec![idx], at)
+    }
+    /// Lists already in blocks: particle a's list is `blocks[at[a].0][at[a].1..at[a].2]`.
+    pub fn from_blocks(blocks: Vec<Vec<u32>>, at: Vec<(u32, u32, u32)>) -> Self {
+        let pairs = at.iter().map(|&(_, s, e)| (e - s) as usize).sum();
+        NeighbourList { blocks, at, pairs }
     }
     #[inline]
     pub fn of(&self, a: usize) -> &[u32] {
-        &self.idx[self.start[a]..self.start[a + 1]]
+        let (b, s, e) = self.at[a];
+        &self.blocks[b as usize][s as usize..e as usize]
     }
     pub fn len(&self) -> usize {
-        self.start.len().saturating_sub(1)
+        self.at.len()
     }
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
     pub fn pairs(&self) -> usize {
-        self.idx.len()
+        self.pairs
+    }
+    /// Bytes held by the lists (a figure for the memory table).
+    pub fn bytes(&self) -> usize {
+        self.blocks.iter().map(|b| b.capacity() * 4).sum::<usize>() + self.at.capacity() * 12
+    }
+}
+
+/// Two lists are equal when every particle has the same neighbours, however they are stored.
+impl PartialEq for NeighbourList {
+    fn eq(&self, o: &Self) -> bool {
+        self.len() == o.len() && (0..self.len()).all(|a| self.of(a) == o.of(a))
     }
 }
 

@@ -9,6 +9,7 @@ pub struct CellGrid<const D: usize> {
     cell: f64,
     nc: [usize; 3],
     periodic: [bool; 3],
+    period: [f64; 3],
     /// particle indices ordered by cell; cell c holds `order[start[c]..start[c + 1]]`
     order: Vec<u32>,
     /// positions in the same order: a cell's candidates are read contiguously
@@ -58,6 +59,7 @@ impl<const D: usize> CellGrid<D> {
             cell,
             nc,
             periodic,
+            period: bnd.period,
             order: Vec::new(),
             xs: Vec::new(),
             start: vec![0; ncell + 1],
@@ -172,14 +174,19 @@ impl<const D: usize> CellGrid<D> {
     }
 
     /// The cells within `span` cells of cell coordinates `c` on each axis (wrapped on
-    /// periodic axes, clipped on open ones), each once, in a fixed order.
-    fn cells_around(&self, c: [i64; 3], span: i64, out: &mut Vec<usize>) {
+    /// periodic axes, clipped on open ones), each once, in a fixed order, with the shift that
+    /// puts a wrapped cell's positions beside cell `c` (its periodic image). Returns false when
+    /// an axis spans the whole box: there a shift cannot give the minimum image, and
+    /// distances must be wrapped.
+    fn cells_around(&self, c: [i64; 3], span: i64, out: &mut Vec<(usize, [f64; 3])>) -> bool {
         out.clear();
         let mut range = [(0i64, 0i64); 3];
+        let mut shiftable = true;
         for k in 0..D {
             let n = self.nc[k] as i64;
             range[k] = if self.periodic[k] {
                 if 2 * span + 1 >= n {
+                    shiftable = false;
                     (0, n - 1)
                 } else {
                     (c[k] - span, c[k] + span)
@@ -188,13 +195,29 @@ impl<const D: usize> CellGrid<D> {
                 ((c[k] - span).max(0), (c[k] + span).min(n - 1))
             };
         }
-        let wrap = |k: usize, v: i64| -> usize { v.rem_euclid(self.nc[k] as i64) as usize };
+        let wrap = |k: usize, v: i64| -> (usize, f64) {
+            let n = self.nc[k] as i64;
+            let w = v.rem_euclid(n);
+            // v below the box: the image sits one period lower
+            (w as usize, ((v - w) / n) as f64 * self.period_of(k))
+        };
         for cz in range[2].0..=range[2].1 {
             for cy in range[1].0..=range[1].1 {
                 for cx in range[0].0..=range[0].1 {
-                    out.push(wrap(0, cx) + self.nc[0] * (wrap(1, cy) + self.nc[1] * wrap(2, cz)));
+                    let ((ix, sx), (iy, sy), (iz, sz)) = (wrap(0, cx), wrap(1, cy), wrap(2, cz));
+                    out.push((ix + self.nc[0] * (iy + self.nc[1] * iz), [sx, sy, sz]));
                 }
             }
+        }
+        shiftable
+    }
+
+    /// The period of axis k (0 on an open axis).
+    fn period_of(&self, k: usize) -> f64 {
+        if self.periodic[k] {
+            self.period[k]
+        } else {
+            0.0
         }
     }
 
@@ -206,11 +229,11 @@ impl<const D: usize> CellGrid<D> {
     pub fn list(&self, x: &[[f64; 3]], h: &[f64], radius: f64, bnd: &Boundary, rule: PairRule) -> NeighbourList {
         let n = x.len();
         let ncell = self.start.len() - 1;
-        // per chunk of cells: the hits of its particles (in cell order), their counts, and the
-        // pairs handed over
+        // per chunk of cells: its particles' lists (one block), where each is, and the pairs
+        // handed over (recipient, giver)
         struct Chunk {
             idx: Vec<u32>,
-            who: Vec<(u32, u32)>,
+            who: Vec<(u32, u32, u32)>,
             handed: Vec<(u32, u32)>,
         }
         let chunks: Vec<Chunk> = (0..ncell)
@@ -227,6 +250,7 @@ impl<const D: usize> CellGrid<D> {
                 // candidate positions by axis, so that the distance pass vectorises
                 let mut buf_x: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
                 let mut r2s: Vec<f64> = Vec::new();
+                let (mut hits, mut hit_r2): (Vec<u32>, Vec<f64>) = (Vec::new(), Vec::new());
                 for c in first..(first + CELL_CHUNK).min(ncell) {
                     let (lo, hi) = (self.start[c], self.start[c + 1]);
                     if lo == hi {
@@ -241,106 +265,122 @@ impl<const D: usize> CellGrid<D> {
                         *v = (rest % self.nc[k]) as i64;
                         rest /= self.nc[k];
                     }
-                    self.cells_around(cc, span, &mut around);
+                    // candidates at their periodic image beside this cell: the distance pass
+                    // then needs no minimum-image wrap
+                    let shifted = self.cells_around(cc, span, &mut around);
                     buf_b.clear();
                     for b in buf_x.iter_mut() {
                         b.clear();
                     }
-                    for &o in &around {
+                    for &(o, shift) in &around {
                         let (l, r) = (self.start[o], self.start[o + 1]);
                         buf_b.extend_from_slice(&self.order[l..r]);
                         for k in 0..D {
-                            buf_x[k].extend(self.xs[l..r].iter().map(|p| p[k]));
+                            buf_x[k].extend(self.xs[l..r].iter().map(|p| p[k] + shift[k]));
                         }
                     }
-                    r2s.resize(buf_b.len(), 0.0);
+                    let m = buf_b.len();
+                    r2s.resize(m, 0.0);
+                    hits.resize(m, 0);
+                    hit_r2.resize(m, 0.0);
                     for &a in members {
                         let au = a as usize;
-                        let before = ch.idx.len();
-                        let pa = x[au];
                         let r2max = (radius * h[au]) * (radius * h[au]);
-                        // pass 1: distances (branch-free, vectorised); pass 2: the hits
-                        r2s.iter_mut().for_each(|r| *r = 0.0);
-                        for k in 0..D {
-                            let pk = pa[k];
-                            for (r, &xb) in r2s.iter_mut().zip(&buf_x[k]) {
-                                let s = bnd.wrap(k, pk - xb);
-                                *r += s * s;
-                            }
+                        // pass 1: distances (branch-free, vectorised)
+                        if shifted {
+                            distances::<D, false>(&x[au], &buf_x, bnd, &mut r2s);
+                        } else {
+                            distances::<D, true>(&x[au], &buf_x, bnd, &mut r2s);
                         }
+                        // pass 2: the hits, compacted without a branch per candidate
+                        let mut k = 0;
                         for (&b, &r2) in buf_b.iter().zip(&r2s) {
-                            if r2 < r2max && b != a {
-                                ch.idx.push(b);
-                            }
+                            hits[k] = b;
+                            hit_r2[k] = r2;
+                            k += (r2 < r2max && b != a) as usize;
                         }
-                        // in order of index, so that sums do not depend on the grid a list was
-                        // built on (a restarted run rebuilds at another step, and gives the same bits)
-                        ch.idx[before..].sort_unstable();
                         if rule == PairRule::MaxH {
-                            for &b in &ch.idx[before..] {
+                            for (&b, &r2) in hits[..k].iter().zip(&hit_r2[..k]) {
                                 let rb = radius * h[b as usize];
-                                if r2_between::<D>(x, bnd, au, b as usize) >= rb * rb {
+                                if r2 >= rb * rb {
                                     ch.handed.push((b, a));
                                 }
                             }
                         }
-                        ch.who.push((a, (ch.idx.len() - before) as u32));
+                        // in order of index, so that sums do not depend on the grid a list was
+                        // built on (a restarted run rebuilds at another step, and gives the same bits)
+                        let mine = &mut hits[..k];
+                        mine.sort_unstable();
+                        let s = ch.idx.len() as u32;
+                        ch.idx.extend_from_slice(mine);
+                        ch.who.push((a, s, ch.idx.len() as u32));
                     }
                 }
                 ch
             })
             .collect();
-        // where each particle's own hits are: (chunk, offset, count)
-        let mut own = vec![(0u32, 0usize, 0u32); n];
-        for (ci, ch) in chunks.iter().enumerate() {
-            let mut off = 0;
-            for &(a, l) in &ch.who {
-                own[a as usize] = (ci as u32, off, l);
-                off += l as usize;
+        let mut at = vec![(0u32, 0u32, 0u32); n];
+        let mut handed: Vec<(u32, u32)> = Vec::new();
+        let mut blocks = Vec::with_capacity(chunks.len() + 1);
+        for (ci, ch) in chunks.into_iter().enumerate() {
+            for &(a, s, e) in &ch.who {
+                at[a as usize] = (ci as u32, s, e);
+            }
+            handed.extend_from_slice(&ch.handed);
+            blocks.push(ch.idx);
+        }
+        // a recipient's list, its own hits merged with the pairs handed to it (disjoint sets,
+        // both in index order), goes into one more block
+        if !handed.is_empty() {
+            handed.sort_unstable();
+            let extra_block = blocks.len() as u32;
+            let mut extra: Vec<u32> = Vec::new();
+            for group in handed.chunk_by(|p, q| p.0 == q.0) {
+                let a = group[0].0 as usize;
+                let (bi, s, e) = at[a];
+                let mine = &blocks[bi as usize][s as usize..e as usize];
+                let givers: Vec<u32> = group.iter().map(|&(_, g)| g).collect();
+                let s2 = extra.len();
+                extra.resize(s2 + mine.len() + givers.len(), 0);
+                merge_sorted(mine, &givers, &mut extra[s2..]);
+                at[a] = (extra_block, s2 as u32, extra.len() as u32);
+            }
+            blocks.push(extra);
+        }
+        NeighbourList::from_blocks(blocks, at)
+    }
+}
+
+/// Squared distances from `pa` to the candidates (positions by axis), minimum-image
+/// wrapped if WRAP (else the candidates already sit at their nearest image).
+#[inline]
+fn distances<const D: usize, const WRAP: bool>(pa: &[f64; 3], bx: &[Vec<f64>; 3], bnd: &Boundary, r2: &mut [f64]) {
+    let m = r2.len();
+    let d = |k: usize, s: f64| if WRAP { bnd.wrap(k, s) } else { s };
+    match D {
+        1 => {
+            for (r, &x) in r2.iter_mut().zip(&bx[0][..m]) {
+                let s = d(0, pa[0] - x);
+                *r = s * s;
             }
         }
-        // counts: own hits plus the pairs handed over
-        let mut extra = vec![0u32; n];
-        for ch in &chunks {
-            for &(a, _) in &ch.handed {
-                extra[a as usize] += 1;
+        2 => {
+            for ((r, &x), &y) in r2.iter_mut().zip(&bx[0][..m]).zip(&bx[1][..m]) {
+                let (sx, sy) = (d(0, pa[0] - x), d(1, pa[1] - y));
+                *r = sx * sx + sy * sy;
             }
         }
-        let mut start = Vec::with_capacity(n + 1);
-        start.push(0usize);
-        for a in 0..n {
-            start.push(start[a] + own[a].2 as usize + extra[a] as usize);
+        _ => {
+            for (((r, &x), &y), &z) in r2.iter_mut().zip(&bx[0][..m]).zip(&bx[1][..m]).zip(&bx[2][..m]) {
+                let (sx, sy, sz) = (d(0, pa[0] - x), d(1, pa[1] - y), d(2, pa[2] - z));
+                *r = sx * sx + sy * sy + sz * sz;
+            }
         }
-        // the handed pairs per recipient, in increasing b: a stable counting sort on the giver
-        let mut by_giver: Vec<(u32, u32)> = chunks.iter().flat_map(|ch| ch.handed.iter().copied()).collect();
-        by_giver.sort_unstable_by_key(|&(a, b)| (b, a));
-        let mut hstart = vec![0usize; n + 1];
-        for a in 0..n {
-            hstart[a + 1] = hstart[a] + extra[a] as usize;
-        }
-        let mut hfill = hstart.clone();
-        let mut hidx = vec![0u32; hstart[n]];
-        for &(a, b) in &by_giver {
-            hidx[hfill[a as usize]] = b;
-            hfill[a as usize] += 1;
-        }
-        // each list: its own hits merged with the handed pairs (disjoint sets), in index order
-        let mut out = vec![0u32; start[n]];
-        for a in 0..n {
-            let (ci, off, l) = own[a];
-            let mine = &chunks[ci as usize].idx[off..off + l as usize];
-            merge_sorted(mine, &hidx[hstart[a]..hstart[a + 1]], &mut out[start[a]..start[a + 1]]);
-        }
-        NeighbourList { start, idx: out }
     }
 }
 
 /// Merge two sorted disjoint index lists into `out` (of their total length).
 fn merge_sorted(p: &[u32], q: &[u32], out: &mut [u32]) {
-    if q.is_empty() {
-        out.copy_from_slice(p);
-        return;
-    }
     let (mut i, mut j) = (0, 0);
     for o in out.iter_mut() {
         if j >= q.len() || (i < p.len() && p[i] < q[j]) {
@@ -355,16 +395,6 @@ fn merge_sorted(p: &[u32], q: &[u32], out: &mut [u32]) {
 
 /// Cells per parallel work item of a list build.
 const CELL_CHUNK: usize = 64;
-
-#[inline]
-fn r2_between<const D: usize>(x: &[[f64; 3]], bnd: &Boundary, a: usize, b: usize) -> f64 {
-    let mut r2 = 0.0;
-    for k in 0..D {
-        let s = bnd.wrap(k, x[a][k] - x[b][k]);
-        r2 += s * s;
-    }
-    r2
-}
 
 #[cfg(test)]
 mod tests {

@@ -1,70 +1,136 @@
 //! Whole-step speed on the peers' problems (PEERS.md): the 2D Orszag-Tang vortex at
 //! 128 x 148 (NDSPMHD: 2.7 us/particle-step on 1 thread) and the 3D Orszag-Tang slab at
-//! 64 x 74 x 24 = 113,664 particles (Phantom: 14.1 us on 1 thread, 7.4 on 2), with 1 and 2
-//! threads, over a fixed number of steps from t = 0. Not part of the test command.
+//! 64 x 74 x 24 = 113,664 particles (Phantom: 13.8 us on 1 thread, 7.4 on 2), with 1 and 2
+//! threads, over a fixed number of steps from t = 0; then (with --scaling) the 3D slab at
+//! about 10^4, 10^5 and 10^6 particles, with the exponent of time per step against N.
+//! Not part of the test command: timings belong in benchmarks.
 //!
-//!     cargo run --release -p spmhd-examples --example bench_steps [-- --steps N --nx3 64 --nx2 128 --only 2d|3d]
+//!     cargo run --release -p spmhd-examples --example bench_steps [-- --steps N --nx3 64 --nx2 128 --only 2d|3d --threads T --scaling]
 use spmhd::config::*;
 use spmhd::derivs::PhaseTimes;
 use spmhd::kernels::M4;
+use spmhd::ops::{density, force};
 use spmhd::rt::Kernel;
 use spmhd::setups::{problems, Setup};
 use std::time::Instant;
 
+/// One core's measured double-precision ceiling on this machine kind (PEERS.md: AVX-512 FMA,
+/// built with -march=native), and the ceiling of the baseline x86-64 code we build (SSE2:
+/// one 2-wide add and one 2-wide multiply per cycle at 2.6 GHz).
+const PEAK_GFLOPS_CORE: f64 = 105.0;
+const SSE2_GFLOPS_CORE: f64 = 2.6 * 4.0;
+/// Flops of one M4 kernel evaluation (w and dw/dq on one branch of the cubic).
+const KERNEL_FLOPS: usize = 12;
+
 struct Result {
     n: usize,
     steps: u64,
+    threads: usize,
     wall: f64,
     neighbours: f64,
     builds: usize,
     phases: PhaseTimes,
+    /// pair interactions: force-loop pairs plus density-loop pairs of every h iteration
+    pairs: f64,
+    flops: f64,
+    bytes: usize,
+    peak_mb: f64,
+}
+
+impl Result {
+    fn us(&self) -> f64 {
+        self.wall * 1e6 / (self.n as f64 * self.steps as f64)
+    }
+    fn gflops(&self) -> f64 {
+        self.flops / self.wall / 1e9
+    }
 }
 
 fn run<K: Kernel, const D: usize>(s: &Setup, steps: u64, threads: usize) -> Result {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
+        spmhd::memory::reset_peak();
         let mut sim = s.clone().start::<K, D>().unwrap();
         sim.ws.times = PhaseTimes::default();
+        let (it0, ev0) = (sim.ws.h_iterations, sim.ws.evaluations);
         let t0 = Instant::now();
         for _ in 0..steps {
             let dt = sim.timestep();
             sim.step(dt).unwrap();
         }
+        let wall = t0.elapsed().as_secs_f64();
+        let n = sim.p.len();
+        let neighbours = sim
+            .ws
+            .mean_neighbours::<D>(&sim.p.x, &sim.p.h, K::RADIUS, &sim.domain.bnd);
+        // the density loop sums over R h_a, about the same count as R max(h_a, h_b)
+        let dens_pairs = (sim.ws.h_iterations - it0) as f64 * neighbours;
+        let force_pairs = (sim.ws.evaluations - ev0) as f64 * n as f64 * neighbours;
+        let flops = dens_pairs * (density::FLOPS_PER_PAIR[D] + KERNEL_FLOPS * density::KERNEL_EVALS_PER_PAIR[D]) as f64
+            + force_pairs * (force::FLOPS_PER_PAIR[D] + KERNEL_FLOPS * force::KERNEL_EVALS_PER_PAIR[D]) as f64;
         Result {
-            n: sim.p.len(),
+            n,
             steps,
-            wall: t0.elapsed().as_secs_f64(),
-            neighbours: sim
-                .ws
-                .mean_neighbours::<D>(&sim.p.x, &sim.p.h, K::RADIUS, &sim.domain.bnd),
+            threads,
+            wall,
+            neighbours,
             builds: sim.ws.list_builds,
             phases: sim.ws.times.clone(),
+            pairs: dens_pairs + force_pairs,
+            flops,
+            bytes: sim.bytes(),
+            peak_mb: spmhd::memory::peak_mb(),
         }
     })
 }
 
-fn report(name: &str, peer: &str, r1: &Result, r2: &Result) {
-    let us = |r: &Result| r.wall * 1e6 / (r.n as f64 * r.steps as f64);
-    let ph = &r1.phases;
+fn phases(ph: &PhaseTimes) -> String {
     let tot = ph.total();
-    eprintln!(
-        "{name}: {} neighbour-list builds in {} steps (1 thread)",
-        r1.builds, r1.steps
-    );
+    let pc = |x: f64| 100.0 * x / tot;
+    format!(
+        "neighbours {:.0}%, h iteration + density {:.0}%, force {:.0}%, local {:.0}%, integrate {:.0}%, diagnostics {:.0}%",
+        pc(ph.neighbours),
+        pc(ph.density),
+        pc(ph.force),
+        pc(ph.local),
+        pc(ph.integrate),
+        pc(ph.diagnostics)
+    )
+}
+
+fn report(name: &str, peer: (&str, f64, Option<f64>), r1: &Result, r2: &Result) {
+    eprintln!("{name}: {} neighbour-list builds in {} steps", r1.builds, r1.steps);
+    let eff = 100.0 * r1.us() / (r2.threads as f64 / r1.threads as f64 * r2.us());
     println!(
-        "| {name} | {} | {:.1} | {} | {:.3} | {:.3} | {:.0}% | {peer} | neighbours {:.0}%, density+h {:.0}%, force {:.0}%, local {:.0}%, integrate {:.0}% |",
+        "| {name} | {} | {:.1} | {} | {:.3} ({} thr) | {:.3} ({} thr) | {eff:.0}% | {:.0} | {:.2} ({:.1}% of {:.0}; {:.0}% of SSE2 {:.1}) | {:.2} | {:.2} |",
         r1.n,
         r1.neighbours,
         r1.steps,
-        us(r1),
-        us(r2),
-        100.0 * us(r1) / (2.0 * us(r2)),
-        100.0 * ph.neighbours / tot,
-        100.0 * ph.density / tot,
-        100.0 * ph.force / tot,
-        100.0 * ph.local / tot,
-        100.0 * ph.integrate / tot
+        r1.us(),
+        r1.threads,
+        r2.us(),
+        r2.threads,
+        r1.pairs / r1.wall / 1e6,
+        r1.gflops(),
+        100.0 * r1.gflops() / (PEAK_GFLOPS_CORE * r1.threads as f64),
+        PEAK_GFLOPS_CORE * r1.threads as f64,
+        100.0 * r1.gflops() / (SSE2_GFLOPS_CORE * r1.threads as f64),
+        SSE2_GFLOPS_CORE * r1.threads as f64,
+        r1.bytes as f64 / r1.n as f64 / 1e3,
+        r1.peak_mb * 1e3 / r1.n as f64,
     );
+    let (pname, p1, p2) = peer;
+    let mut ratios = format!("  {name}: ours / {pname} = {:.2} ({} thr)", r1.us() / p1, r1.threads);
+    if let Some(p2) = p2 {
+        ratios += &format!(", {:.2} ({} thr)", r2.us() / p2, r2.threads);
+    }
+    println!("{ratios}; phases ({} thr): {}", r1.threads, phases(&r1.phases));
+    println!("  phases ({} thr): {}", r2.threads, phases(&r2.phases));
+}
+
+fn header() {
+    println!("| problem | particles | neighbours | steps | us/particle-step | us/particle-step | parallel efficiency | Mpairs/s | GFLOP/s (share of peak) | arrays kB/particle | peak RSS kB/particle |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
 }
 
 fn main() {
@@ -77,9 +143,8 @@ fn main() {
     // --threads N: run only N threads (both columns show it), for profiling one configuration
     let threads: Option<usize> = arg("--threads").and_then(|v| v.parse().ok());
     let (t1, t2) = threads.map(|t| (t, t)).unwrap_or((1, 2));
-    println!("| problem | particles | neighbours | steps | us/particle-step, 1 thread | 2 threads | parallel efficiency | peer (1 thread) | phases (1 thread) |");
-    println!("|---|---|---|---|---|---|---|---|---|");
-    if only != "3d" {
+    header();
+    if only != "3d" && only != "scaling" {
         // NDSPMHD's scheme: M4, hfact 1.2, MM viscosity switch; here with constrained cleaning
         let mut s = problems::orszag_tang_2d(nx2);
         s.physics.cleaning = Some(Cleaning {
@@ -87,12 +152,42 @@ fn main() {
             ..Default::default()
         });
         let (a, b) = (run::<M4, 2>(&s, steps, t1), run::<M4, 2>(&s, steps, t2));
-        report("2D Orszag-Tang", "NDSPMHD 2.7", &a, &b);
+        report("2D Orszag-Tang", ("NDSPMHD", 2.7, None), &a, &b);
     }
-    if only != "2d" {
+    if only != "2d" && only != "scaling" {
         // Phantom's scheme (PEERS.md): sigma = 1, alpha_B = 1 with |v x rhat|, conductivity, Borve ramp
         let s = problems::orszag_tang_3d(nx3);
         let (a, b) = (run::<M4, 3>(&s, steps, t1), run::<M4, 3>(&s, steps, t2));
-        report("3D Orszag-Tang slab", "Phantom 14.1 (7.4 on 2)", &a, &b);
+        report("3D Orszag-Tang slab", ("Phantom", 13.8, Some(7.4)), &a, &b);
+    }
+    if args.iter().any(|a| a == "--scaling") || only == "scaling" {
+        // the slab keeps its 24 layers: N grows as nx^2
+        println!(
+            "\nScaling, 3D Orszag-Tang slab, {t1} thread(s), {} steps:\n",
+            steps.min(5)
+        );
+        println!("| nx | particles | s per step | us/particle-step | list builds |");
+        println!("|---|---|---|---|---|");
+        let mut pts = Vec::new();
+        for nx in [20, 64, 200] {
+            let r = run::<M4, 3>(&problems::orszag_tang_3d(nx), steps.min(5), t1);
+            println!(
+                "| {nx} | {} | {:.3} | {:.3} | {} |",
+                r.n,
+                r.wall / r.steps as f64,
+                r.us(),
+                r.builds
+            );
+            pts.push(((r.n as f64).ln(), (r.wall / r.steps as f64).ln()));
+        }
+        // least-squares slope of log(time per step) against log(N)
+        let m = pts.len() as f64;
+        let (sx, sy) = (
+            pts.iter().map(|p| p.0).sum::<f64>() / m,
+            pts.iter().map(|p| p.1).sum::<f64>() / m,
+        );
+        let slope = pts.iter().map(|p| (p.0 - sx) * (p.1 - sy)).sum::<f64>()
+            / pts.iter().map(|p| (p.0 - sx).powi(2)).sum::<f64>();
+        println!("\ntime per step ~ N^{slope:.3} (least squares over the three sizes; 1 is linear)");
     }
 }

@@ -226,6 +226,14 @@ impl Workspace {
         &self.cand
     }
 
+    /// Bytes the workspace holds: the Verlet list, its positions and h, the force outputs.
+    pub fn bytes(&self) -> usize {
+        self.cand.bytes()
+            + self.cand_x.capacity() * 24
+            + self.cand_h.capacity() * 8
+            + self.force_out.capacity() * std::mem::size_of::<force::Out>()
+    }
+
     /// Mean number of neighbours within R max(h_a, h_b) (a statistic; filters the list).
     pub fn mean_neighbours<const D: usize>(&self, x: &[[f64; 3]], h: &[f64], radius: f64, bnd: &Boundary) -> f64 {
         filter_max_h::<D>(&self.cand, x, h, radius, bnd).pairs() as f64 / x.len().max(1) as f64

@@ -70,6 +70,11 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
         self.evaluate()
     }
 
+    /// Bytes held by the run's arrays: particles, workspace (with the neighbour list), half step.
+    pub fn bytes(&self) -> usize {
+        self.p.bytes() + self.ws.bytes() + self.half.capacity() * std::mem::size_of::<HalfStep>()
+    }
+
     /// Global timestep: Courant (with the cleaning speed), force and cleaning criteria.
     pub fn timestep(&self) -> f64 {
         let p = &self.p;

@@ -81,9 +81,14 @@ impl Particles {
         rs!(dvdt, dudt, dbevol, div_b, div_b_sym, grad_b, curl_b, drhodt, vsig_max, dpsi, dalpha);
     }
 
-    /// Bytes held in arrays per particle.
-    pub fn bytes_per_particle(&self) -> usize {
-        // 3-vectors: x v bevol curl_v b dvdt dbevol; scalars: the rest; grad_b: 9
-        8 * 24 + 25 * 8 + 72
+    /// Bytes the particle arrays hold (their capacity), all fields.
+    pub fn bytes(&self) -> usize {
+        macro_rules! by {
+            ($($f:ident),*) => { 0 $( + self.$f.capacity() * std::mem::size_of_val(&self.$f.first().copied().unwrap_or_default()) )* };
+        }
+        by!(
+            x, v, u, bevol, psi_ev, alpha, alpha_ep, beta_ep, m, h, rho, omega, div_v, curl_v, p, cs, b, vwave, c_h,
+            psi, f_borve, alpha_b
+        ) + by!(dvdt, dudt, dbevol, div_b, div_b_sym, grad_b, curl_b, drhodt, vsig_max, dpsi, dalpha)
     }
 }

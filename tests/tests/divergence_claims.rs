@@ -52,3 +52,39 @@ fn over_cleaned_constrained_cleaning_beats_resistivity_twice_and_no_control_tenf
     assert!(over <= 0.1 * none, "cleaning {over:.3e} vs no control {none:.3e}");
     assert!(over < 0.01, "cleaning {over:.3e} not below 1%");
 }
+
+#[test]
+fn symmetric_div_b_cleaning_loses_magnetic_energy_in_the_blast_and_the_difference_form_does_not() {
+    // The talk (TP12's blast): cleaning with the symmetric div B "results in significant
+    // magnetic energy loss". The stated margin: at t = 0.2 the symmetric run has at least 0.5%
+    // of the initial E_mag less than the difference run (measured: 1.8% at nx 32, 1.3% at 64),
+    // and the difference run loses under 0.5%.
+    let b = divergence::blast(32, 10.0, divergence::BLAST_T_END, &StudyOptions::numbers_only());
+    let (diff, sym) = (b.e_mag_end_difference / b.e_mag0, b.e_mag_end_symmetric / b.e_mag0);
+    println!("E_mag(0.2)/E_mag(0): difference {diff:.5}, symmetric {sym:.5}");
+    assert!(sym <= diff - 0.005, "symmetric {sym:.5} vs difference {diff:.5}");
+    assert!(diff > 0.995, "the difference form lost {:.2}%", 100.0 * (1.0 - diff));
+}
+
+#[test]
+fn evolving_psi_over_c_h_never_gains_energy_where_c_h_varies_and_evolving_psi_does() {
+    // TPB16 abstract: psi/c_h lets each particle carry its own cleaning speed "preventing ...
+    // runaway energy growth related to variable wave cleaning speeds". On the blast (c_h about
+    // 16 inside, 10 outside, changing along the particles' paths), undamped: the psi/c_h form's
+    // total energy never rises by more than time-integration error (1e-5; measured 1.3e-7 at
+    // nx 32), the psi form's rises by more than 1e-4 (measured 2.1e-4 at nx 32, 6.4e-4 at 48).
+    let r = divergence::variable_ch(32, divergence::BLAST_T_END, 0.0, &StudyOptions::numbers_only());
+    let (phi, psi) = (&r[0], &r[1]);
+    println!(
+        "max rise of E_tot: {} {:e}, {} {:e}",
+        phi.label, phi.max_rise, psi.label, psi.max_rise
+    );
+    assert!(phi.max_rise <= 1e-5, "{}: E_tot rose by {:e}", phi.label, phi.max_rise);
+    assert!(
+        psi.max_rise > 1e-4,
+        "{}: E_tot rose only by {:e}",
+        psi.label,
+        psi.max_rise
+    );
+    assert!(psi.max_rise > 100.0 * phi.max_rise.max(1e-9));
+}

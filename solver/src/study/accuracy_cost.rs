@@ -42,23 +42,6 @@ impl Point {
     }
 }
 
-/// Reset the peak-memory counter of this process (Linux: clear_refs 5), so that the next
-/// reading of VmHWM is the peak of what runs in between.
-fn reset_peak() {
-    let _ = std::fs::write("/proc/self/clear_refs", "5");
-}
-
-fn peak_mb() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse::<f64>().ok()))
-        })
-        .map_or(f64::NAN, |kb| kb / 1024.0)
-}
-
 /// Scale a setup's smoothing lengths to another hfact.
 fn with_hfact(mut s: Setup, kernel: KernelKind, hfact: f64) -> Setup {
     s.particles.h.iter_mut().for_each(|h| *h *= hfact / s.numerics.hfact);
@@ -76,11 +59,11 @@ fn measure<K: Kernel, const D: usize>(
     score: impl Fn(&super::Trace, &crate::particles::Particles) -> f64,
 ) -> Point {
     let (kernel, hfact) = (setup.numerics.kernel, setup.numerics.hfact);
-    reset_peak();
+    crate::memory::reset_peak();
     let mut to = TraceOptions::to(t_end);
     to.keep_at = vec![t_end];
     let tr = trace::<K, D>("", setup, &to);
-    let peak = peak_mb();
+    let peak = crate::memory::peak_mb();
     let error = match (&tr.failure, tr.kept.last()) {
         (None, Some((_, p))) => score(&tr, p),
         _ => f64::NAN,

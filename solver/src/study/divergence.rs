@@ -111,6 +111,9 @@ pub struct BlastNumbers {
     pub traces: Vec<Trace>,
 }
 
+/// The blast's end time: the scene's own (ndspmhd's 2D blast runs to 0.2).
+pub const BLAST_T_END: f64 = 0.2;
+
 pub fn blast(nx: usize, b0: f64, t_end: f64, opt: &StudyOptions) -> BlastNumbers {
     let mut traces = Vec::new();
     for (label, op) in [
@@ -261,11 +264,17 @@ fn cleaning_only(steps: u64) -> TraceOptions {
     to
 }
 
-/// Where c_h varies in time along the flow: the divergence advection with v = (1, 1)
-/// across the density jump (rho = 1 | 2 in pressure balance, so the sound speed and c_h
-/// jump by sqrt 2 where the particles cross), no dissipation but the cleaning's damping.
+/// Where c_h varies strongly in space and, along each particle's path, in time: the MHD
+/// blast (P = 100 | 1, B = 10), where c_h = v_fast is about 16 inside and 10 outside, and
+/// the shock heats the shell while the interior expands and cools. Undamped or damped by
+/// `sigma`; the Borve correction is off because it does not conserve energy (its drift would
+/// hide the cleaning's), and the viscosity and resistivity heat what they remove, so the
+/// total E_kin + E_th + E_mag + E_psi is conserved by every term but the cleaning form's.
+/// (An earlier version advected a density jump with the flow: no particle crosses it, so
+/// no particle's c_h changed, and the two forms agreed.)
 pub fn variable_ch_setup(nx: usize, form: CleaningForm, sigma: f64) -> Setup {
-    let mut s = problems::divergence_advection(nx, true, true);
+    let mut s = problems::mhd_blast_2d_with(nx, 10.0, 100.0, 1.0, 0.125);
+    s.physics.borve = None;
     s.physics.cleaning = Some(Cleaning {
         sigma,
         form,
@@ -532,12 +541,16 @@ over-cleaning c_h = 4 v_fast (Tricco, Price & Bate 2016; Phantom's `overcleanfac
 
     // blast
     rep.section("MHD blast wave: symmetric against difference div B");
-    let b = blast(sz.blast, 10.0, 0.05, opt);
+    let b = blast(sz.blast, 10.0, BLAST_T_END, opt);
     rep.text(&format!(
         "The 2D MHD blast of ndspmhd's `terryparams` branch (probably TP12's: P = 100 inside r = 0.125 and 1 outside, \
-B = (10, 0, 0), plasma β = 0.02 outside) at nx = {}, t = 0.05, damped cleaning (σ = 0.2, psi/c_h), \
+B = (10, 0, 0), plasma β = 0.02 outside, constant viscosity α = 1 and resistivity α_B = 1) at nx = {}, \
+to t = 0.2 (the scene's end time), damped cleaning (σ = 0.2, psi/c_h), \
 the div B in the psi equation either the difference operator (with symmetric grad psi) or the symmetric one \
-(with difference grad psi); both pairings are conjugate.",
+(with difference grad psi); both pairings are conjugate. The symmetric operator also measures particle disorder \
+(the talk: it sees \"irregularities in magnetic field + particle disorder\"), which the shocked shell has plenty of, \
+so the cleaning removes magnetic energy to correct a divergence that is not there. An earlier version of this \
+study stopped at t = 0.05, where the two differ by 0.1% and the claim could not be seen.",
         sz.blast
     ));
     let curves: Vec<Curve> = b
@@ -568,7 +581,7 @@ the div B in the psi equation either the difference operator (with symmetric gra
         "Density at t = 0.2, MHD blast",
     )?;
     rep.table(
-        &["div B operator", "E_mag(0)", "E_mag(0.05)", "lost"],
+        &["div B operator", "E_mag(0)", "E_mag(0.2)", "lost"],
         &[
             vec![
                 "difference".into(),
@@ -585,7 +598,7 @@ the div B in the psi equation either the difference operator (with symmetric gra
         ],
     );
     lines.push(format!(
-        "blast: E_mag(0.05)/E_mag(0): difference {:.4}, symmetric {:.4}",
+        "blast: E_mag(0.2)/E_mag(0): difference {:.4}, symmetric {:.4}",
         b.e_mag_end_difference / b.e_mag0,
         b.e_mag_end_symmetric / b.e_mag0
     ));
@@ -678,21 +691,21 @@ on a frozen fluid for {} steps, σ = 0.2. With conjugate operators the cleaning 
 
     // variable c_h
     rep.section("Variable cleaning speed: ψ against ψ/c_h");
-    let vc = variable_ch(sz.jump, 1.0, 0.2, opt);
+    let vc = variable_ch(sz.blast, BLAST_T_END, 0.0, opt);
     rep.text(&format!(
-        "The moving divergence advection (v = (1, 1)) across the density jump at nx = {}, to t = 1, σ = 0.2, \
-no other dissipation: particles crossing the jump see c_h change by about √2. TPB16: evolving ψ/c_h keeps the \
-cleaning from creating energy when c_h changes; evolving ψ does not. The curves are the total energy \
-E_kin + E_th + E_mag + E_ψ. At this contrast both forms give the same total to the digits shown: the \
-difference TPB16 describe needs a stronger change of c_h than this problem has.",
-        sz.jump
+        "The MHD blast above (P = 100 | 1, B = 10) at nx = {}, to t = 0.2, undamped cleaning (σ = 0) with c_h,a = v_fast,a \
+per particle: about 16 inside the blast and 10 outside, and changing along each particle's path as the shock \
+heats the shell and the interior expands. The Borve correction is off (it does not conserve energy); \
+the viscosity and resistivity heat what they remove. The curves are the total energy E_kin + E_th + E_mag + E_ψ. \
+TPB16: evolving ψ/c_h keeps the cleaning from creating energy when c_h varies; evolving ψ does not.",
+        sz.blast
     ));
     energy_section(
         &mut rep,
         &mut lines,
         &vc,
         ("variable_ch_energy.png", "Variable c_h: total energy", "E_tot"),
-        "Total energy, psi against psi/c_h, moving density jump",
+        "Total energy, psi against psi/c_h, MHD blast with c_h varying in space and time",
         "form",
         "variable c_h",
     )?;

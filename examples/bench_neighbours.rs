@@ -46,13 +46,7 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let arg = |k: &str, d: usize| {
-        args.iter()
-            .position(|a| a == k)
-            .and_then(|i| args.get(i + 1))
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(d)
-    };
+    let arg = |k: &str, d: usize| spmhd_examples::arg(&args, k, d);
     let (threads, reps) = (arg("--threads", 1), arg("--reps", 5));
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     println!("M4, {threads} thread(s), best of {reps}; ns per particle\n");

@@ -135,13 +135,13 @@ fn header() {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let arg = |k: &str| args.iter().position(|a| a == k).and_then(|i| args.get(i + 1)).cloned();
-    let steps: u64 = arg("--steps").and_then(|v| v.parse().ok()).unwrap_or(20);
-    let nx2: usize = arg("--nx2").and_then(|v| v.parse().ok()).unwrap_or(128);
-    let nx3: usize = arg("--nx3").and_then(|v| v.parse().ok()).unwrap_or(64);
-    let only = arg("--only").unwrap_or_default();
+    use spmhd_examples::arg;
+    let steps: u64 = arg(&args, "--steps", 20);
+    let nx2: usize = arg(&args, "--nx2", 128);
+    let nx3: usize = arg(&args, "--nx3", 64);
+    let only: String = arg(&args, "--only", String::new());
     // --threads N: run only N threads (both columns show it), for profiling one configuration
-    let threads: Option<usize> = arg("--threads").and_then(|v| v.parse().ok());
+    let threads = Some(arg(&args, "--threads", 0usize)).filter(|&t| t > 0);
     let (t1, t2) = threads.map(|t| (t, t)).unwrap_or((1, 2));
     header();
     if only != "3d" && only != "scaling" {

@@ -214,6 +214,12 @@ pub struct Workspace {
     cand_h: Vec<f64>,
     pub list_builds: usize,
     pub force_out: Vec<force::Out>,
+    // the local loops' outputs, kept so that an evaluation allocates nothing
+    prim_out: Vec<primitives::Out>,
+    switches_out: Vec<switches::Out>,
+    cleaning_out: Vec<cleaning_rate::Out>,
+    cleaning_div_v: Vec<f64>,
+    h_results: Vec<Result<(f64, density::Out, usize), SolverError>>,
     pub times: PhaseTimes,
     pub h_iterations: usize,
     pub evaluations: usize,
@@ -232,6 +238,11 @@ impl Workspace {
             + self.cand_x.capacity() * 24
             + self.cand_h.capacity() * 8
             + self.force_out.capacity() * std::mem::size_of::<force::Out>()
+            + self.prim_out.capacity() * std::mem::size_of::<primitives::Out>()
+            + self.switches_out.capacity() * std::mem::size_of::<switches::Out>()
+            + self.cleaning_out.capacity() * std::mem::size_of::<cleaning_rate::Out>()
+            + self.cleaning_div_v.capacity() * 8
+            + self.h_results.capacity() * std::mem::size_of::<Result<(f64, density::Out, usize), SolverError>>()
     }
 
     /// Mean number of neighbours within R max(h_a, h_b) (a statistic; filters the list).
@@ -287,15 +298,14 @@ pub fn evaluate<K: Kernel, const D: usize>(
         dom,
         min_cell: K::RADIUS * H_MARGIN,
     };
-    let results: Vec<Result<(f64, density::Out, usize), SolverError>> = (0..n)
-        .into_par_iter()
-        .with_min_len(64)
-        .map(|a| {
-            // the list holds every b within R (H_MARGIN h_a0) - 2 dmax of a
-            let reach = H_MARGIN * ws.cand_h[a] - 2.0 * dmax / K::RADIUS;
-            solve_h::<K, D>(a, &inp, &dom.bnd, &grid, ws.cand.of(a), reach, dens_eval, hfact, tol)
-        })
-        .collect();
+    // the results go into a buffer kept in the workspace: an evaluation allocates nothing
+    let mut results = std::mem::take(&mut ws.h_results);
+    results.resize_with(n, || Ok(Default::default()));
+    results.par_iter_mut().enumerate().with_min_len(64).for_each(|(a, r)| {
+        // the list holds every b within R (H_MARGIN h_a0) - 2 dmax of a
+        let reach = H_MARGIN * ws.cand_h[a] - 2.0 * dmax / K::RADIUS;
+        *r = solve_h::<K, D>(a, &inp, &dom.bnd, &grid, ws.cand.of(a), reach, dens_eval, hfact, tol);
+    });
     if let Some(e) = results.iter().find_map(|r| r.as_ref().err()) {
         return Err(e.clone());
     }
@@ -303,7 +313,6 @@ pub fn evaluate<K: Kernel, const D: usize>(
         .iter()
         .map(|r| r.as_ref().map(|r| r.2).unwrap_or(0))
         .sum::<usize>();
-    let results = &results;
     let vel_grad = var.density.velocity_gradients;
     (
         p.h.par_chunks_mut(COPY_CHUNK),
@@ -317,16 +326,19 @@ pub fn evaluate<K: Kernel, const D: usize>(
         .for_each(|(c, (h, rho, omega, div_v, curl_v))| {
             for i in 0..h.len() {
                 let a = c * COPY_CHUNK + i;
-                let Ok((ha, o, _)) = &results[a] else { unreachable!() };
-                h[i] = *ha;
-                rho[i] = o.rho;
-                omega[i] = o.omega;
-                if vel_grad {
-                    div_v[i] = o.div_v;
-                    curl_v[i] = o.curl_v;
+                // every result is Ok here: an error returned above
+                if let Ok((ha, o, _)) = &results[a] {
+                    h[i] = *ha;
+                    rho[i] = o.rho;
+                    omega[i] = o.omega;
+                    if vel_grad {
+                        div_v[i] = o.div_v;
+                        curl_v[i] = o.curl_v;
+                    }
                 }
             }
         });
+    ws.h_results = results;
     ws.times.density += t1.elapsed().as_secs_f64();
     let t3 = Instant::now();
     if !verlet_covers(ws, &p.h, dmax, K::RADIUS) {
@@ -377,7 +389,8 @@ pub fn evaluate<K: Kernel, const D: usize>(
         bevol: &p.bevol,
         psi_ev: &p.psi_ev,
     };
-    let mut prim_out = vec![primitives::Out::default(); n];
+    let prim_out = &mut ws.prim_out;
+    prim_out.resize(n, Default::default());
     let c_h_global = if var.primitives.global_c_h {
         // the wave speed first, without the global speed, to take its maximum
         let mut e = var.primitives;
@@ -388,7 +401,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
             over_clean: cl.over_clean,
             c_h_global: 0.0,
         };
-        primitives::run::<D>(&e, &prim_inp, &par, &mut prim_out)?;
+        primitives::run::<D>(&e, &prim_inp, &par, prim_out)?;
         cl.over_clean * prim_out.iter().map(|o| o.vwave).fold(0.0, f64::max)
     } else {
         0.0
@@ -399,7 +412,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
         over_clean: cl.over_clean,
         c_h_global,
     };
-    primitives::run::<D>(&var.primitives, &prim_inp, &par, &mut prim_out)?;
+    primitives::run::<D>(&var.primitives, &prim_inp, &par, prim_out)?;
     let mhd = ph.mhd;
     (
         prim_out.par_chunks(COPY_CHUNK),
@@ -426,7 +439,8 @@ pub fn evaluate<K: Kernel, const D: usize>(
             }
         });
     // switches that the force loop reads (alpha_B from the latest grad B)
-    let mut sw_out = vec![switches::Out::default(); n];
+    let sw_out = &mut ws.switches_out;
+    sw_out.resize(n, Default::default());
     if var.switches.tricco_price || var.switches.morris_monaghan {
         let alpha_min = match ph.viscosity {
             Some(Viscosity {
@@ -446,19 +460,19 @@ pub fn evaluate<K: Kernel, const D: usize>(
                 B: &p.b,
             },
             &switches::Params { alpha_min },
-            &mut sw_out,
+            sw_out,
         )?;
     }
     match &ph.resistivity {
         Some(Resistivity {
             switch: ResistivitySwitch::TriccoPrice,
             ..
-        }) => p.alpha_b.par_iter_mut().zip(&sw_out).for_each(|(x, o)| *x = o.alpha_b),
+        }) => p.alpha_b.par_iter_mut().zip(&*sw_out).for_each(|(x, o)| *x = o.alpha_b),
         Some(Resistivity { alpha_b, .. }) => p.alpha_b.par_iter_mut().for_each(|x| *x = *alpha_b),
         None => {}
     }
     if var.switches.morris_monaghan {
-        p.dalpha.par_iter_mut().zip(&sw_out).for_each(|(x, o)| *x = o.dalpha);
+        p.dalpha.par_iter_mut().zip(&*sw_out).for_each(|(x, o)| *x = o.dalpha);
     }
     ws.times.local += t2.elapsed().as_secs_f64();
     // --- force loop
@@ -518,21 +532,28 @@ pub fn evaluate<K: Kernel, const D: usize>(
             &p.div_b
         };
         // div v from the force loop's continuity sum, as Phantom does
-        let div_v: Vec<f64> = p.drhodt.par_iter().zip(&p.rho).map(|(d, r)| -d / r).collect();
-        let mut out = vec![cleaning_rate::Out::default(); n];
+        let div_v = &mut ws.cleaning_div_v;
+        div_v.resize(n, 0.0);
+        div_v
+            .par_iter_mut()
+            .zip(&p.drhodt)
+            .zip(&p.rho)
+            .for_each(|((v, d), r)| *v = -d / r);
+        let out = &mut ws.cleaning_out;
+        out.resize(n, Default::default());
         cleaning_rate::run::<D>(
             &var.cleaning_rate,
             &cleaning_rate::Inputs {
                 psi_ev: &p.psi_ev,
                 h: &p.h,
                 div_b_clean,
-                div_v: &div_v,
+                div_v,
                 c_h: &p.c_h,
             },
             &cleaning_rate::Params { sigma: c.sigma },
-            &mut out,
+            out,
         )?;
-        p.dpsi.par_iter_mut().zip(&out).for_each(|(x, o)| *x = o.dpsi);
+        p.dpsi.par_iter_mut().zip(&*out).for_each(|(x, o)| *x = o.dpsi);
     }
     ws.times.local += t5.elapsed().as_secs_f64();
     check_finite(p)?;

@@ -213,15 +213,16 @@ pub fn sigma_sweep(nx: usize, t_end: f64, sigmas: &[f64], opt: &StudyOptions) ->
 #[derive(Clone, Debug)]
 pub struct EnergyNumbers {
     pub label: String,
-    /// (t, E_mag + E_psi) over the run
+    /// (t, the energy measured) over the run: E_mag + E_psi, or the total E_tot
     pub energy: Vec<(f64, f64)>,
     /// max over the run of (E(t) - E(0)) / E(0): > 0 means energy was created
     pub max_rise: f64,
     pub trace: Trace,
 }
 
-fn energy_numbers(tr: Trace) -> EnergyNumbers {
-    let energy = tr.series(|d| d.e_mag + d.e_psi);
+/// The run's energy `measure` over time and its largest relative rise.
+fn energy_numbers(tr: Trace, measure: impl Fn(&crate::diagnostics::Diagnostics) -> f64) -> EnergyNumbers {
+    let energy = tr.series(measure);
     let e0 = energy.first().map_or(f64::NAN, |p| p.1);
     let max_rise = energy.iter().map(|p| (p.1 - e0) / e0).fold(f64::NEG_INFINITY, f64::max);
     EnergyNumbers {
@@ -252,7 +253,7 @@ pub fn density_jump(nx: usize, steps: u64, sigma: f64, opt: &StudyOptions) -> Ve
             ..Default::default()
         });
         opt.say(&format!("  density jump {nx}: {label}"));
-        energy_numbers(trace::<M4, 2>(label, s, &cleaning_only(steps)))
+        energy_numbers(trace::<M4, 2>(label, s, &cleaning_only(steps)), |d| d.e_mag + d.e_psi)
     })
     .collect()
 }
@@ -293,15 +294,7 @@ pub fn variable_ch(nx: usize, t_end: f64, sigma: f64, opt: &StudyOptions) -> Vec
     .map(|(label, form)| {
         opt.say(&format!("  variable c_h {nx}: {label}"));
         let tr = trace::<M4, 2>(label, variable_ch_setup(nx, form, sigma), &TraceOptions::to(t_end));
-        let energy = tr.series(|d| d.e_tot);
-        let e0 = energy.first().map_or(f64::NAN, |p| p.1);
-        let max_rise = energy.iter().map(|p| (p.1 - e0) / e0).fold(f64::NEG_INFINITY, f64::max);
-        EnergyNumbers {
-            label: tr.label.clone(),
-            energy,
-            max_rise,
-            trace: tr,
-        }
+        energy_numbers(tr, |d| d.e_tot)
     })
     .collect()
 }

@@ -121,8 +121,9 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
         conductivity: true,
         ..Default::default()
     };
-    let mut o: Vec<Vec<force::Out>> = (0..5).map(|_| vec![force::Out::default(); n]).collect();
-    let [o1, o2, o3, o4, o5] = &mut o[..] else {
+    let lanes = force::select_lanes::<K, D>(&eff).unwrap();
+    let mut o: Vec<Vec<force::Out>> = (0..6).map(|_| vec![force::Out::default(); n]).collect();
+    let [o1, o2, o3, o4, o5, o6] = &mut o[..] else {
         unreachable!()
     };
     let t = best_interleaved(
@@ -133,6 +134,13 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
             &mut || force::run::<K, D>(&hydro, &finp, &par, bnd, nl, o3).unwrap(),
             &mut || handwritten::force::run_hydro::<K, D>(&finp, &par, bnd, nl, o4).unwrap(),
             &mut || force::run::<K, D>(&no_clean, &finp, &par, bnd, nl, o5).unwrap(),
+            &mut || {
+                use rayon::prelude::*;
+                o6.par_iter_mut()
+                    .enumerate()
+                    .with_min_len(64)
+                    .for_each(|(a, o)| *o = lanes(&finp, &par, bnd, &finp.load_a(a), nl.of(a)))
+            },
         ],
     );
     let (gen, hand) = (t[0], t[1]);
@@ -158,6 +166,15 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
         pairs: nl.pairs(),
         gen,
         hand: None,
+    });
+    rows.push(Row {
+        name: format!(
+            "{label} force, full MHD + cleaning, lane form (`select_lanes`; the solver runs the scalar form)"
+        ),
+        n,
+        pairs: nl.pairs(),
+        gen: t[5],
+        hand: Some(t[1]),
     });
 }
 

@@ -204,8 +204,11 @@ fn sanitize(s: &str) -> String {
     out
 }
 
-/// Emit the body of `eval_dN` for one dimension.
-pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenStream) -> TokenStream {
+/// Emit the body of `eval_dN` for one dimension. With `lanes`, the pair terms are evaluated
+/// for `LANES` neighbours at once (the lane form, `::spmhd::rt::Lanes`): the same arithmetic
+/// per pair, straight-line, with masks where the scalar form branches.
+pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenStream, lanes: bool) -> TokenStream {
+    let lanes = lanes && lp.kind == LoopKind::Gather;
     let g = &ir.dag;
     let d = ir.dim;
     let seen = reach(ir, mode);
@@ -233,6 +236,18 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
     let mut selects: std::collections::BTreeMap<Id, crate::branches::Select> = Default::default();
     let mut post = TokenStream::new();
     let e = |names: &Names, id: Id| names.expr[id as usize].clone().expect("node emitted before use");
+    // an operand of a lane-form pair node: values hoisted out of the pair loop are broadcast
+    let w = |names: &Names, id: Id, here: Level| -> TokenStream {
+        let t = e(names, id);
+        if !lanes || here != Level::Pair || g.levels[id as usize] == Level::Pair {
+            return t;
+        }
+        if is_bool(&g.nodes[id as usize]) {
+            quote!(Mask::splat(#t))
+        } else {
+            quote!(Lanes::splat(#t))
+        }
+    };
     for (i, node) in g.nodes.iter().enumerate() {
         if !seen[i] {
             continue;
@@ -267,97 +282,103 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             names.expr[i] = Some(t);
             continue;
         }
-        let value: TokenStream = match node {
-            Node::Param(p) => {
-                let n = &m.params[*p];
-                quote!(par.#n)
-            }
-            Node::FieldA(f, c) => {
-                let n = &m.fields[*f].name;
-                if m.fields[*f].ty == Ty::Scalar {
-                    quote!(ai.#n)
-                } else {
-                    let c = *c as usize;
-                    quote!(ai.#n[#c])
+        let here = g.levels[i];
+        let lane = lanes && here == Level::Pair;
+        let value: TokenStream = if lane {
+            emit_lane_node(m, lp, g, node, d, |id| w(&names, id, here))
+        } else {
+            match node {
+                Node::Param(p) => {
+                    let n = &m.params[*p];
+                    quote!(par.#n)
                 }
-            }
-            Node::FieldB(f, c) => {
-                let n = &m.fields[*f].name;
-                if m.fields[*f].ty == Ty::Scalar {
-                    quote!(#n[b])
-                } else {
-                    let c = *c as usize;
-                    quote!(#n[b][#c])
-                }
-            }
-            Node::KNorm => quote!(K::norm(#d)),
-            Node::KCall(q) => {
-                let q = e(&names, *q);
-                quote!(K::w_dw(#q, #d))
-            }
-            Node::Gate(c, x) => {
-                // -0.0: the additive identity the compiler may drop (x + -0.0 == x exactly)
-                let c = cond_tokens(lp, &g.conds[*c]);
-                let x = e(&names, *x);
-                quote!(if #c { #x } else { -0.0f64 })
-            }
-            Node::Neg(a) => {
-                let a = e(&names, *a);
-                quote!(-#a)
-            }
-            Node::Add(a, b) => bin(&names, *a, *b, quote!(+)),
-            Node::Sub(a, b) => bin(&names, *a, *b, quote!(-)),
-            Node::Mul(a, b) => bin(&names, *a, *b, quote!(*)),
-            Node::Div(a, b) => bin(&names, *a, *b, quote!(/)),
-            Node::Sqrt(a) => {
-                let a = e(&names, *a);
-                quote!(#a.sqrt())
-            }
-            Node::Abs(a) => {
-                let a = e(&names, *a);
-                quote!(#a.abs())
-            }
-            Node::Min(a, b) => {
-                let (a, b) = (e(&names, *a), e(&names, *b));
-                quote!(#a.min(#b))
-            }
-            Node::Max(a, b) => {
-                let (a, b) = (e(&names, *a), e(&names, *b));
-                quote!(#a.max(#b))
-            }
-            Node::Powi(a, k) => {
-                let a = e(&names, *a);
-                match *k {
-                    2 => quote!(#a * #a),
-                    3 => quote!(#a * #a * #a),
-                    -2 => quote!(1.0f64 / (#a * #a)),
-                    k if k < 0 => {
-                        let k = -k;
-                        quote!(1.0f64 / #a.powi(#k))
+                Node::FieldA(f, c) => {
+                    let n = &m.fields[*f].name;
+                    if m.fields[*f].ty == Ty::Scalar {
+                        quote!(ai.#n)
+                    } else {
+                        let c = *c as usize;
+                        quote!(ai.#n[#c])
                     }
-                    k => quote!(#a.powi(#k)),
                 }
-            }
-            Node::Cmp(op, a, b) => {
-                let (a, b) = (e(&names, *a), e(&names, *b));
-                match op {
-                    CmpOp::Lt => quote!(#a < #b),
-                    CmpOp::Le => quote!(#a <= #b),
-                    CmpOp::Gt => quote!(#a > #b),
-                    CmpOp::Ge => quote!(#a >= #b),
+                Node::FieldB(f, c) => {
+                    let n = &m.fields[*f].name;
+                    if m.fields[*f].ty == Ty::Scalar {
+                        quote!(#n[b])
+                    } else {
+                        let c = *c as usize;
+                        quote!(#n[b][#c])
+                    }
                 }
+                Node::KNorm => quote!(K::norm(#d)),
+                Node::KCall(q) => {
+                    let q = e(&names, *q);
+                    quote!(K::w_dw(#q, #d))
+                }
+                Node::Gate(c, x) => {
+                    // -0.0: the additive identity the compiler may drop (x + -0.0 == x exactly)
+                    let c = cond_tokens(lp, &g.conds[*c]);
+                    let x = e(&names, *x);
+                    quote!(if #c { #x } else { -0.0f64 })
+                }
+                Node::Neg(a) => {
+                    let a = e(&names, *a);
+                    quote!(-#a)
+                }
+                Node::Add(a, b) => bin(&names, *a, *b, quote!(+)),
+                Node::Sub(a, b) => bin(&names, *a, *b, quote!(-)),
+                Node::Mul(a, b) => bin(&names, *a, *b, quote!(*)),
+                Node::Div(a, b) => bin(&names, *a, *b, quote!(/)),
+                Node::Sqrt(a) => {
+                    let a = e(&names, *a);
+                    quote!(#a.sqrt())
+                }
+                Node::Abs(a) => {
+                    let a = e(&names, *a);
+                    quote!(#a.abs())
+                }
+                Node::Min(a, b) => {
+                    let (a, b) = (e(&names, *a), e(&names, *b));
+                    quote!(#a.min(#b))
+                }
+                Node::Max(a, b) => {
+                    let (a, b) = (e(&names, *a), e(&names, *b));
+                    quote!(#a.max(#b))
+                }
+                Node::Powi(a, k) => {
+                    let a = e(&names, *a);
+                    match *k {
+                        2 => quote!(#a * #a),
+                        3 => quote!(#a * #a * #a),
+                        -2 => quote!(1.0f64 / (#a * #a)),
+                        k if k < 0 => {
+                            let k = -k;
+                            quote!(1.0f64 / #a.powi(#k))
+                        }
+                        k => quote!(#a.powi(#k)),
+                    }
+                }
+                Node::Cmp(op, a, b) => {
+                    let (a, b) = (e(&names, *a), e(&names, *b));
+                    match op {
+                        CmpOp::Lt => quote!(#a < #b),
+                        CmpOp::Le => quote!(#a <= #b),
+                        CmpOp::Gt => quote!(#a > #b),
+                        CmpOp::Ge => quote!(#a >= #b),
+                    }
+                }
+                Node::And(a, b) => bin(&names, *a, *b, quote!(&&)),
+                Node::Or(a, b) => bin(&names, *a, *b, quote!(||)),
+                Node::Not(a) => {
+                    let a = e(&names, *a);
+                    quote!(!#a)
+                }
+                Node::Select(c, a, b) => {
+                    let (c, a, b) = (e(&names, *c), e(&names, *a), e(&names, *b));
+                    quote!(if #c { #a } else { #b })
+                }
+                _ => unreachable!("inline node"),
             }
-            Node::And(a, b) => bin(&names, *a, *b, quote!(&&)),
-            Node::Or(a, b) => bin(&names, *a, *b, quote!(||)),
-            Node::Not(a) => {
-                let a = e(&names, *a);
-                quote!(!#a)
-            }
-            Node::Select(c, a, b) => {
-                let (c, a, b) = (e(&names, *c), e(&names, *a), e(&names, *b));
-                quote!(if #c { #a } else { #b })
-            }
-            _ => unreachable!("inline node"),
         };
         let base = g.hints.get(&id).map(|h| sanitize(h)).unwrap_or_else(|| format!("t{i}"));
         let mut nm = base.clone();
@@ -395,18 +416,25 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             roots.extend(&c.values);
         }
     }
-    let pair = crate::branches::arrange(
-        g,
-        &seen,
-        |id| is_off_gate(g, mode, id),
-        &pair_stmts,
-        &selects,
-        &names.expr,
-        &roots,
-    );
+    let pair = if lanes {
+        // straight-line: a lane group takes both sides of a select
+        pair_stmts.values().cloned().collect()
+    } else {
+        crate::branches::arrange(
+            g,
+            &seen,
+            |id| is_off_gate(g, mode, id),
+            &pair_stmts,
+            &selects,
+            &names.expr,
+            &roots,
+        )
+    };
     // accumulators
     let mut accs = TokenStream::new();
     let mut adds = TokenStream::new();
+    // lane form: the partial sums of the lanes, reduced after the pair loop
+    let mut reduce = TokenStream::new();
     for (oi, o) in ir.outputs.iter().enumerate() {
         let active: Vec<_> = ir
             .contribs
@@ -417,6 +445,13 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             let acc = format_ident!("acc_{}_{}", o.name, comp);
             if active.is_empty() {
                 accs.extend(quote!(let #acc = 0.0f64;));
+            } else if lanes {
+                accs.extend(quote!(let mut #acc = Lanes::splat(0.0f64);));
+                reduce.extend(if o.reduce == Reduce::Max {
+                    quote!(let #acc = #acc.max_lane();)
+                } else {
+                    quote!(let #acc = #acc.sum();)
+                });
             } else {
                 accs.extend(quote!(let mut #acc = 0.0f64;));
             }
@@ -428,6 +463,17 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
                     continue;
                 }
                 let acc = format_ident!("acc_{}_{}", o.name, comp);
+                if lanes {
+                    // a lane outside the kernel's support, or past the list's end, adds 0
+                    let v = w(&names, *v, Level::Pair);
+                    let v = quote!(Lanes::select(live, #v, Lanes::splat(0.0f64)));
+                    body.extend(if o.reduce == Reduce::Max {
+                        quote!(#acc = #acc.max(#v);)
+                    } else {
+                        quote!(#acc += #v;)
+                    });
+                    continue;
+                }
                 let v = e(&names, *v);
                 body.extend(if o.reduce == Reduce::Max {
                     quote!(#acc = #acc.max(#v);)
@@ -454,7 +500,6 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             quote!(#n: [#(#vals),*],)
         });
     }
-    let _ = krate;
     if lp.kind == LoopKind::Local {
         return quote! {
             #pre
@@ -499,6 +544,56 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             continue;
         })
     };
+    if lanes {
+        let mut dx = TokenStream::new();
+        let mut r2 = TokenStream::new();
+        for k in 0..d {
+            let v = format_ident!("dx{}", k);
+            dx.extend(quote! {
+                let #v = bnd.wrap_lanes(#k, Lanes::splat(ai.#xf[#k]) - Lanes::load(&bs, |b| #xf[b][#k]));
+            });
+            if k > 0 {
+                r2.extend(quote!(+));
+            }
+            r2.extend(quote!(#v * #v));
+        }
+        let cut2 = if ir_uses_kernel_b(ir) {
+            quote!(Lanes::splat(cut2_a).max({ let t = Lanes::splat(K::RADIUS) * Lanes::load(&bs, |b| #hf[b]); t * t }))
+        } else {
+            quote!(Lanes::splat(cut2_a))
+        };
+        return quote! {
+            use #krate::rt::{Lanes, Mask, LANES};
+            let n = inp.#xf.len();
+            #reslice
+            let cut2_a = { let t = K::RADIUS * ai.#hf; t * t };
+            #pre
+            #accs
+            for group in nbrs.chunks(LANES) {
+                // a short last group repeats its first neighbour in the lanes past the end
+                let mut bs = [group[0] as usize; LANES];
+                for (l, &j) in group.iter().enumerate() {
+                    bs[l] = j as usize;
+                }
+                for &b in &bs {
+                    assert!(b < n, "neighbour index out of range");
+                }
+                #dx
+                let r2 = #r2;
+                let live = Mask::first(group.len()).and(r2.lt(#cut2));
+                if !live.any() {
+                    continue;
+                }
+                let r = r2.sqrt();
+                let rinv = Lanes::select(r.gt(Lanes::splat(0.0)), Lanes::splat(1.0) / r, Lanes::splat(0.0));
+                #pair
+                #adds
+            }
+            #reduce
+            #post
+            Out { #out_fields }
+        };
+    }
     quote! {
         let n = inp.#xf.len();
         #reslice
@@ -523,6 +618,109 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
 }
 
 use quote::ToTokens;
+
+fn is_bool(n: &Node) -> bool {
+    matches!(n, Node::Cmp(..) | Node::And(..) | Node::Or(..) | Node::Not(_))
+}
+
+/// One pair-level node in lane form; `op` gives an operand (broadcast if hoisted).
+fn emit_lane_node(
+    m: &Module,
+    lp: &Loop,
+    g: &Dag,
+    node: &Node,
+    d: usize,
+    op: impl Fn(Id) -> TokenStream,
+) -> TokenStream {
+    match node {
+        Node::FieldB(f, c) => {
+            let n = &m.fields[*f].name;
+            if m.fields[*f].ty == Ty::Scalar {
+                quote!(Lanes::load(&bs, |b| #n[b]))
+            } else {
+                let c = *c as usize;
+                quote!(Lanes::load(&bs, |b| #n[b][#c]))
+            }
+        }
+        Node::KCall(q) => {
+            let q = op(*q);
+            quote!(K::w_dw_lanes(#q, #d))
+        }
+        Node::Gate(c, x) => {
+            let c = cond_tokens(lp, &g.conds[*c]);
+            let x = op(*x);
+            quote!(if #c { #x } else { Lanes::splat(-0.0f64) })
+        }
+        Node::Neg(a) => {
+            let a = op(*a);
+            quote!(-#a)
+        }
+        Node::Add(a, b) | Node::Sub(a, b) | Node::Mul(a, b) | Node::Div(a, b) => {
+            let (a, b) = (op(*a), op(*b));
+            match node {
+                Node::Add(..) => quote!(#a + #b),
+                Node::Sub(..) => quote!(#a - #b),
+                Node::Mul(..) => quote!(#a * #b),
+                _ => quote!(#a / #b),
+            }
+        }
+        Node::Sqrt(a) => {
+            let a = op(*a);
+            quote!(#a.sqrt())
+        }
+        Node::Abs(a) => {
+            let a = op(*a);
+            quote!(#a.abs())
+        }
+        Node::Min(a, b) => {
+            let (a, b) = (op(*a), op(*b));
+            quote!(#a.min(#b))
+        }
+        Node::Max(a, b) => {
+            let (a, b) = (op(*a), op(*b));
+            quote!(#a.max(#b))
+        }
+        Node::Powi(a, k) => {
+            let a = op(*a);
+            match *k {
+                2 => quote!(#a * #a),
+                3 => quote!(#a * #a * #a),
+                -2 => quote!(Lanes::splat(1.0f64) / (#a * #a)),
+                k if k < 0 => {
+                    let k = -k;
+                    quote!(Lanes::splat(1.0f64) / #a.powi(#k))
+                }
+                k => quote!(#a.powi(#k)),
+            }
+        }
+        Node::Cmp(o, a, b) => {
+            let (a, b) = (op(*a), op(*b));
+            match o {
+                CmpOp::Lt => quote!(#a.lt(#b)),
+                CmpOp::Le => quote!(#a.le(#b)),
+                CmpOp::Gt => quote!(#a.gt(#b)),
+                CmpOp::Ge => quote!(#a.ge(#b)),
+            }
+        }
+        Node::And(a, b) => {
+            let (a, b) = (op(*a), op(*b));
+            quote!(#a.and(#b))
+        }
+        Node::Or(a, b) => {
+            let (a, b) = (op(*a), op(*b));
+            quote!(#a.or(#b))
+        }
+        Node::Not(a) => {
+            let a = op(*a);
+            quote!(#a.not())
+        }
+        Node::Select(c, a, b) => {
+            let (c, a, b) = (op(*c), op(*a), op(*b));
+            quote!(Lanes::select(#c, #a, #b))
+        }
+        n => unreachable!("not a pair-level node in lane form: {n:?}"),
+    }
+}
 
 fn is_off_gate(g: &Dag, mode: &Mode, id: Id) -> bool {
     matches!(&g.nodes[id as usize], Node::Gate(c, _) if mode.active(&g.conds[*c]) == Some(false))

@@ -92,6 +92,9 @@ pub fn valid_effect_sets(lp: &Loop) -> Vec<Vec<bool>> {
         .collect()
 }
 
+/// Flops per pair from which a neighbour loop is generated in lane form.
+pub const LANE_FORM_MIN_FLOPS: usize = 120;
+
 fn krate(m: &Module) -> TokenStream {
     match &m.krate {
         Some(p) => quote!(#p),
@@ -285,10 +288,14 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
     } else {
         quote!(par, ai)
     };
+    // the lane form pays where the pair body is long enough to hide its gathers (the force
+    // loop); a short body (the density loop, ~40 flops) runs faster one neighbour at a time
+    let lanes = gather && irs.iter().map(|ir| pair_cost(ir).0).max().unwrap_or(0) >= LANE_FORM_MIN_FLOPS;
+    let mut lane_arms = TokenStream::new();
     for ir in irs {
         let d = ir.dim;
         let f = format_ident!("eval_d{}", d);
-        let body = emit_eval(m, lp, ir, &Mode::Generic, &kr);
+        let body = emit_eval(m, lp, ir, &Mode::Generic, &kr, false);
         let (fl, kc) = pair_cost(ir);
         let fdoc = format!("`{name_str}` in {d}D: {fl} flops and {kc} kernel evaluations per pair (every effect on).");
         evals.extend(quote! {
@@ -300,6 +307,20 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
             }
         });
         dim_arms.extend(quote!(#d => #f::<#kuse #(#eff_consts),*>(#args_use),));
+        if lanes {
+            let fl = format_ident!("eval_lanes_d{}", d);
+            let body = emit_eval(m, lp, ir, &Mode::Generic, &kr, true);
+            let fdoc = format!("`{name_str}` in {d}D, lane form: the pair terms of `LANES` neighbours at once.");
+            evals.extend(quote! {
+                #[doc = #fdoc]
+                #[inline]
+                #[allow(non_snake_case, unused_variables, unused_mut, unused_parens, clippy::all)]
+                pub fn #fl<#kgen #(const #eff_consts: bool),*>(#args_decl) -> Out {
+                    #body
+                }
+            });
+            lane_arms.extend(quote!(#d => #fl::<#kuse #(#eff_consts),*>(#args_use),));
+        }
     }
     let dims = &lp.dims;
     let mut flops = [0usize; 4];
@@ -314,6 +335,52 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
         .iter()
         .map(|on| quote!([#(#on),*] => Ok(eval::<#kuse D, #(#on),*>),))
         .collect();
+    // the lane form of a long neighbour loop, chosen explicitly (`select_lanes`)
+    let lane_arms_sel: Vec<TokenStream> = sets
+        .iter()
+        .map(|on| quote!([#(#on),*] => Ok(eval_lanes::<#kuse D, #(#on),*>),))
+        .collect();
+    let select_generics = if gather {
+        quote!(K: #kr::rt::Kernel, const D: usize)
+    } else {
+        quote!(const D: usize)
+    };
+    let lane_select = if lanes {
+        quote! {
+            /// The variant in lane form (`LANES` neighbours at once; the same terms, summed in
+            /// another order). Not what the solver runs: measured 0.8x the scalar time of the
+            /// 3D force loop, but it multiplies the build time, so it stays for study
+            /// (`bench_kernels`) and its test against the scalar form.
+            pub fn select_lanes<#select_generics>(eff: &Effects) -> Result<EvalFn, #kr::rt::EffectError> {
+                eff.validate()?;
+                if !DIMS.contains(&D) {
+                    return Err(#kr::rt::EffectError(format!("loop `{}` is not generated for {}D (it has {:?})", NAME, D, DIMS)));
+                }
+                #[allow(unreachable_patterns)]
+                match eff.key() {
+                    #(#lane_arms_sel)*
+                    _ => Err(#kr::rt::EffectError(format!("loop `{}`: effects {:?} are not a valid combination", NAME, eff.enabled()))),
+                }
+            }
+        }
+    } else {
+        quote!()
+    };
+    let lane_eval = if lanes {
+        quote! {
+            /// Evaluate one particle in dimension `D`, lane form.
+            #[inline]
+            #[allow(unused_variables)]
+            pub fn eval_lanes<#kgen const D: usize, #(const #eff_consts: bool),*>(#args_decl) -> Out {
+                match D {
+                    #lane_arms
+                    _ => panic!("loop `{}` is not generated for {}D (it has {:?})", NAME, D, DIMS),
+                }
+            }
+        }
+    } else {
+        quote!()
+    };
     let fn_ty = if gather {
         quote!(for<'i> fn(&Inputs<'i>, &Params, &#kr::rt::Boundary, &A, &[u32]) -> Out)
     } else {
@@ -372,11 +439,6 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
                 Ok(())
             }
         }
-    };
-    let select_generics = if gather {
-        quote!(K: #kr::rt::Kernel, const D: usize)
-    } else {
-        quote!(const D: usize)
     };
     let n_eff = lp.effects.len();
     quote! {
@@ -460,6 +522,8 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
                 }
             }
 
+            #lane_eval
+
             /// Pick, once, the monomorphised variant for these effects.
             pub fn select<#select_generics>(eff: &Effects) -> Result<EvalFn, #kr::rt::EffectError> {
                 eff.validate()?;
@@ -472,6 +536,8 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
                     _ => Err(#kr::rt::EffectError(format!("loop `{}`: effects {:?} are not a valid combination", NAME, eff.enabled()))),
                 }
             }
+
+            #lane_select
 
             #run
         }
@@ -514,7 +580,7 @@ pub fn show_loop(source: &str, loop_name: &str, dim: usize, effects: &[&str]) ->
         ));
     }
     let kr = krate(&c.module);
-    let body = emit_eval(&c.module, lp, ir, &Mode::Fixed(on.clone()), &kr);
+    let body = emit_eval(&c.module, lp, ir, &Mode::Fixed(on.clone()), &kr, false);
     let mut doc = loop_doc(lp, &c.loops[li]);
     let enabled: Vec<String> = lp
         .effects

@@ -5,7 +5,7 @@ use crate::config::*;
 use crate::neighbours::{filter_max_h, CellGrid, PairRule};
 
 /// Margin on h of the step's neighbour list (its radius is R H_MARGIN max(h_a, h_b)).
-pub const H_MARGIN: f64 = 1.15;
+pub const H_MARGIN: f64 = 1.05;
 use crate::ops::{cleaning_rate, density, euler_potentials, force, primitives, switches};
 use crate::particles::Particles;
 use crate::rt::{Boundary, Kernel, NeighbourList};
@@ -13,6 +13,10 @@ use rayon::prelude::*;
 
 /// Particles per parallel work item of the copies into particle storage.
 const COPY_CHUNK: usize = 2048;
+/// Particles per parallel work item of the h iteration.
+const DENSITY_CHUNK: usize = 64;
+/// Particles per parallel work item of the force loop (small: the work per particle is large).
+const FORCE_CHUNK: usize = 64;
 use std::time::Instant;
 
 /// Where a run is, for error messages and the cost line.
@@ -213,13 +217,11 @@ pub struct Workspace {
     cand_x: Vec<[f64; 3]>,
     cand_h: Vec<f64>,
     pub list_builds: usize,
-    pub force_out: Vec<force::Out>,
     // the local loops' outputs, kept so that an evaluation allocates nothing
-    prim_out: Vec<primitives::Out>,
     switches_out: Vec<switches::Out>,
     cleaning_out: Vec<cleaning_rate::Out>,
     cleaning_div_v: Vec<f64>,
-    h_results: Vec<Result<(f64, density::Out, usize), SolverError>>,
+    h_new: Vec<f64>,
     pub times: PhaseTimes,
     pub h_iterations: usize,
     pub evaluations: usize,
@@ -232,17 +234,15 @@ impl Workspace {
         &self.cand
     }
 
-    /// Bytes the workspace holds: the Verlet list, its positions and h, the force outputs.
+    /// Bytes the workspace holds: the Verlet list, its positions and h, the local loops' outputs.
     pub fn bytes(&self) -> usize {
         self.cand.bytes()
             + self.cand_x.capacity() * 24
             + self.cand_h.capacity() * 8
-            + self.force_out.capacity() * std::mem::size_of::<force::Out>()
-            + self.prim_out.capacity() * std::mem::size_of::<primitives::Out>()
             + self.switches_out.capacity() * std::mem::size_of::<switches::Out>()
             + self.cleaning_out.capacity() * std::mem::size_of::<cleaning_rate::Out>()
             + self.cleaning_div_v.capacity() * 8
-            + self.h_results.capacity() * std::mem::size_of::<Result<(f64, density::Out, usize), SolverError>>()
+            + self.h_new.capacity() * 8
     }
 
     /// Mean number of neighbours within R max(h_a, h_b) (a statistic; filters the list).
@@ -282,63 +282,73 @@ pub fn evaluate<K: Kernel, const D: usize>(
     ws.times.neighbours += t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let dens_eval = density::select::<K, D>(&var.density)?;
-    let inp = density::Inputs {
-        x: &p.x,
-        h: &p.h,
-        m: &p.m,
-        v: &p.v,
-    };
     let hfact = num.hfact;
     let tol = num.h_tol;
+    let vel_grad = var.density.velocity_gradients;
+    // the density outputs go straight into the particle storage, chunk by chunk; only the new
+    // h waits in a buffer, since every particle's search reads the old h of the others
+    let Particles {
+        x,
+        h,
+        m,
+        v,
+        rho,
+        omega,
+        div_v,
+        curl_v,
+        ..
+    } = &mut *p;
+    let inp = density::Inputs { x, h, m, v };
     // a grid for the rare particle whose h outgrows its list, built by the first that needs it
     let grid = LazyGrid::<D> {
         grid: std::sync::OnceLock::new(),
-        x: &p.x,
-        h: &p.h,
+        x,
+        h,
         dom,
         min_cell: K::RADIUS * H_MARGIN,
     };
-    // the results go into a buffer kept in the workspace: an evaluation allocates nothing
-    let mut results = std::mem::take(&mut ws.h_results);
-    results.resize_with(n, || Ok(Default::default()));
-    results.par_iter_mut().enumerate().with_min_len(64).for_each(|(a, r)| {
-        // the list holds every b within R (H_MARGIN h_a0) - 2 dmax of a
-        let reach = H_MARGIN * ws.cand_h[a] - 2.0 * dmax / K::RADIUS;
-        *r = solve_h::<K, D>(a, &inp, &dom.bnd, &grid, ws.cand.of(a), reach, dens_eval, hfact, tol);
-    });
-    if let Some(e) = results.iter().find_map(|r| r.as_ref().err()) {
-        return Err(e.clone());
-    }
-    ws.h_iterations += results
-        .iter()
-        .map(|r| r.as_ref().map(|r| r.2).unwrap_or(0))
-        .sum::<usize>();
-    let vel_grad = var.density.velocity_gradients;
-    (
-        p.h.par_chunks_mut(COPY_CHUNK),
-        p.rho.par_chunks_mut(COPY_CHUNK),
-        p.omega.par_chunks_mut(COPY_CHUNK),
-        p.div_v.par_chunks_mut(COPY_CHUNK),
-        p.curl_v.par_chunks_mut(COPY_CHUNK),
+    let mut h_new = std::mem::take(&mut ws.h_new);
+    h_new.resize(n, 0.0);
+    let (cand, cand_h) = (&ws.cand, &ws.cand_h);
+    // per chunk: its h iterations, or the first particle that failed
+    let chunks: Vec<Result<usize, SolverError>> = (
+        h_new.par_chunks_mut(DENSITY_CHUNK),
+        rho.par_chunks_mut(DENSITY_CHUNK),
+        omega.par_chunks_mut(DENSITY_CHUNK),
+        div_v.par_chunks_mut(DENSITY_CHUNK),
+        curl_v.par_chunks_mut(DENSITY_CHUNK),
     )
         .into_par_iter()
         .enumerate()
-        .for_each(|(c, (h, rho, omega, div_v, curl_v))| {
-            for i in 0..h.len() {
-                let a = c * COPY_CHUNK + i;
-                // every result is Ok here: an error returned above
-                if let Ok((ha, o, _)) = &results[a] {
-                    h[i] = *ha;
-                    rho[i] = o.rho;
-                    omega[i] = o.omega;
-                    if vel_grad {
-                        div_v[i] = o.div_v;
-                        curl_v[i] = o.curl_v;
-                    }
+        .map(|(c, (hn, rho, omega, div_v, curl_v))| {
+            let mut its = 0;
+            for i in 0..hn.len() {
+                let a = c * DENSITY_CHUNK + i;
+                // the list holds every b within R (H_MARGIN h_a0) - 2 dmax of a
+                let reach = H_MARGIN * cand_h[a] - 2.0 * dmax / K::RADIUS;
+                let (ha, o, it) = solve_h::<K, D>(a, &inp, &dom.bnd, &grid, cand.of(a), reach, dens_eval, hfact, tol)?;
+                hn[i] = ha;
+                rho[i] = o.rho;
+                omega[i] = o.omega;
+                if vel_grad {
+                    div_v[i] = o.div_v;
+                    curl_v[i] = o.curl_v;
                 }
+                its += it;
             }
-        });
-    ws.h_results = results;
+            Ok(its)
+        })
+        .collect();
+    let mut its = 0;
+    for r in chunks {
+        // the first failure in particle order, whatever the thread count
+        its += r?;
+    }
+    ws.h_iterations += its;
+    p.h.par_chunks_mut(COPY_CHUNK)
+        .zip(h_new.par_chunks(COPY_CHUNK))
+        .for_each(|(h, hn)| h.copy_from_slice(hn));
+    ws.h_new = h_new;
     ws.times.density += t1.elapsed().as_secs_f64();
     let t3 = Instant::now();
     if !verlet_covers(ws, &p.h, dmax, K::RADIUS) {
@@ -383,14 +393,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
         Eos::Isothermal { cs } => (1.0, cs),
     };
     let cl = ph.cleaning.clone().unwrap_or_default();
-    let prim_inp = primitives::Inputs {
-        rho: &p.rho,
-        u: &p.u,
-        bevol: &p.bevol,
-        psi_ev: &p.psi_ev,
-    };
-    let prim_out = &mut ws.prim_out;
-    prim_out.resize(n, Default::default());
+    let mhd = ph.mhd;
     let c_h_global = if var.primitives.global_c_h {
         // the wave speed first, without the global speed, to take its maximum
         let mut e = var.primitives;
@@ -401,8 +404,8 @@ pub fn evaluate<K: Kernel, const D: usize>(
             over_clean: cl.over_clean,
             c_h_global: 0.0,
         };
-        primitives::run::<D>(&e, &prim_inp, &par, prim_out)?;
-        cl.over_clean * prim_out.iter().map(|o| o.vwave).fold(0.0, f64::max)
+        primitives_into::<D>(&e, &par, mhd, p)?;
+        cl.over_clean * p.vwave.par_iter().cloned().reduce(|| 0.0, f64::max)
     } else {
         0.0
     };
@@ -412,32 +415,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
         over_clean: cl.over_clean,
         c_h_global,
     };
-    primitives::run::<D>(&var.primitives, &prim_inp, &par, prim_out)?;
-    let mhd = ph.mhd;
-    (
-        prim_out.par_chunks(COPY_CHUNK),
-        p.p.par_chunks_mut(COPY_CHUNK),
-        p.cs.par_chunks_mut(COPY_CHUNK),
-        p.vwave.par_chunks_mut(COPY_CHUNK),
-        p.b.par_chunks_mut(COPY_CHUNK),
-        p.c_h.par_chunks_mut(COPY_CHUNK),
-        p.psi.par_chunks_mut(COPY_CHUNK),
-        p.f_borve.par_chunks_mut(COPY_CHUNK),
-    )
-        .into_par_iter()
-        .for_each(|(out, pr, cs, vwave, b, c_h, psi, f_borve)| {
-            for (i, o) in out.iter().enumerate() {
-                pr[i] = o.P;
-                cs[i] = o.cs;
-                vwave[i] = o.vwave;
-                if mhd {
-                    b[i] = o.B;
-                    c_h[i] = o.c_h;
-                    psi[i] = o.psi;
-                    f_borve[i] = o.f_borve;
-                }
-            }
-        });
+    primitives_into::<D>(&var.primitives, &par, mhd, p)?;
     // switches that the force loop reads (alpha_B from the latest grad B)
     let sw_out = &mut ws.switches_out;
     sw_out.resize(n, Default::default());
@@ -481,33 +459,72 @@ pub fn evaluate<K: Kernel, const D: usize>(
         ph.viscosity.as_ref().map(|v| v.beta).unwrap_or(2.0),
         ph.conductivity.unwrap_or(0.0),
     );
-    let finp = force_inputs(p);
-    ws.force_out.resize(n, Default::default());
-    force::run::<K, D>(
-        &var.force,
-        &finp,
-        &force::Params { beta_av, alpha_u },
-        &dom.bnd,
-        &ws.cand,
-        &mut ws.force_out,
-    )?;
-    let mhd = ph.mhd;
+    let fpar = force::Params { beta_av, alpha_u };
+    let feval = force::select::<K, D>(&var.force)?;
+    // each chunk of particles evaluates its force outputs and writes them straight into the
+    // particle storage, so no n-sized buffer of outputs is held
+    let Particles {
+        x,
+        h,
+        m,
+        v,
+        b,
+        rho,
+        omega,
+        p: pressure,
+        vwave,
+        u,
+        psi,
+        alpha,
+        alpha_b,
+        f_borve,
+        dvdt,
+        dudt,
+        drhodt,
+        vsig_max,
+        dbevol,
+        div_b,
+        div_b_sym,
+        grad_b,
+        curl_b,
+        ..
+    } = p;
+    let finp = force::Inputs {
+        x,
+        h,
+        m,
+        v,
+        B: b,
+        rho,
+        omega,
+        P: pressure,
+        vwave,
+        u,
+        psi,
+        alpha,
+        alpha_b,
+        f_borve,
+    };
+    finp.check_len(n)?;
+    let nl = &ws.cand;
     (
-        ws.force_out.par_chunks(COPY_CHUNK),
-        p.dvdt.par_chunks_mut(COPY_CHUNK),
-        p.dudt.par_chunks_mut(COPY_CHUNK),
-        p.drhodt.par_chunks_mut(COPY_CHUNK),
-        p.vsig_max.par_chunks_mut(COPY_CHUNK),
-        p.dbevol.par_chunks_mut(COPY_CHUNK),
-        p.div_b.par_chunks_mut(COPY_CHUNK),
-        p.div_b_sym.par_chunks_mut(COPY_CHUNK),
-        p.grad_b.par_chunks_mut(COPY_CHUNK),
-        p.curl_b.par_chunks_mut(COPY_CHUNK),
+        dvdt.par_chunks_mut(FORCE_CHUNK),
+        dudt.par_chunks_mut(FORCE_CHUNK),
+        drhodt.par_chunks_mut(FORCE_CHUNK),
+        vsig_max.par_chunks_mut(FORCE_CHUNK),
+        dbevol.par_chunks_mut(FORCE_CHUNK),
+        div_b.par_chunks_mut(FORCE_CHUNK),
+        div_b_sym.par_chunks_mut(FORCE_CHUNK),
+        grad_b.par_chunks_mut(FORCE_CHUNK),
+        curl_b.par_chunks_mut(FORCE_CHUNK),
     )
         .into_par_iter()
+        .enumerate()
         .for_each(
-            |(out, dvdt, dudt, drhodt, vsig, dbevol, div_b, div_b_sym, grad_b, curl_b)| {
-                for (i, o) in out.iter().enumerate() {
+            |(c, (dvdt, dudt, drhodt, vsig, dbevol, div_b, div_b_sym, grad_b, curl_b))| {
+                for i in 0..dvdt.len() {
+                    let a = c * FORCE_CHUNK + i;
+                    let o = feval(&finp, &fpar, &dom.bnd, &finp.load_a(a), nl.of(a));
                     dvdt[i] = o.dvdt;
                     dudt[i] = o.dudt;
                     drhodt[i] = o.drhodt;
@@ -578,6 +595,60 @@ pub fn force_inputs(p: &Particles) -> force::Inputs<'_> {
         alpha_b: &p.alpha_b,
         f_borve: &p.f_borve,
     }
+}
+
+/// The primitives loop, written chunk by chunk straight into the particle storage (its
+/// inputs, rho, u, B/rho and psi/c_h, are other fields than its outputs).
+fn primitives_into<const D: usize>(
+    eff: &primitives::Effects,
+    par: &primitives::Params,
+    mhd: bool,
+    p: &mut Particles,
+) -> Result<(), SolverError> {
+    let f = primitives::select::<D>(eff)?;
+    let n = p.len();
+    let Particles {
+        rho,
+        u,
+        bevol,
+        psi_ev,
+        p: pressure,
+        cs,
+        vwave,
+        b,
+        c_h,
+        psi,
+        f_borve,
+        ..
+    } = p;
+    let inp = primitives::Inputs { rho, u, bevol, psi_ev };
+    inp.check_len(n)?;
+    (
+        pressure.par_chunks_mut(COPY_CHUNK),
+        cs.par_chunks_mut(COPY_CHUNK),
+        vwave.par_chunks_mut(COPY_CHUNK),
+        b.par_chunks_mut(COPY_CHUNK),
+        c_h.par_chunks_mut(COPY_CHUNK),
+        psi.par_chunks_mut(COPY_CHUNK),
+        f_borve.par_chunks_mut(COPY_CHUNK),
+    )
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(c, (pr, cs, vwave, b, c_h, psi, f_borve))| {
+            for i in 0..pr.len() {
+                let o = f(par, &inp.load_a(c * COPY_CHUNK + i));
+                pr[i] = o.P;
+                cs[i] = o.cs;
+                vwave[i] = o.vwave;
+                if mhd {
+                    b[i] = o.B;
+                    c_h[i] = o.c_h;
+                    psi[i] = o.psi;
+                    f_borve[i] = o.f_borve;
+                }
+            }
+        });
+    Ok(())
 }
 
 /// Newton-Raphson on rho_sum(h) = m (hfact/h)^d, steps limited to [0.8 h, 1.2 h] (Phantom),

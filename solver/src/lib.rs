@@ -12,6 +12,7 @@ pub mod handwritten;
 pub mod integrate;
 pub mod io;
 pub mod kernels;
+pub mod lanes;
 pub mod memory;
 pub mod neighbours;
 pub mod ops;

@@ -1,5 +1,6 @@
 //! Runtime support that generated loops refer to (`::spmhd::rt`): the kernel interface,
 //! boundaries, neighbour lists and error types. Nothing physical lives here.
+pub use crate::lanes::{Lanes, Mask, LANES};
 pub use rayon;
 
 /// A smoothing kernel W(r, h) = C_d h^-d w(r/h), with compact support of radius `RADIUS` (in h).
@@ -12,6 +13,16 @@ pub trait Kernel: Copy + Send + Sync + 'static {
     fn norm(dim: usize) -> f64;
     /// (w(q), dw/dq); zero for q >= RADIUS.
     fn w_dw(q: f64, dim: usize) -> (f64, f64);
+    /// `w_dw` for a lane group (the lane form of the pair loops). Override it with a
+    /// branch-free form that gives the same bits, so that the lanes vectorise.
+    #[inline(always)]
+    fn w_dw_lanes(q: Lanes, dim: usize) -> (Lanes, Lanes) {
+        let (mut w, mut dw) = (Lanes::splat(0.0), Lanes::splat(0.0));
+        for l in 0..LANES {
+            (w.0[l], dw.0[l]) = Self::w_dw(q.0[l], dim);
+        }
+        (w, dw)
+    }
 }
 
 /// Periodic wrap per axis: `period[k]` = box length, `inv_period[k]` its inverse; both 0 for an
@@ -46,6 +57,14 @@ impl Boundary {
         const ROUND: f64 = 6755399441055744.0; // 1.5 * 2^52
         let r = (s * self.inv_period[k] + ROUND) - ROUND;
         s - self.period[k] * r
+    }
+    /// `wrap` for a lane group.
+    #[inline(always)]
+    pub fn wrap_lanes(&self, k: usize, s: Lanes) -> Lanes {
+        const ROUND: f64 = 6755399441055744.0; // 1.5 * 2^52
+        let (ip, p) = (Lanes::splat(self.inv_period[k]), Lanes::splat(self.period[k]));
+        let r = (s * ip + Lanes::splat(ROUND)) - Lanes::splat(ROUND);
+        s - p * r
     }
 }
 

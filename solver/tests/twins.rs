@@ -628,6 +628,27 @@ fn force_case<K: Kernel, const D: usize>(mode: Mode, periodic: bool, seed: u64) 
     st.compared
 }
 
+/// The lane form of the force loop (`select_lanes`) against its scalar form (`select`): the
+/// same terms summed in another order, so within the twins' tolerance.
+fn lanes_case<const D: usize>(mode: Mode, periodic: bool, seed: u64) -> usize {
+    let s = make_set::<M4, D>(n_for(D), periodic, seed);
+    let scalar = gen_force::<M4, D>(&s, mode);
+    let f = force::select_lanes::<M4, D>(&mode.effects()).expect("force variant");
+    let inp = s.force_inputs();
+    let what = format!("force {mode:?} M4 {D}D periodic={periodic}: lane form against scalar form");
+    let mut st = Stats::default();
+    for a in 0..s.n() {
+        let lanes = f(&inp, &s.par, &s.bnd, &inp.load_a(a), s.nl.of(a));
+        let sc = force_scale::<M4>(&s, a, mode);
+        let (g, h) = (force_flat(&lanes), force_flat(&scalar[a]));
+        for c in 0..NF {
+            st.record(&what, a, FORCE_NAMES[c], g[c], h[c], sc[c]);
+        }
+    }
+    st.assert_ok(&what);
+    st.compared
+}
+
 /// Every kernel, open and periodic, in dimension D.
 fn all_kernels(f: &dyn Fn(bool, u64, usize) -> usize) -> usize {
     let mut n = 0;
@@ -850,4 +871,17 @@ fn negative_control_force() {
     }
     let gen = gen_force::<M4, 3>(&s, Mode::FullMhd);
     compare_force::<M4, 3>(&s, &gen, Mode::FullMhd, "force").assert_ok("force (control)");
+}
+
+#[test]
+fn force_lane_form_equals_scalar_form_1d_2d_3d() {
+    let mut n = 0;
+    for mode in [Mode::FullMhd, Mode::Hydro] {
+        for periodic in [false, true] {
+            n += lanes_case::<1>(mode, periodic, 7);
+            n += lanes_case::<2>(mode, periodic, 8);
+            n += lanes_case::<3>(mode, periodic, 9);
+        }
+    }
+    assert!(n > 0);
 }

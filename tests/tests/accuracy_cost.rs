@@ -17,7 +17,10 @@ fn alfven_error_falls_at_second_order_with_m6() {
     assert!(order >= 1.5, "order {order:.2}");
     // a finer run costs more: more particles and more steps
     assert!(b.particles > 3 * a.particles && b.steps > a.steps);
-    assert!(a.peak_mb.is_nan() || a.peak_mb > 0.0);
+    // the peak is read from /proc: where there is one, it must be a real figure, not NaN
+    if std::path::Path::new("/proc/self/status").exists() {
+        assert!(a.peak_mb > 0.0, "peak memory {} MB", a.peak_mb);
+    }
 }
 
 #[test]

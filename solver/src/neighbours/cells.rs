@@ -408,7 +408,7 @@ mod tests {
         (*seed >> 11) as f64 / (1u64 << 53) as f64
     }
 
-    fn compare<const D: usize>(periodic: bool, rule: PairRule) {
+    fn compare<const D: usize>(periodic: bool, rule: PairRule, min_cell: f64) {
         let mut s = 0x1234_5678_9abc_def1u64;
         let n = 400;
         let x: Vec<[f64; 3]> = (0..n)
@@ -426,10 +426,10 @@ mod tests {
         } else {
             Boundary::open()
         };
-        let grid = CellGrid::<D>::build(&x, &bnd, [0.0; 3], 2.0 * 0.08);
+        let grid = CellGrid::<D>::build(&x, &bnd, [0.0; 3], min_cell);
         let cl = grid.list(&x, &h, 2.0, &bnd, rule);
         let nv = naive_list::<D>(&x, &h, 2.0, &bnd, rule);
-        assert_eq!(cl, nv, "{D}D periodic={periodic} {rule:?}");
+        assert_eq!(cl, nv, "{D}D periodic={periodic} {rule:?} cells >= {min_cell}");
         assert!(nv.pairs() > n, "the test must contain pairs");
     }
 
@@ -437,9 +437,13 @@ mod tests {
     fn cell_list_equals_brute_force_in_every_dimension_and_boundary() {
         for periodic in [false, true] {
             for rule in [PairRule::OwnH, PairRule::MaxH] {
-                compare::<1>(periodic, rule);
-                compare::<2>(periodic, rule);
-                compare::<3>(periodic, rule);
+                // cells of the largest reach; and cells so wide that a search spans the whole
+                // periodic box (each cell once, distances wrapped)
+                for min_cell in [2.0 * 0.08, 0.45] {
+                    compare::<1>(periodic, rule, min_cell);
+                    compare::<2>(periodic, rule, min_cell);
+                    compare::<3>(periodic, rule, min_cell);
+                }
             }
         }
     }

@@ -348,9 +348,12 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
     let lane_select = if lanes {
         quote! {
             /// The variant in lane form (`LANES` neighbours at once; the same terms, summed in
-            /// another order). Not what the solver runs: measured 0.8x the scalar time of the
-            /// 3D force loop, but it multiplies the build time, so it stays for study
-            /// (`bench_kernels`) and its test against the scalar form.
+            /// another order). Not what the solver runs: on exact lists it takes 0.8x the
+            /// scalar time of the 3D force loop (`bench_kernels`), but on the solver's Verlet
+            /// list a lane spent on an entry beyond the support costs a whole pair, where the
+            /// scalar form skips it, and whole steps were no faster; generating it for every
+            /// variant the solver can run also quadrupled the build. It stays for study and
+            /// for its test against the scalar form.
             pub fn select_lanes<#select_generics>(eff: &Effects) -> Result<EvalFn, #kr::rt::EffectError> {
                 eff.validate()?;
                 if !DIMS.contains(&D) {

@@ -3,10 +3,11 @@
 //! A generated loop evaluates its pair terms for `LANES` neighbours at once, on `Lanes`
 //! (one f64 per neighbour) and `Mask` (one bool per neighbour). Every operation is
 //! element-wise IEEE arithmetic, written as plain loops over the lanes that the compiler
-//! turns into vector instructions (SSE2 everywhere; AVX2 where the loop is compiled for it,
-//! chosen at run time). No operation is fused or reassociated, so a lane computes exactly
-//! the bits the scalar form computes for the same pair; only the order of the final sum
-//! over neighbours differs (four partial sums, added pairwise at the end).
+//! turns into vector instructions (SSE2, the baseline x86-64 target). No operation is fused
+//! or reassociated, so a lane computes exactly the bits the scalar form computes for the same
+//! pair; only the order of the final sum over neighbours differs (four partial sums, added
+//! pairwise at the end). The DSL generates this form for long pair bodies (the force loop,
+//! `select_lanes`); the solver runs the scalar form (see `sphdsl::LANE_FORM_MIN_FLOPS`).
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
 
 /// Neighbours per lane group.

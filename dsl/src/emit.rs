@@ -345,19 +345,7 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
                     let (a, b) = (e(&names, *a), e(&names, *b));
                     quote!(#a.max(#b))
                 }
-                Node::Powi(a, k) => {
-                    let a = e(&names, *a);
-                    match *k {
-                        2 => quote!(#a * #a),
-                        3 => quote!(#a * #a * #a),
-                        -2 => quote!(1.0f64 / (#a * #a)),
-                        k if k < 0 => {
-                            let k = -k;
-                            quote!(1.0f64 / #a.powi(#k))
-                        }
-                        k => quote!(#a.powi(#k)),
-                    }
-                }
+                Node::Powi(a, k) => powi_tokens(e(&names, *a), *k, quote!(1.0f64)),
                 Node::Cmp(op, a, b) => {
                     let (a, b) = (e(&names, *a), e(&names, *b));
                     match op {
@@ -619,6 +607,20 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
 
 use quote::ToTokens;
 
+/// a^k as emitted (scalar or lane form: `one` is that form's 1): small powers as products.
+fn powi_tokens(a: TokenStream, k: i32, one: TokenStream) -> TokenStream {
+    match k {
+        2 => quote!(#a * #a),
+        3 => quote!(#a * #a * #a),
+        -2 => quote!(#one / (#a * #a)),
+        k if k < 0 => {
+            let k = -k;
+            quote!(#one / #a.powi(#k))
+        }
+        k => quote!(#a.powi(#k)),
+    }
+}
+
 fn is_bool(n: &Node) -> bool {
     matches!(n, Node::Cmp(..) | Node::And(..) | Node::Or(..) | Node::Not(_))
 }
@@ -680,19 +682,7 @@ fn emit_lane_node(
             let (a, b) = (op(*a), op(*b));
             quote!(#a.max(#b))
         }
-        Node::Powi(a, k) => {
-            let a = op(*a);
-            match *k {
-                2 => quote!(#a * #a),
-                3 => quote!(#a * #a * #a),
-                -2 => quote!(Lanes::splat(1.0f64) / (#a * #a)),
-                k if k < 0 => {
-                    let k = -k;
-                    quote!(Lanes::splat(1.0f64) / #a.powi(#k))
-                }
-                k => quote!(#a.powi(#k)),
-            }
-        }
+        Node::Powi(a, k) => powi_tokens(op(*a), *k, quote!(Lanes::splat(1.0f64))),
         Node::Cmp(o, a, b) => {
             let (a, b) = (op(*a), op(*b));
             match o {

@@ -355,14 +355,11 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
             /// variant the solver can run also quadrupled the build. It stays for study and
             /// for its test against the scalar form.
             pub fn select_lanes<#select_generics>(eff: &Effects) -> Result<EvalFn, #kr::rt::EffectError> {
-                eff.validate()?;
-                if !DIMS.contains(&D) {
-                    return Err(#kr::rt::EffectError(format!("loop `{}` is not generated for {}D (it has {:?})", NAME, D, DIMS)));
-                }
+                check_variant::<D>(eff)?;
                 #[allow(unreachable_patterns)]
                 match eff.key() {
                     #(#lane_arms_sel)*
-                    _ => Err(#kr::rt::EffectError(format!("loop `{}`: effects {:?} are not a valid combination", NAME, eff.enabled()))),
+                    _ => Err(invalid_combination(eff)),
                 }
             }
         }
@@ -527,16 +524,26 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
 
             #lane_eval
 
-            /// Pick, once, the monomorphised variant for these effects.
-            pub fn select<#select_generics>(eff: &Effects) -> Result<EvalFn, #kr::rt::EffectError> {
+            /// The rules every variant choice checks first: effects valid, dimension generated.
+            fn check_variant<const D: usize>(eff: &Effects) -> Result<(), #kr::rt::EffectError> {
                 eff.validate()?;
                 if !DIMS.contains(&D) {
                     return Err(#kr::rt::EffectError(format!("loop `{}` is not generated for {}D (it has {:?})", NAME, D, DIMS)));
                 }
+                Ok(())
+            }
+
+            fn invalid_combination(eff: &Effects) -> #kr::rt::EffectError {
+                #kr::rt::EffectError(format!("loop `{}`: effects {:?} are not a valid combination", NAME, eff.enabled()))
+            }
+
+            /// Pick, once, the monomorphised variant for these effects.
+            pub fn select<#select_generics>(eff: &Effects) -> Result<EvalFn, #kr::rt::EffectError> {
+                check_variant::<D>(eff)?;
                 #[allow(unreachable_patterns)]
                 match eff.key() {
                     #(#arms)*
-                    _ => Err(#kr::rt::EffectError(format!("loop `{}`: effects {:?} are not a valid combination", NAME, eff.enabled()))),
+                    _ => Err(invalid_combination(eff)),
                 }
             }
 

@@ -803,8 +803,9 @@ fn rebuild_verlet<K: Kernel, const D: usize>(ws: &mut Workspace, p: &Particles, 
     let hmean = p.h.iter().sum::<f64>() / p.len().max(1) as f64;
     let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmean * H_MARGIN);
     ws.cand = grid.list(&p.x, &p.h, K::RADIUS * H_MARGIN, &dom.bnd, PairRule::MaxH);
-    ws.cand_x = p.x.clone();
-    ws.cand_h = p.h.clone();
+    // into the buffers already held: the list is rebuilt at most steps
+    ws.cand_x.clone_from(&p.x);
+    ws.cand_h.clone_from(&p.h);
     ws.list_builds += 1;
 }
 

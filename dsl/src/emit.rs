@@ -130,6 +130,35 @@ pub fn usage(m: &Module, lp: &Loop, irs: &[LoopIr]) -> Usage {
     }
 }
 
+/// How a contribution enters its accumulator: a summed `-x` is subtracted as `x`.
+fn summand(g: &Dag, reduce: Reduce, v: Id) -> (bool, Id) {
+    match g.nodes[v as usize] {
+        Node::Neg(x) if reduce == Reduce::Add => (true, x),
+        _ => (false, v),
+    }
+}
+
+/// Accumulators (output, component) whose every active term is a negation: they sum the
+/// terms as they are and are read negated, -(x_1 + x_2 + ...) being exactly -x_1 - x_2 - ...
+/// Every accumulation then stays an add, which the compiler can pair across accumulators.
+fn negated_sums(ir: &LoopIr, mode: &Mode) -> HashSet<(usize, usize)> {
+    let g = &ir.dag;
+    let mut all_neg: std::collections::HashMap<(usize, usize), bool> = Default::default();
+    for c in &ir.contribs {
+        if ir.outputs[c.out].reduce != Reduce::Add || mode.active(&g.conds[c.cond]) == Some(false) {
+            continue;
+        }
+        for (comp, &v) in c.values.iter().enumerate() {
+            if g.const_value(v) == Some(0.0) {
+                continue;
+            }
+            let neg = summand(g, Reduce::Add, v).0;
+            *all_neg.entry((c.out, comp)).or_insert(true) &= neg;
+        }
+    }
+    all_neg.into_iter().filter(|(_, n)| *n).map(|(k, _)| k).collect()
+}
+
 /// Nodes needed for the outputs, following gates only where their effect can be on.
 pub fn reach(ir: &LoopIr, mode: &Mode) -> Vec<bool> {
     let g = &ir.dag;
@@ -140,7 +169,8 @@ pub fn reach(ir: &LoopIr, mode: &Mode) -> Vec<bool> {
     }
     for c in &ir.contribs {
         if mode.active(&g.conds[c.cond]) != Some(false) {
-            stack.extend(&c.values);
+            let reduce = ir.outputs[c.out].reduce;
+            stack.extend(c.values.iter().map(|&v| summand(g, reduce, v).1));
         }
     }
     while let Some(id) = stack.pop() {
@@ -212,6 +242,7 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
     let g = &ir.dag;
     let d = ir.dim;
     let seen = reach(ir, mode);
+    let negated = negated_sums(ir, mode);
     let mut names = Names {
         expr: vec![None; g.nodes.len()],
     };
@@ -259,7 +290,14 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             Node::Dx(k) => Some(format_ident!("dx{}", *k as usize).into_token_stream()),
             Node::R => Some(quote!(r)),
             Node::Rinv => Some(quote!(rinv)),
-            Node::Sum(o, c) => Some(format_ident!("acc_{}_{}", ir.outputs[*o].name, *c as usize).into_token_stream()),
+            Node::Sum(o, c) => {
+                let acc = format_ident!("acc_{}_{}", ir.outputs[*o].name, *c as usize);
+                Some(if negated.contains(&(*o, *c as usize)) {
+                    quote!((-#acc))
+                } else {
+                    quote!(#acc)
+                })
+            }
             Node::KW(c) => {
                 let c = e(&names, *c);
                 Some(quote!(#c.0))
@@ -276,12 +314,28 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             // x + (a term of an effect that is off) is x: show the variant as the compiler sees it
             Node::Add(a, b) if is_off_gate(g, mode, *a) => Some(e(&names, *b)),
             Node::Add(a, b) if is_off_gate(g, mode, *b) => Some(e(&names, *a)),
+            Node::Sub(a, b) if is_off_gate(g, mode, *b) => Some(e(&names, *a)),
+            Node::Sub(a, b) if is_off_gate(g, mode, *a) => {
+                let b = e(&names, *b);
+                Some(quote!((-#b)))
+            }
             _ => None,
         };
         if let Some(t) = inline {
             names.expr[i] = Some(t);
             continue;
         }
+        // x + (off - y) is x - y, and x - (off - y) is x + y: the negation costs nothing
+        let rewritten = match *node {
+            Node::Add(a, b) => match (off_minus(g, mode, a), off_minus(g, mode, b)) {
+                (Some(y), _) => Some(Node::Sub(b, y)),
+                (None, Some(y)) => Some(Node::Sub(a, y)),
+                _ => None,
+            },
+            Node::Sub(a, b) => off_minus(g, mode, b).map(|y| Node::Add(a, y)),
+            _ => None,
+        };
+        let node = rewritten.as_ref().unwrap_or(node);
         let here = g.levels[i];
         let lane = lanes && here == Level::Pair;
         let value: TokenStream = if lane {
@@ -401,7 +455,8 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
     let mut roots: Vec<Id> = ir.outputs.iter().flat_map(|o| o.finals.iter().copied()).collect();
     for c in &ir.contribs {
         if mode.active(&g.conds[c.cond]) != Some(false) {
-            roots.extend(&c.values);
+            let reduce = ir.outputs[c.out].reduce;
+            roots.extend(c.values.iter().map(|&v| summand(g, reduce, v).1));
         }
     }
     let pair = if lanes {
@@ -451,22 +506,19 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
                     continue;
                 }
                 let acc = format_ident!("acc_{}_{}", o.name, comp);
-                if lanes {
+                let (minus, v) = summand(g, o.reduce, *v);
+                let minus = minus && !negated.contains(&(c.out, comp));
+                let v = if lanes {
                     // a lane outside the kernel's support, or past the list's end, adds 0
-                    let v = w(&names, *v, Level::Pair);
-                    let v = quote!(Lanes::select(live, #v, Lanes::splat(0.0f64)));
-                    body.extend(if o.reduce == Reduce::Max {
-                        quote!(#acc = #acc.max(#v);)
-                    } else {
-                        quote!(#acc += #v;)
-                    });
-                    continue;
-                }
-                let v = e(&names, *v);
-                body.extend(if o.reduce == Reduce::Max {
-                    quote!(#acc = #acc.max(#v);)
+                    let v = w(&names, v, Level::Pair);
+                    quote!(Lanes::select(live, #v, Lanes::splat(0.0f64)))
                 } else {
-                    quote!(#acc += #v;)
+                    e(&names, v)
+                };
+                body.extend(match (o.reduce, minus) {
+                    (Reduce::Max, _) => quote!(#acc = #acc.max(#v);),
+                    (Reduce::Add, false) => quote!(#acc += #v;),
+                    (Reduce::Add, true) => quote!(#acc -= #v;),
                 });
             }
             match mode.active(&g.conds[c.cond]) {
@@ -709,6 +761,14 @@ fn emit_lane_node(
             quote!(Lanes::select(#c, #a, #b))
         }
         n => unreachable!("not a pair-level node in lane form: {n:?}"),
+    }
+}
+
+/// `Some(y)` if `id` is `(an effect's term that is off) - y`, that is `-y` in this variant.
+fn off_minus(g: &Dag, mode: &Mode, id: Id) -> Option<Id> {
+    match g.nodes[id as usize] {
+        Node::Sub(a, y) if is_off_gate(g, mode, a) => Some(y),
+        _ => None,
     }
 }
 

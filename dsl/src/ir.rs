@@ -185,13 +185,40 @@ impl Dag {
         }
     }
 
+    /// `Some(x)` if `id` is `-x` computed per pair (or later): such a negation is worth moving
+    /// outwards, where an add, a subtract or the accumulator absorbs it. A hoisted one is free.
+    fn pair_neg(&self, id: Id) -> Option<Id> {
+        match self.nodes[id as usize] {
+            Node::Neg(x) if self.level(id) >= Level::Pair => Some(x),
+            _ => None,
+        }
+    }
+
+    fn neg_of(&self, id: Id) -> Option<Id> {
+        match self.nodes[id as usize] {
+            Node::Neg(x) => Some(x),
+            _ => None,
+        }
+    }
+
     // ---- arithmetic with constant folding; commutative operands are ordered by id, which
     // is exact in IEEE arithmetic (a*b == b*a) and lets CSE see through operand order.
+    // Negations are absorbed or moved outwards by identities that are exact in IEEE
+    // arithmetic (a + (-b) == a - b, (-a) b == -(a b)), so they change no result's bits
+    // (beyond the sign of a zero) and cost no instruction where an add or a sum takes them.
     pub fn add(&mut self, a: Id, b: Id) -> Id {
         match (self.const_value(a), self.const_value(b)) {
             (Some(x), Some(y)) => self.konst(x + y),
             (Some(x), _) if x == 0.0 => b,
             (_, Some(y)) if y == 0.0 => a,
+            _ if self.neg_of(b).is_some() => {
+                let y = self.neg_of(b).unwrap();
+                self.sub(a, y)
+            }
+            _ if self.neg_of(a).is_some() => {
+                let x = self.neg_of(a).unwrap();
+                self.sub(b, x)
+            }
             _ => {
                 let (a, b) = if a <= b { (a, b) } else { (b, a) };
                 self.intern(Node::Add(a, b), Level::Const)
@@ -204,6 +231,16 @@ impl Dag {
             (_, Some(y)) if y == 0.0 => a,
             (Some(x), _) if x == 0.0 => self.neg(b),
             _ if a == b => self.konst(0.0),
+            _ if self.neg_of(b).is_some() => {
+                let y = self.neg_of(b).unwrap();
+                self.add(a, y)
+            }
+            _ if self.pair_neg(a).is_some() => {
+                // -x - b = -(x + b)
+                let x = self.pair_neg(a).unwrap();
+                let s = self.add(x, b);
+                self.neg(s)
+            }
             _ => self.intern(Node::Sub(a, b), Level::Const),
         }
     }
@@ -215,6 +252,18 @@ impl Dag {
             (_, Some(y)) if y == 1.0 => a,
             (Some(x), _) if x == -1.0 => self.neg(b),
             (_, Some(y)) if y == -1.0 => self.neg(a),
+            _ if self.pair_neg(a).is_some() || self.pair_neg(b).is_some() => {
+                let x = self.pair_neg(a).unwrap_or(a);
+                let y = self.pair_neg(b).unwrap_or(b);
+                let p = self.mul(x, y);
+                // one negation left if exactly one operand was negated (the other may still be
+                // a hoisted negation, which stays inside)
+                if self.pair_neg(a).is_some() != self.pair_neg(b).is_some() {
+                    self.neg(p)
+                } else {
+                    p
+                }
+            }
             _ => {
                 let (a, b) = if a <= b { (a, b) } else { (b, a) };
                 self.intern(Node::Mul(a, b), Level::Const)
@@ -226,6 +275,11 @@ impl Dag {
             (Some(x), Some(y)) if y != 0.0 => self.konst(x / y),
             (Some(x), _) if x == 0.0 => self.konst(0.0),
             (_, Some(y)) if y == 1.0 => a,
+            _ if self.pair_neg(a).is_some() => {
+                let x = self.pair_neg(a).unwrap();
+                let q = self.div(x, b);
+                self.neg(q)
+            }
             // a per-pair value over a hoisted one: multiply by the reciprocal, computed once
             // per particle outside the neighbour loop (as a careful hand-written loop does)
             _ if self.level(a) == Level::Pair && self.level(b) <= Level::A => {
@@ -246,6 +300,11 @@ impl Dag {
         self.intern(Node::Neg(a), Level::Const)
     }
     pub fn unary(&mut self, n: Node) -> Id {
+        if let Node::Abs(a) = n {
+            if let Some(x) = self.neg_of(a) {
+                return self.unary(Node::Abs(x));
+            }
+        }
         self.intern(n, Level::Const)
     }
     pub fn powi(&mut self, a: Id, n: i32) -> Id {
@@ -266,11 +325,32 @@ impl Dag {
         if a == b {
             return a;
         }
+        // if c { -x } else { -y } (or 0) is -(if c { x } else { y })
+        let zero = |g: &Self, v: Id| g.const_value(v) == Some(0.0);
+        match (self.pair_neg(a), self.pair_neg(b)) {
+            (Some(x), Some(y)) => {
+                let s = self.select(c, x, y);
+                return self.neg(s);
+            }
+            (Some(x), None) if zero(self, b) => {
+                let s = self.select(c, x, b);
+                return self.neg(s);
+            }
+            (None, Some(y)) if zero(self, a) => {
+                let s = self.select(c, a, y);
+                return self.neg(s);
+            }
+            _ => {}
+        }
         self.intern(Node::Select(c, a, b), Level::Const)
     }
     pub fn gate(&mut self, cond: usize, a: Id) -> Id {
         if self.conds[cond] == CondExpr::True || self.const_value(a) == Some(0.0) {
             return a;
+        }
+        if let Some(x) = self.pair_neg(a) {
+            let g = self.gate(cond, x);
+            return self.neg(g);
         }
         self.intern(Node::Gate(cond, a), Level::Const)
     }
@@ -322,6 +402,33 @@ mod tests {
         let nx = g.neg(x);
         assert_eq!(g.neg(nx), x);
         assert_eq!(g.const_value(g.clone().sub(x, x)), Some(0.0));
+    }
+
+    #[test]
+    fn per_pair_negations_move_outwards_and_vanish_in_adds() {
+        let mut g = Dag::default();
+        let a = g.intern(Node::FieldA(0, 0), Level::A);
+        let x = g.intern(Node::FieldB(1, 0), Level::Pair);
+        let y = g.intern(Node::FieldB(2, 0), Level::Pair);
+        let nx = g.neg(x);
+        let ny = g.neg(y);
+        // a + (-x) is a - x; (-x) + (-y) is -(x + y); a - (-x) is a + x
+        assert_eq!(g.add(a, nx), g.clone().sub(a, x));
+        let s = g.add(nx, ny);
+        let xy = g.add(x, y);
+        assert_eq!(g.nodes[s as usize], Node::Neg(xy));
+        assert_eq!(g.sub(a, nx), g.clone().add(a, x));
+        // (-x) y is -(x y), (-x)(-y) is x y, (-x)/y is -(x/y)
+        let p = g.mul(nx, y);
+        let xy_m = g.mul(x, y);
+        assert_eq!(g.nodes[p as usize], Node::Neg(xy_m));
+        assert_eq!(g.mul(nx, ny), xy_m);
+        let q = g.div(nx, y);
+        assert!(matches!(g.nodes[q as usize], Node::Neg(_)));
+        // a hoisted negation stays where it is free
+        let na = g.neg(a);
+        let p = g.mul(na, x);
+        assert!(matches!(g.nodes[p as usize], Node::Mul(..)));
     }
 
     #[test]

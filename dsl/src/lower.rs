@@ -471,8 +471,9 @@ impl<'m> Ev<'m> {
                     for j in 0..3 {
                         let mut acc = if i == j { iden } else { self.zero() };
                         for (c, u, w) in &terms {
-                            let p = self.g.mul(u[i], w[j]);
-                            let p = self.g.mul(*c, p);
+                            // (c u_i) w_j: the scale meets each row once, not each entry
+                            let cu = self.g.mul(*c, u[i]);
+                            let p = self.g.mul(cu, w[j]);
                             acc = self.g.add(acc, p);
                         }
                         t.push(acc);
@@ -811,8 +812,59 @@ impl<'m> Ev<'m> {
             }
             _ => {}
         }
+        if let Some(v) = self.scalars_first(op, lhs, rhs, span)? {
+            return Ok(v);
+        }
         let a = self.eval_sym(lhs)?;
         let b = self.eval_sym(rhs)?;
+        self.combine(op, a, b, span)
+    }
+
+    /// A product chain with one vector or tensor factor, `s_1 v s_2 / s_3`, as
+    /// `((s_1 s_2) / s_3) v`: the scalars meet each other once instead of each component.
+    fn scalars_first(&mut self, op: BinOp, lhs: &Expr, rhs: &Expr, span: Span) -> R<Option<Val>> {
+        if !matches!(op, BinOp::Mul | BinOp::Div) {
+            return Ok(None);
+        }
+        let mut factors = Vec::new();
+        product_factors(lhs, false, &mut factors);
+        product_factors(rhs, op == BinOp::Div, &mut factors);
+        if factors.len() < 3 {
+            return Ok(None);
+        }
+        let mut vals = Vec::with_capacity(factors.len());
+        for (f, inv) in &factors {
+            vals.push((self.eval_sym(f)?, *inv));
+        }
+        let mut others = vals.iter().filter(|(v, _)| !matches!(v, Val::S(_)));
+        let Some((vector, false)) = others.next().cloned() else {
+            return Ok(None);
+        };
+        if others.next().is_some() || matches!(vector, Val::B(_)) {
+            return Ok(None);
+        }
+        let mut scale: Option<Id> = None;
+        for (v, inv) in &vals {
+            if let Val::S(x) = v {
+                scale = Some(match (scale, inv) {
+                    (None, false) => *x,
+                    (None, true) => {
+                        let one = self.g.konst(1.0);
+                        self.g.div(one, *x)
+                    }
+                    (Some(s), false) => self.g.mul(s, *x),
+                    (Some(s), true) => self.g.div(s, *x),
+                });
+            }
+        }
+        match scale {
+            Some(s) => self.combine(BinOp::Mul, Val::S(s), vector, span).map(Some),
+            None => Ok(None),
+        }
+    }
+
+    /// `a op b` for evaluated operands.
+    fn combine(&mut self, op: BinOp, a: Val, b: Val, span: Span) -> R<Val> {
         if let Some(v) = self.sym_binary(op, &a, &b) {
             return Ok(v);
         }
@@ -1251,6 +1303,31 @@ impl<'m> Ev<'m> {
                 format!("unknown function `{name}`: the DSL knows {BUILTIN_FNS}, and the side helpers declared with `let name(s) = ..`"),
             ),
         }
+    }
+}
+
+/// The factors of `f_1 * f_2 / f_3 ...`, each marked if it divides (a denominator is one factor).
+fn product_factors<'e>(e: &'e Expr, inv: bool, out: &mut Vec<(&'e Expr, bool)>) {
+    match e {
+        Expr::Bin {
+            op: BinOp::Mul,
+            lhs,
+            rhs,
+            ..
+        } if !inv => {
+            product_factors(lhs, false, out);
+            product_factors(rhs, false, out);
+        }
+        Expr::Bin {
+            op: BinOp::Div,
+            lhs,
+            rhs,
+            ..
+        } if !inv => {
+            product_factors(lhs, false, out);
+            out.push((rhs, true));
+        }
+        _ => out.push((e, inv)),
     }
 }
 

@@ -83,3 +83,50 @@ fn common_subexpressions_of_fused_operators_are_shared() {
         .count();
     assert_eq!(calls, 2);
 }
+
+/// Lines `let tN = ...` of the pair loop that multiply, divide or negate.
+fn pair_ops(code: &str) -> (usize, usize) {
+    let body = pair_body(code);
+    let lets: Vec<&str> = body.lines().map(str::trim).filter(|l| l.starts_with("let t")).collect();
+    let muls = lets.iter().map(|l| l.matches(" * ").count()).sum();
+    let negs = lets.iter().filter(|l| l.contains("= -") || l.contains("(-t")).count();
+    (muls, negs)
+}
+
+const SCALARS: &str = r#"
+fields { x: vecd, h: scalar, m: scalar, rho: scalar, eta: scalar, v: vec3 }
+loop demo {
+    op chain {
+        out dv: vec3;
+        sum dv -= m[b] * v[b] * eta[b] / rho[a];
+    }
+    op dens {
+        out s: scalar;
+        sum s -= m[b] * W(h[a]);
+    }
+}
+"#;
+
+#[test]
+fn a_product_chain_multiplies_its_scalars_before_the_vector() {
+    let code = show_loop(SCALARS, "demo", 3, &[]).unwrap();
+    // (m_b eta_b) / rho_a is one scalar (two products, the division by the hoisted rho_a
+    // being a product with its reciprocal), then three for the components, and m_b W_a:
+    // 6 products in all, where a left-to-right expansion takes 3 + 3 + 3 + 1 = 10
+    let (muls, _) = pair_ops(&code);
+    assert_eq!(muls, 6, "{code}");
+}
+
+#[test]
+fn negations_cost_no_instruction_in_the_pair_loop() {
+    let code = show_loop(SCALARS, "demo", 3, &[]).unwrap();
+    let (_, negs) = pair_ops(&code);
+    assert_eq!(negs, 0, "a negation left in the pair loop:\n{code}");
+    // a sum of negated terms adds them and is read negated after the loop
+    let body = pair_body(&code);
+    assert!(!body.contains("-= "), "{body}");
+    assert!(body.contains("(-acc_s_0)") && body.contains("(-acc_dv_0)"), "{body}");
+    // the force loop of SRC subtracts its pressure term: no negation there either
+    let code = show_loop(SRC, "demo", 3, &["mhd"]).unwrap();
+    assert_eq!(pair_ops(&code).1, 0, "{code}");
+}

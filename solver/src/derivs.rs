@@ -214,8 +214,12 @@ impl Variants {
 pub struct Workspace {
     /// Verlet list kept across steps: every pair within R H_MARGIN max(h_a, h_b) at its build
     pub cand: NeighbourList,
-    cand_x: Vec<[f64; 3]>,
-    cand_h: Vec<f64>,
+    // the positions and h at the build, in f32: they only decide when to rebuild, and the
+    // checks allow for their rounding (`verlet_drift`, `verlet_covers`)
+    cand_x: Vec<[f32; 3]>,
+    cand_h: Vec<f32>,
+    /// the largest |x_k| at the build, which bounds the rounding of `cand_x`
+    cand_x_max: f64,
     pub list_builds: usize,
     // the local loops' outputs, kept so that an evaluation allocates nothing
     switches_out: Vec<switches::Out>,
@@ -237,8 +241,8 @@ impl Workspace {
     /// Bytes the workspace holds: the Verlet list, its positions and h, the local loops' outputs.
     pub fn bytes(&self) -> usize {
         self.cand.bytes()
-            + self.cand_x.capacity() * 24
-            + self.cand_h.capacity() * 8
+            + self.cand_x.capacity() * std::mem::size_of::<[f32; 3]>()
+            + self.cand_h.capacity() * std::mem::size_of::<f32>()
             + self.switches_out.capacity() * std::mem::size_of::<switches::Out>()
             + self.cleaning_out.capacity() * std::mem::size_of::<cleaning_rate::Out>()
             + self.cleaning_div_v.capacity() * 8
@@ -272,12 +276,12 @@ pub fn evaluate<K: Kernel, const D: usize>(
             let worst =
                 p.h.iter()
                     .zip(&ws.cand_h)
-                    .map(|(h, h0)| (K::RADIUS * h + 2.0 * dmax) / (K::RADIUS * H_MARGIN * h0))
+                    .map(|(h, &h0)| (K::RADIUS * h + 2.0 * dmax) / (K::RADIUS * H_MARGIN * h_at_build(h0)))
                     .fold(0.0, f64::max);
             eprintln!("verlet rebuild: dmax = {dmax:e}, worst ratio {worst}");
         }
         rebuild_verlet::<K, D>(ws, p, dom);
-        dmax = 0.0;
+        dmax = verlet_drift::<D>(ws, &p.x, &dom.bnd);
     }
     ws.times.neighbours += t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
@@ -325,7 +329,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
             for i in 0..hn.len() {
                 let a = c * DENSITY_CHUNK + i;
                 // the list holds every b within R (H_MARGIN h_a0) - 2 dmax of a
-                let reach = H_MARGIN * cand_h[a] - 2.0 * dmax / K::RADIUS;
+                let reach = H_MARGIN * h_at_build(cand_h[a]) - 2.0 * dmax / K::RADIUS;
                 let (ha, o, it) = solve_h::<K, D>(a, &inp, &dom.bnd, &grid, cand.of(a), reach, dens_eval, hfact, tol)?;
                 hn[i] = ha;
                 rho[i] = o.rho;
@@ -757,18 +761,29 @@ fn verlet_drift<const D: usize>(ws: &Workspace, x: &[[f64; 3]], bnd: &Boundary) 
     if ws.cand_x.len() != x.len() || ws.cand.len() != x.len() {
         return f64::INFINITY;
     }
-    x.par_iter()
+    let drift = x
+        .par_iter()
         .zip(&ws.cand_x)
         .map(|(a, b)| {
             let mut r2 = 0.0;
             for k in 0..D {
-                let s = bnd.wrap(k, a[k] - b[k]);
+                let s = bnd.wrap(k, a[k] - b[k] as f64);
                 r2 += s * s;
             }
             r2
         })
         .reduce(|| 0.0, f64::max)
-        .sqrt()
+        .sqrt();
+    // each stored component is within half an f32 ulp (2^-24 relative) of the true one
+    drift + (D as f64).sqrt() * ws.cand_x_max * F32_ROUNDING
+}
+
+/// A bound on the relative rounding of an f64 stored as f32, with a factor 2 to spare.
+const F32_ROUNDING: f64 = 1.0 / (1u64 << 23) as f64;
+
+/// A lower bound on a particle's h at the list's build, from its f32 copy.
+fn h_at_build(h0: f32) -> f64 {
+    h0 as f64 * (1.0 - F32_ROUNDING)
 }
 
 /// Does the list still hold every pair within R max(h_a, h_b)? It does if for every a,
@@ -777,7 +792,7 @@ fn verlet_covers(ws: &Workspace, h: &[f64], dmax: f64, radius: f64) -> bool {
     dmax.is_finite()
         && h.iter()
             .zip(&ws.cand_h)
-            .all(|(h, h0)| radius * h + 2.0 * dmax <= radius * H_MARGIN * h0)
+            .all(|(h, &h0)| radius * h + 2.0 * dmax <= radius * H_MARGIN * h_at_build(h0))
 }
 
 /// A cell grid built on first use, with cells R h_margin hmean wide.
@@ -804,8 +819,11 @@ fn rebuild_verlet<K: Kernel, const D: usize>(ws: &mut Workspace, p: &Particles, 
     let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmean * H_MARGIN);
     ws.cand = grid.list(&p.x, &p.h, K::RADIUS * H_MARGIN, &dom.bnd, PairRule::MaxH);
     // into the buffers already held: the list is rebuilt at most steps
-    ws.cand_x.clone_from(&p.x);
-    ws.cand_h.clone_from(&p.h);
+    ws.cand_x.clear();
+    ws.cand_x.extend(p.x.iter().map(|x| x.map(|c| c as f32)));
+    ws.cand_h.clear();
+    ws.cand_h.extend(p.h.iter().map(|&h| h as f32));
+    ws.cand_x_max = p.x.iter().flat_map(|x| x.iter()).fold(0.0, |m, c| m.max(c.abs()));
     ws.list_builds += 1;
 }
 

@@ -8,7 +8,7 @@
 //! pair; only the order of the final sum over neighbours differs (four partial sums, added
 //! pairwise at the end). The DSL generates this form for long pair bodies (the force loop,
 //! `select_lanes`); the solver runs the scalar form (see `sphdsl::LANE_FORM_MIN_FLOPS`).
-use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
+use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 
 /// Neighbours per lane group.
 pub const LANES: usize = 4;
@@ -187,6 +187,13 @@ impl AddAssign for Lanes {
     #[inline(always)]
     fn add_assign(&mut self, o: Lanes) {
         *self = *self + o;
+    }
+}
+
+impl SubAssign for Lanes {
+    #[inline(always)]
+    fn sub_assign(&mut self, o: Lanes) {
+        *self = *self - o;
     }
 }
 

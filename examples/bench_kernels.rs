@@ -169,7 +169,7 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
     });
     rows.push(Row {
         name: format!(
-            "{label} force, full MHD + cleaning, lane form (`select_lanes`; the solver runs the scalar form)"
+            "{label} force, full MHD + cleaning, lane form (`select_lanes`; the solver runs it for M4 in 3D, the scalar form elsewhere)"
         ),
         n,
         pairs: nl.pairs(),

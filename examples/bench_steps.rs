@@ -126,6 +126,21 @@ fn report(name: &str, peer: (&str, f64, Option<f64>), r1: &Result, r2: &Result) 
     }
     println!("{ratios}; phases ({} thr): {}", r1.threads, phases(&r1.phases));
     println!("  phases ({} thr): {}", r2.threads, phases(&r2.phases));
+    if r2.threads != r1.threads {
+        // which phases lose the parallel efficiency: each phase's time, r1 over r2
+        let (a, b) = (&r1.phases, &r2.phases);
+        let x = |p: f64, q: f64| p / q;
+        println!(
+            "  speed-up {} -> {} threads by phase: neighbours {:.2}, h iteration + density {:.2}, force {:.2}, local {:.2}, integrate {:.2}",
+            r1.threads,
+            r2.threads,
+            x(a.neighbours, b.neighbours),
+            x(a.density, b.density),
+            x(a.force, b.force),
+            x(a.local, b.local),
+            x(a.integrate, b.integrate)
+        );
+    }
 }
 
 fn header() {

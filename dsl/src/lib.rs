@@ -348,12 +348,11 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
     let lane_select = if lanes {
         quote! {
             /// The variant in lane form (`LANES` neighbours at once; the same terms, summed in
-            /// another order). Not what the solver runs: on exact lists it takes 0.8x the
-            /// scalar time of the 3D force loop (`bench_kernels`), but on the solver's Verlet
-            /// list a lane spent on an entry beyond the support costs a whole pair, where the
-            /// scalar form skips it, and whole steps were no faster; generating it for every
-            /// variant the solver can run also quadrupled the build. It stays for study and
-            /// for its test against the scalar form.
+            /// another order). A lane spent on a list entry beyond the support costs a whole
+            /// pair, where the scalar form skips it cheaply, so it pays on lists with few such
+            /// entries: on exact lists it takes 0.8x the scalar time of the 3D force loop
+            /// (`bench_kernels`). Instantiating it for every variant of every kernel in every
+            /// dimension would quadruple the build; the caller picks where (the solver: M4 in 3D).
             pub fn select_lanes<#select_generics>(eff: &Effects) -> Result<EvalFn, #kr::rt::EffectError> {
                 check_variant::<D>(eff)?;
                 #[allow(unreachable_patterns)]

@@ -4,8 +4,14 @@
 use crate::config::*;
 use crate::neighbours::{filter_max_h, CellGrid, PairRule};
 
-/// Margin on h of the step's neighbour list (its radius is R H_MARGIN max(h_a, h_b)).
-pub const H_MARGIN: f64 = 1.05;
+/// Margin on h of the step's neighbour list (its radius is R H_MARGIN max(h_a, h_b)). The
+/// list is built at each step's start with the predicted h (in the Orszag-Tang runs particles
+/// move more than the margin allows in one step, so it is rebuilt every step anyway): the
+/// margin only has to cover how far the h iteration moves h from its prediction. A particle
+/// whose h outgrows it is searched on the grid, and the list is rebuilt after the iteration.
+/// 1.02 against 1.05: 3D list entries per particle fall and whole steps are ~5% faster, with
+/// no extra rebuilds (bench_steps).
+pub const H_MARGIN: f64 = 1.02;
 use crate::ops::{cleaning_rate, density, euler_potentials, force, primitives, switches};
 use crate::particles::Particles;
 use crate::rt::{Boundary, Kernel, NeighbourList};
@@ -464,7 +470,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
         ph.conductivity.unwrap_or(0.0),
     );
     let fpar = force::Params { beta_av, alpha_u };
-    let feval = force::select::<K, D>(&var.force)?;
+    let feval = force_form::<K, D>(&var.force)?;
     // each chunk of particles evaluates its force outputs and writes them straight into the
     // particle storage, so no n-sized buffer of outputs is held
     let Particles {
@@ -825,6 +831,21 @@ fn rebuild_verlet<K: Kernel, const D: usize>(ws: &mut Workspace, p: &Particles, 
     ws.cand_h.extend(p.h.iter().map(|&h| h as f32));
     ws.cand_x_max = p.x.iter().flat_map(|x| x.iter()).fold(0.0, |m, c| m.max(c.abs()));
     ws.list_builds += 1;
+}
+
+/// The force loop's generated form. M4 in 3D runs the lane form (four neighbours at a time,
+/// the same bits per pair): on the step's list it was faster than the scalar form
+/// (bench_steps), now that the list's margin leaves ~10% of its entries beyond the support.
+/// Elsewhere the scalar form: in 2D the lane form was not faster, and generating it for
+/// every kernel would more than double the build. The concrete call instantiates the lane
+/// form once, whatever K and D.
+fn force_form<K: Kernel, const D: usize>(e: &force::Effects) -> Result<force::EvalFn, crate::rt::EffectError> {
+    use std::any::TypeId;
+    if D == 3 && TypeId::of::<K>() == TypeId::of::<crate::kernels::M4>() {
+        force::select_lanes::<crate::kernels::M4, 3>(e)
+    } else {
+        force::select::<K, D>(e)
+    }
 }
 
 fn check_finite(p: &Particles) -> Result<(), SolverError> {

@@ -64,7 +64,8 @@ impl<const D: usize> CellGrid<D> {
             xs: Vec::new(),
             start: vec![0; ncell + 1],
         };
-        let cells: Vec<usize> = x.iter().map(|p| grid.cell_of(p)).collect();
+        // in parallel: the serial parts of a build are what 2 threads cannot speed up
+        let cells: Vec<usize> = x.par_iter().with_min_len(4096).map(|p| grid.cell_of(p)).collect();
         for &c in &cells {
             grid.start[c + 1] += 1;
         }
@@ -77,7 +78,12 @@ impl<const D: usize> CellGrid<D> {
             grid.order[fill[c]] = i as u32;
             fill[c] += 1;
         }
-        grid.xs = grid.order.iter().map(|&i| x[i as usize]).collect();
+        grid.xs = grid
+            .order
+            .par_iter()
+            .with_min_len(4096)
+            .map(|&i| x[i as usize])
+            .collect();
         grid
     }
 
@@ -332,7 +338,8 @@ impl<const D: usize> CellGrid<D> {
         // a recipient's list, its own hits merged with the pairs handed to it (disjoint sets,
         // both in index order), goes into one more block
         if !handed.is_empty() {
-            handed.sort_unstable();
+            // distinct pairs: the order is the same whatever the thread count
+            handed.par_sort_unstable();
             let extra_block = blocks.len() as u32;
             let mut extra: Vec<u32> = Vec::new();
             for group in handed.chunk_by(|p, q| p.0 == q.0) {

@@ -836,8 +836,8 @@ fn rebuild_verlet<K: Kernel, const D: usize>(ws: &mut Workspace, p: &Particles, 
 /// The force loop's generated form. M4 in 3D runs the lane form (four neighbours at a time,
 /// the same bits per pair): on the step's list it was faster than the scalar form
 /// (bench_steps), now that the list's margin leaves ~10% of its entries beyond the support.
-/// Elsewhere the scalar form: in 2D the lane form was not faster, and generating it for
-/// every kernel would more than double the build. The concrete call instantiates the lane
+/// Elsewhere the scalar form: in 2D the lane form was only 3-8% faster (bench_kernels), and
+/// generating it for every kernel and dimension would more than double the build. The concrete call instantiates the lane
 /// form once, whatever K and D.
 fn force_form<K: Kernel, const D: usize>(e: &force::Effects) -> Result<force::EvalFn, crate::rt::EffectError> {
     use std::any::TypeId;

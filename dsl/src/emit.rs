@@ -338,7 +338,24 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
         let node = rewritten.as_ref().unwrap_or(node);
         let here = g.levels[i];
         let lane = lanes && here == Level::Pair;
-        let value: TokenStream = if lane {
+        // a - (an effect's term) as `if on { a - x } else { a }`, which the compiler folds
+        // either way: with the term's off value -0.0 it would have to keep a - (-0.0) = a + 0.0
+        let gated_sub = match *node {
+            Node::Sub(a, b) => match g.nodes[b as usize] {
+                Node::Gate(c, x) if mode.active(&g.conds[c]).is_none() => Some((a, c, x)),
+                _ => None,
+            },
+            _ => None,
+        };
+        let value: TokenStream = if let Some((a, c, x)) = gated_sub {
+            let ct = cond_tokens(lp, &g.conds[c]);
+            let (a, x) = if lane {
+                (w(&names, a, here), w(&names, x, here))
+            } else {
+                (e(&names, a), e(&names, x))
+            };
+            quote!(if #ct { #a - #x } else { #a })
+        } else if lane {
             emit_lane_node(m, lp, g, node, d, |id| w(&names, id, here))
         } else {
             match node {

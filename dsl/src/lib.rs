@@ -352,7 +352,8 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
             /// pair, where the scalar form skips it cheaply, so it pays on lists with few such
             /// entries: on exact lists it takes 0.8x the scalar time of the 3D force loop
             /// (`bench_kernels`). Instantiating it for every variant of every kernel in every
-            /// dimension would quadruple the build; the caller picks where (the solver: M4 in 3D).
+            /// dimension made the solver's build three times longer; the caller picks where (the
+            /// solver: M4 in 3D).
             pub fn select_lanes<#select_generics>(eff: &Effects) -> Result<EvalFn, #kr::rt::EffectError> {
                 check_variant::<D>(eff)?;
                 #[allow(unreachable_patterns)]

@@ -832,17 +832,32 @@ impl<'m> Ev<'m> {
         if factors.len() < 3 {
             return Ok(None);
         }
+        // each factor is evaluated once, whichever way the chain is then combined
         let mut vals = Vec::with_capacity(factors.len());
         for (f, inv) in &factors {
             vals.push((self.eval_sym(f)?, *inv));
         }
-        let mut others = vals.iter().filter(|(v, _)| !matches!(v, Val::S(_)));
-        let Some((vector, false)) = others.next().cloned() else {
-            return Ok(None);
+        let vector = {
+            let others: Vec<&(Val, bool)> = vals.iter().filter(|(v, _)| !matches!(v, Val::S(_))).collect();
+            match others.as_slice() {
+                [(v, false)] if !matches!(v, Val::B(_)) => Some(v.clone()),
+                _ => None,
+            }
         };
-        if others.next().is_some() || matches!(vector, Val::B(_)) {
-            return Ok(None);
-        }
+        let vector = match vector {
+            Some(v) => v,
+            None => {
+                // all scalars, or not one vector: combined as written, left to right
+                let mut leaves = vals.into_iter().map(|(v, _)| v);
+                let l = self.fold_product(lhs, &mut leaves)?;
+                let r = if op == BinOp::Div {
+                    leaves.next().expect("one value per factor")
+                } else {
+                    self.fold_product(rhs, &mut leaves)?
+                };
+                return self.combine(op, l, r, span).map(Some);
+            }
+        };
         let mut scale: Option<Id> = None;
         for (v, inv) in &vals {
             if let Val::S(x) = v {
@@ -860,6 +875,33 @@ impl<'m> Ev<'m> {
         match scale {
             Some(s) => self.combine(BinOp::Mul, Val::S(s), vector, span).map(Some),
             None => Ok(None),
+        }
+    }
+
+    /// A product chain combined as written, from its factors' values in `product_factors` order.
+    fn fold_product(&mut self, e: &Expr, leaves: &mut impl Iterator<Item = Val>) -> R<Val> {
+        match e {
+            Expr::Bin {
+                op: BinOp::Mul,
+                lhs,
+                rhs,
+                span,
+            } => {
+                let l = self.fold_product(lhs, leaves)?;
+                let r = self.fold_product(rhs, leaves)?;
+                self.combine(BinOp::Mul, l, r, *span)
+            }
+            Expr::Bin {
+                op: BinOp::Div,
+                lhs,
+                span,
+                ..
+            } => {
+                let l = self.fold_product(lhs, leaves)?;
+                let r = leaves.next().expect("one value per factor");
+                self.combine(BinOp::Div, l, r, *span)
+            }
+            _ => Ok(leaves.next().expect("one value per factor")),
         }
     }
 
@@ -1576,7 +1618,8 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
         }
     }
     // the merged sum of an output runs where any of its terms' effects is on; inside it, the
-    // terms of effects that are off are -0.0 addends, which the compiler removes exactly
+    // terms of effects that are off are -0.0 addends (a subtracted one is emitted as
+    // `if on { a - x } else { a }`), which the compiler removes exactly
     for (o, p) in pending.into_iter().enumerate() {
         if let Some(v) = p {
             let v = ev.mat(v);

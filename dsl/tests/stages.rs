@@ -130,3 +130,29 @@ fn negations_cost_no_instruction_in_the_pair_loop() {
     let code = show_loop(SRC, "demo", 3, &["mhd"]).unwrap();
     assert_eq!(pair_ops(&code).1, 0, "{code}");
 }
+
+const GATED: &str = r#"
+fields { x: vecd, h: scalar, m: scalar, eta: scalar }
+loop demo {
+    effect e;
+    op one {
+        out s: scalar;
+        sum s += m[b] * W(h[a]);
+    }
+    op two if e {
+        sum s -= eta[b] * W(h[a]);
+    }
+}
+"#;
+
+#[test]
+fn a_subtracted_term_of_an_effect_leaves_no_add_when_the_effect_is_off() {
+    // the generic code (const-generic effect switches) subtracts an effect's term as
+    // `if on { a - x } else { a }`: a - (-0.0) would be a + 0.0, which the compiler must keep
+    let code = sphdsl::pretty(sphdsl::expand(GATED.parse().unwrap()));
+    let body = pair_body(&code);
+    let folded = body
+        .lines()
+        .any(|l| l.contains("= if ") && l.contains(" - ") && l.contains("} else {"));
+    assert!(folded, "the gated term is not subtracted inside its condition:\n{body}");
+}

@@ -220,12 +220,11 @@ impl Variants {
 pub struct Workspace {
     /// Verlet list kept across steps: every pair within R H_MARGIN max(h_a, h_b) at its build
     pub cand: NeighbourList,
-    // the positions and h at the build, in f32: they only decide when to rebuild, and the
-    // checks allow for their rounding (`verlet_drift`, `verlet_covers`)
-    cand_x: Vec<[f32; 3]>,
+    // the positions and h at the build; h in f32, whose relative rounding the checks allow
+    // for (`h_at_build`). Positions stay f64: an f32 copy's absolute rounding grows with the
+    // distance from the origin and could exceed the margin.
+    cand_x: Vec<[f64; 3]>,
     cand_h: Vec<f32>,
-    /// the largest |x_k| at the build, which bounds the rounding of `cand_x`
-    cand_x_max: f64,
     pub list_builds: usize,
     // the local loops' outputs, kept so that an evaluation allocates nothing
     switches_out: Vec<switches::Out>,
@@ -247,7 +246,7 @@ impl Workspace {
     /// Bytes the workspace holds: the Verlet list, its positions and h, the local loops' outputs.
     pub fn bytes(&self) -> usize {
         self.cand.bytes()
-            + self.cand_x.capacity() * std::mem::size_of::<[f32; 3]>()
+            + self.cand_x.capacity() * std::mem::size_of::<[f64; 3]>()
             + self.cand_h.capacity() * std::mem::size_of::<f32>()
             + self.switches_out.capacity() * std::mem::size_of::<switches::Out>()
             + self.cleaning_out.capacity() * std::mem::size_of::<cleaning_rate::Out>()
@@ -287,7 +286,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
             eprintln!("verlet rebuild: dmax = {dmax:e}, worst ratio {worst}");
         }
         rebuild_verlet::<K, D>(ws, p, dom);
-        dmax = verlet_drift::<D>(ws, &p.x, &dom.bnd);
+        dmax = 0.0;
     }
     ws.times.neighbours += t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
@@ -767,21 +766,18 @@ fn verlet_drift<const D: usize>(ws: &Workspace, x: &[[f64; 3]], bnd: &Boundary) 
     if ws.cand_x.len() != x.len() || ws.cand.len() != x.len() {
         return f64::INFINITY;
     }
-    let drift = x
-        .par_iter()
+    x.par_iter()
         .zip(&ws.cand_x)
         .map(|(a, b)| {
             let mut r2 = 0.0;
             for k in 0..D {
-                let s = bnd.wrap(k, a[k] - b[k] as f64);
+                let s = bnd.wrap(k, a[k] - b[k]);
                 r2 += s * s;
             }
             r2
         })
         .reduce(|| 0.0, f64::max)
-        .sqrt();
-    // each stored component is within half an f32 ulp (2^-24 relative) of the true one
-    drift + (D as f64).sqrt() * ws.cand_x_max * F32_ROUNDING
+        .sqrt()
 }
 
 /// A bound on the relative rounding of an f64 stored as f32, with a factor 2 to spare.
@@ -825,11 +821,9 @@ fn rebuild_verlet<K: Kernel, const D: usize>(ws: &mut Workspace, p: &Particles, 
     let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmean * H_MARGIN);
     ws.cand = grid.list(&p.x, &p.h, K::RADIUS * H_MARGIN, &dom.bnd, PairRule::MaxH);
     // into the buffers already held: the list is rebuilt at most steps
-    ws.cand_x.clear();
-    ws.cand_x.extend(p.x.iter().map(|x| x.map(|c| c as f32)));
+    ws.cand_x.clone_from(&p.x);
     ws.cand_h.clear();
     ws.cand_h.extend(p.h.iter().map(|&h| h as f32));
-    ws.cand_x_max = p.x.iter().flat_map(|x| x.iter()).fold(0.0, |m, c| m.max(c.abs()));
     ws.list_builds += 1;
 }
 
@@ -837,7 +831,7 @@ fn rebuild_verlet<K: Kernel, const D: usize>(ws: &mut Workspace, p: &Particles, 
 /// the same bits per pair): on the step's list it was faster than the scalar form
 /// (bench_steps), now that the list's margin leaves ~10% of its entries beyond the support.
 /// Elsewhere the scalar form: in 2D the lane form was only 3-8% faster (bench_kernels), and
-/// generating it for every kernel and dimension would more than double the build. The concrete call instantiates the lane
+/// generating it for every kernel and dimension made the solver's build three times longer. The concrete call instantiates the lane
 /// form once, whatever K and D.
 fn force_form<K: Kernel, const D: usize>(e: &force::Effects) -> Result<force::EvalFn, crate::rt::EffectError> {
     use std::any::TypeId;

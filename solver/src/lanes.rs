@@ -7,7 +7,8 @@
 //! or reassociated, so a lane computes exactly the bits the scalar form computes for the same
 //! pair; only the order of the final sum over neighbours differs (four partial sums, added
 //! pairwise at the end). The DSL generates this form for long pair bodies (the force loop,
-//! `select_lanes`); the solver runs the scalar form (see `sphdsl::LANE_FORM_MIN_FLOPS`).
+//! `select_lanes`, see `sphdsl::LANE_FORM_MIN_FLOPS`); the solver runs it for M4 in 3D and the
+//! scalar form elsewhere (`derivs::force_form`).
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 
 /// Neighbours per lane group.

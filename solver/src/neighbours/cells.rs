@@ -2,11 +2,15 @@ use super::PairRule;
 use crate::rt::{Boundary, NeighbourList};
 use rayon::prelude::*;
 
-/// Particles binned into cubic cells (counting sort), for gathering neighbours within a radius.
+/// Particles binned into cells (counting sort), for gathering neighbours within a radius.
 #[derive(Clone, Debug)]
 pub struct CellGrid<const D: usize> {
     lo: [f64; 3],
-    cell: f64,
+    /// cell size by axis: each periodic axis holds a whole number of cells, each at least the
+    /// minimum, chosen on its own (one size for all axes was set by the axis whose period
+    /// divides worst: in the 3D slab's 24 layers the cells were 12% wider than needed on every
+    /// axis, and a search visited 40% more candidates)
+    cell: [f64; 3],
     nc: [usize; 3],
     periodic: [bool; 3],
     period: [f64; 3],
@@ -25,20 +29,14 @@ impl<const D: usize> CellGrid<D> {
         let mut nc = [1usize; 3];
         let mut periodic = [false; 3];
         let min_cell = min_cell.max(1e-300);
-        let mut cell = min_cell;
-        // a common cell size for all axes: the smallest that is >= min_cell on every periodic axis
+        let mut cell = [min_cell; 3];
         for k in 0..D {
             if bnd.period[k] > 0.0 {
                 periodic[k] = true;
-                let n = ((bnd.period[k] / min_cell).floor() as usize).max(1);
-                cell = cell.max(bnd.period[k] / n as f64);
-            }
-        }
-        for k in 0..D {
-            if periodic[k] {
                 lo[k] = box_lo[k];
-                // floor: every cell is at least `cell` wide (the last one may be wider)
-                nc[k] = ((bnd.period[k] / cell).floor() as usize).max(1);
+                // the most cells that are each at least min_cell wide
+                nc[k] = ((bnd.period[k] / min_cell).floor() as usize).max(1);
+                cell[k] = bnd.period[k] / nc[k] as f64;
             } else {
                 let (mut a, mut b) = (f64::INFINITY, f64::NEG_INFINITY);
                 for p in x {
@@ -50,7 +48,7 @@ impl<const D: usize> CellGrid<D> {
                     b = 0.0;
                 }
                 lo[k] = a;
-                nc[k] = (((b - a) / cell).floor() as usize + 1).clamp(1, 1 << 20);
+                nc[k] = (((b - a) / min_cell).floor() as usize + 1).clamp(1, 1 << 20);
             }
         }
         let ncell = nc[0] * nc[1] * nc[2];
@@ -87,12 +85,13 @@ impl<const D: usize> CellGrid<D> {
         grid
     }
 
-    pub fn cell_size(&self) -> f64 {
-        self.cell
+    /// The cell size on axis k.
+    pub fn cell_size(&self, k: usize) -> f64 {
+        self.cell[k]
     }
 
     fn coord(&self, p: &[f64; 3], k: usize) -> usize {
-        let c = ((p[k] - self.lo[k]) / self.cell).floor();
+        let c = ((p[k] - self.lo[k]) / self.cell[k]).floor();
         let n = self.nc[k] as i64;
         // positions on periodic axes are kept inside the box by the integrator
         (c as i64).clamp(0, n - 1) as usize
@@ -121,7 +120,7 @@ impl<const D: usize> CellGrid<D> {
         for k in 0..D {
             let n = self.nc[k] as i64;
             let c = self.coord(p, k) as i64;
-            let span = (reach / self.cell).ceil() as i64;
+            let span = (reach / self.cell[k]).ceil() as i64;
             if self.periodic[k] {
                 if 2 * span + 1 >= n {
                     range[k] = (0, n - 1);
@@ -179,26 +178,26 @@ impl<const D: usize> CellGrid<D> {
         }
     }
 
-    /// The cells within `span` cells of cell coordinates `c` on each axis (wrapped on
+    /// The cells within `span[k]` cells of cell coordinates `c` on axis k (wrapped on
     /// periodic axes, clipped on open ones), each once, in a fixed order, with the shift that
     /// puts a wrapped cell's positions beside cell `c` (its periodic image). Returns false when
     /// an axis spans the whole box: there a shift cannot give the minimum image, and
     /// distances must be wrapped.
-    fn cells_around(&self, c: [i64; 3], span: i64, out: &mut Vec<(usize, [f64; 3])>) -> bool {
+    fn cells_around(&self, c: [i64; 3], span: [i64; 3], out: &mut Vec<(usize, [f64; 3])>) -> bool {
         out.clear();
         let mut range = [(0i64, 0i64); 3];
         let mut shiftable = true;
         for k in 0..D {
             let n = self.nc[k] as i64;
             range[k] = if self.periodic[k] {
-                if 2 * span + 1 >= n {
+                if 2 * span[k] + 1 >= n {
                     shiftable = false;
                     (0, n - 1)
                 } else {
-                    (c[k] - span, c[k] + span)
+                    (c[k] - span[k], c[k] + span[k])
                 }
             } else {
-                ((c[k] - span).max(0), (c[k] + span).min(n - 1))
+                ((c[k] - span[k]).max(0), (c[k] + span[k]).min(n - 1))
             };
         }
         let wrap = |k: usize, v: i64| -> (usize, f64) {
@@ -264,7 +263,10 @@ impl<const D: usize> CellGrid<D> {
                     }
                     let members = &self.order[lo..hi];
                     let hmax = members.iter().map(|&a| h[a as usize]).fold(0.0, f64::max);
-                    let span = ((radius * hmax / self.cell).ceil() as i64).max(1);
+                    let mut span = [0i64; 3];
+                    for k in 0..D {
+                        span[k] = ((radius * hmax / self.cell[k]).ceil() as i64).max(1);
+                    }
                     let mut cc = [0i64; 3];
                     let mut rest = c;
                     for (k, v) in cc.iter_mut().enumerate().take(D) {

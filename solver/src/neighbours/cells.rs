@@ -9,7 +9,7 @@ pub struct CellGrid<const D: usize> {
     /// cell size by axis: each periodic axis holds a whole number of cells, each at least the
     /// minimum, chosen on its own (one size for all axes was set by the axis whose period
     /// divides worst: in the 3D slab's 24 layers the cells were 12% wider than needed on every
-    /// axis, and a search visited 40% more candidates)
+    /// axis; a search visited 567 candidates per particle, about 460 with a size per axis)
     cell: [f64; 3],
     nc: [usize; 3],
     periodic: [bool; 3],
@@ -440,6 +440,17 @@ mod tests {
         let nv = naive_list::<D>(&x, &h, 2.0, &bnd, rule);
         assert_eq!(cl, nv, "{D}D periodic={periodic} {rule:?} cells >= {min_cell}");
         assert!(nv.pairs() > n, "the test must contain pairs");
+    }
+
+    #[test]
+    fn each_periodic_axis_gets_its_own_cell_size() {
+        // the 3D slab's box: 1 x 1 x 0.306 with cells of at least 0.0341 (R H_MARGIN h)
+        let bnd = Boundary::new([Some(1.0), Some(1.0), Some(0.306)]);
+        let grid = CellGrid::<3>::build(&[[0.5, 0.5, 0.1]], &bnd, [0.0; 3], 0.0341);
+        // x and y: 29 cells of 1/29; z: 8 cells of 0.306/8 (one common size would be 0.306/8)
+        assert!((grid.cell_size(0) - 1.0 / 29.0).abs() < 1e-15, "{}", grid.cell_size(0));
+        assert!((grid.cell_size(1) - 1.0 / 29.0).abs() < 1e-15, "{}", grid.cell_size(1));
+        assert!((grid.cell_size(2) - 0.306 / 8.0).abs() < 1e-15, "{}", grid.cell_size(2));
     }
 
     #[test]

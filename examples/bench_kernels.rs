@@ -12,18 +12,38 @@ use spmhd::rt::{Kernel, NeighbourList};
 use spmhd::setups::problems;
 use std::time::Instant;
 
-/// Best times of several loops measured in alternation, so that a burst of load on this
-/// shared machine hits them alike.
-fn best_interleaved(reps: usize, fs: &mut [&mut dyn FnMut()]) -> Vec<f64> {
-    let mut t = vec![f64::INFINITY; fs.len()];
-    for _ in 0..reps {
-        for (i, f) in fs.iter_mut().enumerate() {
-            let s = Instant::now();
-            f();
-            t[i] = t[i].min(s.elapsed().as_secs_f64());
+/// Times of several loops measured in alternation, so that a burst of load on this shared
+/// machine hits them alike: `times[loop][rep]`.
+struct Interleaved {
+    times: Vec<Vec<f64>>,
+}
+
+impl Interleaved {
+    fn run(reps: usize, fs: &mut [&mut dyn FnMut()]) -> Self {
+        let mut times = vec![Vec::with_capacity(reps); fs.len()];
+        for _ in 0..reps {
+            for (i, f) in fs.iter_mut().enumerate() {
+                let s = Instant::now();
+                f();
+                times[i].push(s.elapsed().as_secs_f64());
+            }
         }
+        Interleaved { times }
     }
-    t
+
+    fn best(&self, i: usize) -> f64 {
+        self.times[i].iter().cloned().fold(f64::INFINITY, f64::min)
+    }
+
+    /// Quartiles (lower, median, upper) of loop i's time over loop j's, rep by rep: two
+    /// loops timed back to back share the machine's state, so their ratio varies less than
+    /// either time (on a shared host the best times of 7 reps moved the ratio by 10%).
+    fn paired(&self, i: usize, j: usize) -> [f64; 3] {
+        let mut r: Vec<f64> = self.times[i].iter().zip(&self.times[j]).map(|(a, b)| a / b).collect();
+        r.sort_by(f64::total_cmp);
+        let at = |q: f64| r[((r.len() - 1) as f64 * q).round() as usize];
+        [at(0.25), at(0.5), at(0.75)]
+    }
 }
 
 fn best(reps: usize, mut f: impl FnMut()) -> f64 {
@@ -42,6 +62,8 @@ struct Row {
     pairs: usize,
     gen: f64,
     hand: Option<f64>,
+    /// quartiles of generated / hand-written, rep by rep
+    paired: Option<[f64; 3]>,
 }
 
 fn full_mhd() -> force::Effects {
@@ -77,20 +99,20 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
         velocity_gradients: true,
     };
     let (mut d1, mut d2) = (vec![density::Out::default(); n], vec![density::Out::default(); n]);
-    let t = best_interleaved(
+    let t = Interleaved::run(
         reps,
         &mut [
             &mut || density::run::<K, D>(&deff, &dinp, &density::Params {}, bnd, &own, &mut d1).unwrap(),
             &mut || handwritten::density::run::<K, D>(&dinp, bnd, &own, &mut d2).unwrap(),
         ],
     );
-    let (gen, hand) = (t[0], t[1]);
     rows.push(Row {
         name: format!("{label} density"),
         n,
         pairs: own.pairs(),
-        gen,
-        hand: Some(hand),
+        gen: t.best(0),
+        hand: Some(t.best(1)),
+        paired: Some(t.paired(0, 1)),
     });
     // the force loop
     // the force loop on exactly its pairs (the solver runs it on its Verlet list, with a margin)
@@ -106,6 +128,7 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
         pairs: nl.pairs(),
         gen: build,
         hand: None,
+        paired: None,
     });
     let finp = spmhd::derivs::force_inputs(p);
     let par = force::Params {
@@ -126,7 +149,7 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
     let [o1, o2, o3, o4, o5, o6] = &mut o[..] else {
         unreachable!()
     };
-    let t = best_interleaved(
+    let t = Interleaved::run(
         reps,
         &mut [
             &mut || force::run::<K, D>(&eff, &finp, &par, bnd, nl, o1).unwrap(),
@@ -143,29 +166,29 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
             },
         ],
     );
-    let (gen, hand) = (t[0], t[1]);
     rows.push(Row {
         name: format!("{label} force, full MHD + cleaning"),
         n,
         pairs: nl.pairs(),
-        gen,
-        hand: Some(hand),
+        gen: t.best(0),
+        hand: Some(t.best(1)),
+        paired: Some(t.paired(0, 1)),
     });
-    let (gen, hand) = (t[2], t[3]);
     rows.push(Row {
         name: format!("{label} force, hydro only"),
         n,
         pairs: nl.pairs(),
-        gen,
-        hand: Some(hand),
+        gen: t.best(2),
+        hand: Some(t.best(3)),
+        paired: Some(t.paired(2, 3)),
     });
-    let gen = t[4];
     rows.push(Row {
         name: format!("{label} force, full MHD without cleaning"),
         n,
         pairs: nl.pairs(),
-        gen,
+        gen: t.best(4),
         hand: None,
+        paired: None,
     });
     rows.push(Row {
         name: format!(
@@ -173,8 +196,9 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
         ),
         n,
         pairs: nl.pairs(),
-        gen: t[5],
-        hand: Some(t[1]),
+        gen: t.best(5),
+        hand: Some(t.best(1)),
+        paired: Some(t.paired(5, 1)),
     });
 }
 
@@ -182,7 +206,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let arg = |k: &str, d: usize| spmhd_examples::arg(&args, k, d);
     let threads = arg("--threads", 1);
-    let reps = arg("--reps", 7);
+    let reps = arg("--reps", 15);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     let mut rows = Vec::new();
     pool.install(|| {
@@ -192,16 +216,16 @@ fn main() {
         bench("3D Orszag-Tang slab 32x36x24", &s3, reps, &mut rows);
     });
     println!(
-        "M4 kernel, {threads} thread(s), best of {reps}; ns per particle, pair interactions per second (Mpairs/s)\n"
+        "M4 kernel, {threads} thread(s), best of {reps}; ns per particle, pair interactions per second (Mpairs/s);\nthe last column: generated / hand-written rep by rep, median (lower-upper quartile)\n"
     );
-    println!("| loop | particles | neighbours | generated ns/particle | generated Mpairs/s | hand-written ns/particle | hand-written Mpairs/s | generated / hand-written |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("| loop | particles | neighbours | generated ns/particle | generated Mpairs/s | hand-written ns/particle | hand-written Mpairs/s | generated / hand-written (best) | generated / hand-written (rep by rep) |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for r in &rows {
         let ns = |t: f64| t * 1e9 / r.n as f64;
         let mp = |t: f64| r.pairs as f64 / t / 1e6;
-        match r.hand {
-            Some(h) => println!(
-                "| {} | {} | {:.1} | {:.0} | {:.1} | {:.0} | {:.1} | {:.3} |",
+        match (r.hand, r.paired) {
+            (Some(h), Some([q1, med, q3])) => println!(
+                "| {} | {} | {:.1} | {:.0} | {:.1} | {:.0} | {:.1} | {:.3} | {med:.3} ({q1:.3}-{q3:.3}) |",
                 r.name,
                 r.n,
                 r.pairs as f64 / r.n as f64,
@@ -211,8 +235,8 @@ fn main() {
                 mp(h),
                 r.gen / h
             ),
-            None => println!(
-                "| {} | {} | {:.1} | {:.0} | {:.1} | - | - | - |",
+            _ => println!(
+                "| {} | {} | {:.1} | {:.0} | {:.1} | - | - | - | - |",
                 r.name,
                 r.n,
                 r.pairs as f64 / r.n as f64,

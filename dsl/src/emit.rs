@@ -10,7 +10,7 @@ use crate::ir::*;
 use crate::lower::{LoopIr, Reduce};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 
 /// How effect conditions are emitted: as const generic parameters, or fixed (for inspection).
 #[derive(Clone, Debug)]
@@ -159,6 +159,47 @@ fn negated_sums(ir: &LoopIr, mode: &Mode) -> HashSet<(usize, usize)> {
     all_neg.into_iter().filter(|(_, n)| *n).map(|(k, _)| k).collect()
 }
 
+/// Per-pair reciprocals `1/d` that a variant uses once, in a product `x (1/d)`: that
+/// product is emitted as `x / d` (one division instead of a division and a product) and the
+/// reciprocal not at all. `Dag::div` makes every quotient by a per-pair value a product with
+/// its reciprocal so that quotients sharing a denominator share one division; which of them
+/// a variant shares depends on its effects, so the choice is made here.
+/// Maps product -> (x, d, the reciprocal).
+fn single_use_reciprocals(g: &Dag, mode: &Mode, seen: &[bool], roots: &[Id]) -> HashMap<Id, (Id, Id, Id)> {
+    let mut uses = vec![0usize; g.nodes.len()];
+    for (_, n) in g.nodes.iter().enumerate().filter(|&(i, _)| seen[i]) {
+        let kids = match n {
+            Node::Gate(c, _) if mode.active(&g.conds[*c]) == Some(false) => Vec::new(),
+            n => g.children(n),
+        };
+        for c in kids {
+            uses[c as usize] += 1;
+        }
+    }
+    for &r in roots {
+        uses[r as usize] += 1;
+    }
+    let reciprocal = |id: Id| match g.nodes[id as usize] {
+        Node::Div(one, d)
+            if g.const_value(one) == Some(1.0) && uses[id as usize] == 1 && g.levels[id as usize] == Level::Pair =>
+        {
+            Some(d)
+        }
+        _ => None,
+    };
+    let mut folds = HashMap::new();
+    for (i, n) in g.nodes.iter().enumerate().filter(|&(i, _)| seen[i]) {
+        if let Node::Mul(x, y) = *n {
+            if let Some(d) = reciprocal(y) {
+                folds.insert(i as Id, (x, d, y));
+            } else if let Some(d) = reciprocal(x) {
+                folds.insert(i as Id, (y, d, x));
+            }
+        }
+    }
+    folds
+}
+
 /// Nodes needed for the outputs, following gates only where their effect can be on.
 pub fn reach(ir: &LoopIr, mode: &Mode) -> Vec<bool> {
     let g = &ir.dag;
@@ -243,6 +284,16 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
     let d = ir.dim;
     let seen = reach(ir, mode);
     let negated = negated_sums(ir, mode);
+    // the values used outside the pair block: accumulated terms and final outputs
+    let mut roots: Vec<Id> = ir.outputs.iter().flat_map(|o| o.finals.iter().copied()).collect();
+    for c in &ir.contribs {
+        if mode.active(&g.conds[c.cond]) != Some(false) {
+            let reduce = ir.outputs[c.out].reduce;
+            roots.extend(c.values.iter().map(|&v| summand(g, reduce, v).1));
+        }
+    }
+    let folds = single_use_reciprocals(g, mode, &seen, &roots);
+    let folded: HashSet<Id> = folds.values().map(|&(_, _, inv)| inv).collect();
     let mut names = Names {
         expr: vec![None; g.nodes.len()],
     };
@@ -280,7 +331,7 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
         }
     };
     for (i, node) in g.nodes.iter().enumerate() {
-        if !seen[i] {
+        if !seen[i] || folded.contains(&(i as Id)) {
             continue;
         }
         let id = i as Id;
@@ -327,6 +378,10 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
         }
         // x + (off - y) is x - y, and x - (off - y) is x + y: the negation costs nothing
         let rewritten = match *node {
+            Node::Mul(..) if folds.contains_key(&id) => {
+                let (x, d, _) = folds[&id];
+                Some(Node::Div(x, d))
+            }
             Node::Add(a, b) => match (off_minus(g, mode, a), off_minus(g, mode, b)) {
                 (Some(y), _) => Some(Node::Sub(b, y)),
                 (None, Some(y)) => Some(Node::Sub(a, y)),
@@ -469,13 +524,6 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
         names.expr[i] = Some(var.into_token_stream());
     }
     // pair statements, with conditional terms inside branches on their condition
-    let mut roots: Vec<Id> = ir.outputs.iter().flat_map(|o| o.finals.iter().copied()).collect();
-    for c in &ir.contribs {
-        if mode.active(&g.conds[c.cond]) != Some(false) {
-            let reduce = ir.outputs[c.out].reduce;
-            roots.extend(c.values.iter().map(|&v| summand(g, reduce, v).1));
-        }
-    }
     let pair = if lanes {
         // straight-line: a lane group takes both sides of a select
         pair_stmts.values().cloned().collect()

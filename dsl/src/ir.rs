@@ -287,9 +287,19 @@ impl Dag {
                 let inv = self.intern(Node::Div(one, b), Level::Const);
                 self.mul(a, inv)
             }
+            // a per-pair denominator: one division, then products with its reciprocal. A
+            // denominator shared by several quotients (1/(Omega_b rho_b^2) in the force loop)
+            // costs one division instead of one each; the emitter turns a reciprocal that a
+            // variant uses once back into a quotient (`emit::single_use_reciprocals`)
+            _ if self.level(b) == Level::Pair && self.const_value(a) != Some(1.0) => {
+                let one = self.konst(1.0);
+                let inv = self.intern(Node::Div(one, b), Level::Const);
+                self.mul(a, inv)
+            }
             _ => self.intern(Node::Div(a, b), Level::Const),
         }
     }
+
     pub fn neg(&mut self, a: Id) -> Id {
         if let Some(x) = self.const_value(a) {
             return self.konst(-x);

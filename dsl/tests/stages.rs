@@ -156,3 +156,36 @@ fn a_subtracted_term_of_an_effect_leaves_no_add_when_the_effect_is_off() {
         .any(|l| l.contains("= if ") && l.contains(" - ") && l.contains("} else {"));
     assert!(folded, "the gated term is not subtracted inside its condition:\n{body}");
 }
+
+const SHARED_DENOMINATOR: &str = r#"
+fields { x: vecd, h: scalar, m: scalar, rho: scalar, P: scalar, u: scalar }
+loop demo {
+    effect heat;
+    /// a quotient by a per-pair value
+    op pressure {
+        out dvdt: vec3;
+        sum dvdt -= m[b] * P[b] / rho[b]^2 * gradW(h[a]);
+    }
+    /// another quotient by the same value, only with `heat`
+    op heating if heat {
+        out dudt: scalar;
+        sum dudt += m[b] * u[b] / rho[b]^2 * W(h[a]);
+    }
+}
+"#;
+
+#[test]
+fn quotients_sharing_a_per_pair_denominator_share_one_division() {
+    let divisions = |effects: &[&str]| {
+        let code = show_loop(SHARED_DENOMINATOR, "demo", 3, effects).unwrap();
+        let body = pair_body(&code).to_string();
+        (body.matches(" / ").count(), body.contains("1f64 / "), body)
+    };
+    // 1/r, then one division by rho_b^2 whether one quotient uses it or two
+    let (n_off, recip_off, off) = divisions(&[]);
+    assert_eq!(n_off, 2, "{off}");
+    assert!(!recip_off, "a reciprocal used once should stay a quotient:\n{off}");
+    let (n_on, recip_on, on) = divisions(&["heat"]);
+    assert_eq!(n_on, 2, "two quotients by rho_b^2 should share one division:\n{on}");
+    assert!(recip_on, "the shared reciprocal is missing:\n{on}");
+}

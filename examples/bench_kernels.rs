@@ -46,15 +46,13 @@ impl Interleaved {
     }
 }
 
+/// The best time of one loop.
 fn best(reps: usize, mut f: impl FnMut()) -> f64 {
-    let mut t = f64::INFINITY;
-    for _ in 0..reps {
-        let s = Instant::now();
-        f();
-        t = t.min(s.elapsed().as_secs_f64());
-    }
-    t
+    Interleaved::run(reps, &mut [&mut f]).best(0)
 }
+
+/// How the force loop's lane form is obtained for a dimension.
+type LaneForm = fn(&force::Effects) -> Result<force::EvalFn, spmhd::rt::EffectError>;
 
 struct Row {
     name: String,
@@ -81,7 +79,13 @@ fn full_mhd() -> force::Effects {
     }
 }
 
-fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: usize, rows: &mut Vec<Row>) {
+fn bench<K: Kernel, const D: usize>(
+    label: &str,
+    sim: &Simulation<K, D>,
+    reps: usize,
+    lane_form: LaneForm,
+    rows: &mut Vec<Row>,
+) {
     let p = &sim.p;
     let bnd = &sim.domain.bnd;
     let n = p.len();
@@ -98,11 +102,13 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
     let deff = density::Effects {
         velocity_gradients: true,
     };
+    // the variants compiled in the solver crate (spmhd::variants), as the solver runs them
+    let dens = spmhd::variants::density_of::<K, D>(&deff).unwrap();
     let (mut d1, mut d2) = (vec![density::Out::default(); n], vec![density::Out::default(); n]);
     let t = Interleaved::run(
         reps,
         &mut [
-            &mut || density::run::<K, D>(&deff, &dinp, &density::Params {}, bnd, &own, &mut d1).unwrap(),
+            &mut || density::run_with(dens, &dinp, &density::Params {}, bnd, &own, &mut d1).unwrap(),
             &mut || handwritten::density::run::<K, D>(&dinp, bnd, &own, &mut d2).unwrap(),
         ],
     );
@@ -144,7 +150,8 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
         conductivity: true,
         ..Default::default()
     };
-    let lanes = force::select_lanes::<K, D>(&eff).unwrap();
+    let scalar = |e: &force::Effects| spmhd::variants::force_scalar_eval(K::NAME, D, e).unwrap();
+    let lanes = lane_form(&eff).unwrap();
     let mut o: Vec<Vec<force::Out>> = (0..6).map(|_| vec![force::Out::default(); n]).collect();
     let [o1, o2, o3, o4, o5, o6] = &mut o[..] else {
         unreachable!()
@@ -152,11 +159,11 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
     let t = Interleaved::run(
         reps,
         &mut [
-            &mut || force::run::<K, D>(&eff, &finp, &par, bnd, nl, o1).unwrap(),
+            &mut || force::run_with(scalar(&eff), &finp, &par, bnd, nl, o1).unwrap(),
             &mut || handwritten::force::run_full_mhd::<K, D>(&finp, &par, bnd, nl, o2).unwrap(),
-            &mut || force::run::<K, D>(&hydro, &finp, &par, bnd, nl, o3).unwrap(),
+            &mut || force::run_with(scalar(&hydro), &finp, &par, bnd, nl, o3).unwrap(),
             &mut || handwritten::force::run_hydro::<K, D>(&finp, &par, bnd, nl, o4).unwrap(),
-            &mut || force::run::<K, D>(&no_clean, &finp, &par, bnd, nl, o5).unwrap(),
+            &mut || force::run_with(scalar(&no_clean), &finp, &par, bnd, nl, o5).unwrap(),
             &mut || {
                 use rayon::prelude::*;
                 o6.par_iter_mut()
@@ -211,9 +218,17 @@ fn main() {
     let mut rows = Vec::new();
     pool.install(|| {
         let s2 = problems::orszag_tang_2d(128).start::<M4, 2>().unwrap();
-        bench("2D Orszag-Tang 128x148", &s2, reps, &mut rows);
+        // the solver has the lane form only for M4 in 3D; the 2D one is compiled here alone
+        bench(
+            "2D Orszag-Tang 128x148",
+            &s2,
+            reps,
+            force::select_lanes::<M4, 2>,
+            &mut rows,
+        );
         let s3 = problems::orszag_tang_3d(32).start::<M4, 3>().unwrap();
-        bench("3D Orszag-Tang slab 32x36x24", &s3, reps, &mut rows);
+        let solver_3d: LaneForm = |e| spmhd::variants::force_eval(M4::NAME, 3, e);
+        bench("3D Orszag-Tang slab 32x36x24", &s3, reps, solver_3d, &mut rows);
     });
     println!(
         "M4 kernel, {threads} thread(s), best of {reps}; ns per particle, pair interactions per second (Mpairs/s);\nthe last column: generated / hand-written rep by rep, median (lower-upper quartile)\n"

@@ -66,8 +66,11 @@ fn run<K: Kernel, const D: usize>(s: &Setup, steps: u64, threads: usize) -> Resu
         // the density loop sums over R h_a, about the same count as R max(h_a, h_b)
         let dens_pairs = (sim.ws.h_iterations - it0) as f64 * neighbours;
         let force_pairs = (sim.ws.evaluations - ev0) as f64 * n as f64 * neighbours;
-        let flops = dens_pairs * (density::FLOPS_PER_PAIR[D] + KERNEL_FLOPS * density::KERNEL_EVALS_PER_PAIR[D]) as f64
-            + force_pairs * (force::FLOPS_PER_PAIR[D] + KERNEL_FLOPS * force::KERNEL_EVALS_PER_PAIR[D]) as f64;
+        // the flops of the variants this scene runs, as their code computes them
+        let var = spmhd::derivs::Variants::of(&sim.physics);
+        let (df, dk) = density::cost_per_pair::<D>(&var.density).unwrap();
+        let (ff, fk) = force::cost_per_pair::<D>(&var.force).unwrap();
+        let flops = dens_pairs * (df + KERNEL_FLOPS * dk) as f64 + force_pairs * (ff + KERNEL_FLOPS * fk) as f64;
         Result {
             n,
             steps,

@@ -159,88 +159,179 @@ fn negated_sums(ir: &LoopIr, mode: &Mode) -> HashSet<(usize, usize)> {
     all_neg.into_iter().filter(|(_, n)| *n).map(|(k, _)| k).collect()
 }
 
-/// Per-pair reciprocals `1/d` that a variant uses once, in a product `x (1/d)`: that
-/// product is emitted as `x / d` (one division instead of a division and a product) and the
-/// reciprocal not at all. `Dag::div` makes every quotient by a per-pair value a product with
-/// its reciprocal so that quotients sharing a denominator share one division; which of them
-/// a variant shares depends on its effects, so the choice is made here.
-/// Maps product -> (x, d, the reciprocal).
-fn single_use_reciprocals(g: &Dag, mode: &Mode, seen: &[bool], roots: &[Id]) -> HashMap<Id, (Id, Id, Id)> {
-    let mut uses = vec![0usize; g.nodes.len()];
-    for (_, n) in g.nodes.iter().enumerate().filter(|&(i, _)| seen[i]) {
-        let kids = match n {
-            Node::Gate(c, _) if mode.active(&g.conds[*c]) == Some(false) => Vec::new(),
-            n => g.children(n),
-        };
-        for c in kids {
-            uses[c as usize] += 1;
+/// The children a variant needs of node `n`: a gate whose effect is off needs none.
+fn live_children(g: &Dag, mode: &Mode, n: &Node) -> Vec<Id> {
+    match n {
+        Node::Gate(c, _) if mode.active(&g.conds[*c]) == Some(false) => Vec::new(),
+        n => g.children(n),
+    }
+}
+
+/// The values a variant uses outside the pair block: final outputs and accumulated terms.
+fn roots(ir: &LoopIr, mode: &Mode) -> Vec<Id> {
+    let g = &ir.dag;
+    let mut roots: Vec<Id> = ir.outputs.iter().flat_map(|o| o.finals.iter().copied()).collect();
+    for c in &ir.contribs {
+        if mode.active(&g.conds[c.cond]) != Some(false) {
+            let reduce = ir.outputs[c.out].reduce;
+            roots.extend(c.values.iter().map(|&v| summand(g, reduce, v).1));
         }
     }
-    for &r in roots {
-        uses[r as usize] += 1;
-    }
-    let reciprocal = |id: Id| match g.nodes[id as usize] {
-        Node::Div(one, d)
-            if g.const_value(one) == Some(1.0) && uses[id as usize] == 1 && g.levels[id as usize] == Level::Pair =>
-        {
-            Some(d)
-        }
-        _ => None,
-    };
-    let mut folds = HashMap::new();
-    for (i, n) in g.nodes.iter().enumerate().filter(|&(i, _)| seen[i]) {
-        if let Node::Mul(x, y) = *n {
-            if let Some(d) = reciprocal(y) {
-                folds.insert(i as Id, (x, d, y));
-            } else if let Some(d) = reciprocal(x) {
-                folds.insert(i as Id, (y, d, x));
-            }
-        }
-    }
-    folds
+    roots
 }
 
 /// Nodes needed for the outputs, following gates only where their effect can be on.
 pub fn reach(ir: &LoopIr, mode: &Mode) -> Vec<bool> {
     let g = &ir.dag;
     let mut seen = vec![false; g.nodes.len()];
-    let mut stack: Vec<Id> = Vec::new();
-    for o in &ir.outputs {
-        stack.extend(&o.finals);
-    }
-    for c in &ir.contribs {
-        if mode.active(&g.conds[c.cond]) != Some(false) {
-            let reduce = ir.outputs[c.out].reduce;
-            stack.extend(c.values.iter().map(|&v| summand(g, reduce, v).1));
-        }
-    }
+    let mut stack = roots(ir, mode);
     while let Some(id) = stack.pop() {
-        if seen[id as usize] {
-            continue;
-        }
-        seen[id as usize] = true;
-        match &g.nodes[id as usize] {
-            Node::Gate(c, x) => {
-                if mode.active(&g.conds[*c]) != Some(false) {
-                    stack.push(*x);
-                }
-            }
-            n => stack.extend(g.children(n)),
+        if !seen[id as usize] {
+            seen[id as usize] = true;
+            stack.extend(live_children(g, mode, &g.nodes[id as usize]));
         }
     }
     seen
 }
 
-/// Arithmetic per pair: (flops, kernel evaluations), including distance and periodic wrap.
-pub fn pair_cost(ir: &LoopIr) -> (usize, usize) {
-    let seen = reach(ir, &Mode::Generic);
+/// `Some(d)` if node `id` is a per-pair reciprocal `1/d`.
+fn pair_reciprocal(g: &Dag, id: Id) -> Option<Id> {
+    match g.nodes[id as usize] {
+        Node::Div(one, d) if g.const_value(one) == Some(1.0) && g.levels[id as usize] == Level::Pair => Some(d),
+        _ => None,
+    }
+}
+
+/// `Some((x, d, 1/d))` if node `id` is a product `x (1/d)` with a per-pair reciprocal.
+fn reciprocal_product(g: &Dag, id: Id) -> Option<(Id, Id, Id)> {
+    match g.nodes[id as usize] {
+        Node::Mul(x, y) => match (pair_reciprocal(g, y), pair_reciprocal(g, x)) {
+            (Some(d), _) => Some((x, d, y)),
+            (None, Some(d)) => Some((y, d, x)),
+            _ => None,
+        },
+        _ => None,
+    }
+}
+
+/// Per-pair reciprocals `1/d` that one variant (a `Mode::Fixed`) uses once, in a product
+/// `x (1/d)`: that product is emitted as `x / d` (one division instead of a division and a
+/// product) and the reciprocal not at all. `Dag::div` makes every quotient by a per-pair
+/// value a product with its reciprocal so that quotients sharing a denominator share one
+/// division; which of them a variant shares depends on its effects, so the choice is made
+/// here. Maps product -> (x, d, the reciprocal).
+fn single_use_reciprocals(ir: &LoopIr, mode: &Mode, seen: &[bool]) -> HashMap<Id, (Id, Id, Id)> {
+    let g = &ir.dag;
+    let mut uses = vec![0usize; g.nodes.len()];
+    for (_, n) in g.nodes.iter().enumerate().filter(|&(i, _)| seen[i]) {
+        for c in live_children(g, mode, n) {
+            uses[c as usize] += 1;
+        }
+    }
+    for r in roots(ir, mode) {
+        uses[r as usize] += 1;
+    }
+    (0..g.nodes.len() as Id)
+        .filter(|&i| seen[i as usize])
+        .filter_map(|i| reciprocal_product(g, i).map(|f| (i, f)))
+        .filter(|(_, (_, _, inv))| uses[*inv as usize] == 1)
+        .collect()
+}
+
+/// When a product `x (1/d)` is emitted as the quotient `x / d`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FoldWhen {
+    /// In every variant that computes it.
+    Always,
+    /// In the variants whose bit is set (bit `sum_i on_i 2^i`, 64 to a word): the generic
+    /// code tests the bit with the effects' const parameters, so each variant is compiled
+    /// with exactly the divisions it would have had written alone.
+    Table(Vec<u64>),
+}
+
+/// The quotient folds of one emission: product -> (x, d, 1/d, when), and the reciprocals
+/// that no variant computes (each of their uses folded wherever it is computed).
+pub struct FoldPlan {
+    pub products: HashMap<Id, (Id, Id, Id, FoldWhen)>,
+    pub skipped: HashSet<Id>,
+}
+
+/// Bit index of a variant in a `FoldWhen::Table`.
+fn variant_bit(on: &[bool]) -> usize {
+    on.iter().enumerate().map(|(i, &b)| (b as usize) << i).sum()
+}
+
+/// The folds for `mode`: for a fixed variant, its own; for the generic code, every valid
+/// variant's, as tables where they differ.
+pub fn fold_plan(lp: &Loop, ir: &LoopIr, mode: &Mode) -> FoldPlan {
+    if let Mode::Fixed(_) = mode {
+        let folds = single_use_reciprocals(ir, mode, &reach(ir, mode));
+        return FoldPlan {
+            skipped: folds.values().map(|f| f.2).collect(),
+            products: folds
+                .into_iter()
+                .map(|(p, (x, d, r))| (p, (x, d, r, FoldWhen::Always)))
+                .collect(),
+        };
+    }
+    let g = &ir.dag;
+    let words = (1usize << lp.effects.len()).div_ceil(64);
+    // per candidate product: the variants computing it, and those folding it
+    let mut live: HashMap<Id, Vec<u64>> = HashMap::new();
+    let mut folded: HashMap<Id, Vec<u64>> = HashMap::new();
+    let mut recip_needed: HashSet<Id> = HashSet::new();
+    for on in crate::valid_effect_sets(lp) {
+        let (word, bit) = (variant_bit(&on) / 64, 1u64 << (variant_bit(&on) % 64));
+        let m = Mode::Fixed(on);
+        let seen = reach(ir, &m);
+        let folds = single_use_reciprocals(ir, &m, &seen);
+        let folded_here: HashSet<Id> = folds.values().map(|f| f.2).collect();
+        for i in (0..g.nodes.len() as Id).filter(|&i| seen[i as usize]) {
+            if reciprocal_product(g, i).is_some() {
+                live.entry(i).or_insert_with(|| vec![0; words])[word] |= bit;
+            }
+            if pair_reciprocal(g, i).is_some() && !folded_here.contains(&i) {
+                recip_needed.insert(i);
+            }
+        }
+        for p in folds.keys() {
+            folded.entry(*p).or_insert_with(|| vec![0; words])[word] |= bit;
+        }
+    }
+    let mut plan = FoldPlan {
+        products: HashMap::new(),
+        skipped: HashSet::new(),
+    };
+    for (p, table) in folded {
+        let (x, d, r) = reciprocal_product(g, p).expect("a folded product");
+        let when = if table == live[&p] {
+            FoldWhen::Always
+        } else {
+            FoldWhen::Table(table)
+        };
+        if !recip_needed.contains(&r) {
+            plan.skipped.insert(r);
+        }
+        plan.products.insert(p, (x, d, r, when));
+    }
+    plan
+}
+
+/// Arithmetic per pair of one variant (a `Mode::Fixed`): (flops, kernel evaluations), as
+/// its code computes them, including distance and periodic wrap. A quotient folded from a
+/// reciprocal is one division; an effect's term that is off costs nothing.
+pub fn variant_cost(ir: &LoopIr, mode: &Mode) -> (usize, usize) {
+    let g = &ir.dag;
+    let seen = reach(ir, mode);
+    let folds = single_use_reciprocals(ir, mode, &seen);
     let mut flops = 0;
     let mut kcalls = 0;
-    for (i, n) in ir.dag.nodes.iter().enumerate() {
-        if !seen[i] || ir.dag.levels[i] != Level::Pair {
+    for (i, n) in g.nodes.iter().enumerate() {
+        if !seen[i] || g.levels[i] != Level::Pair {
             continue;
         }
-        flops += match n {
+        flops += match *n {
+            Node::Add(a, b) | Node::Sub(a, b) if is_off_gate(g, mode, a) || is_off_gate(g, mode, b) => 0,
             Node::Add(..) | Node::Sub(..) | Node::Mul(..) | Node::Div(..) | Node::Sqrt(_) => 1,
             Node::Min(..) | Node::Max(..) | Node::Neg(_) | Node::Abs(_) => 1,
             Node::Powi(_, k) => (k.unsigned_abs() as usize).saturating_sub(1).max(1),
@@ -251,13 +342,39 @@ pub fn pair_cost(ir: &LoopIr) -> (usize, usize) {
             _ => 0,
         };
     }
+    // a folded product and its reciprocal are one division
+    flops -= folds.len();
     let d = ir.dim;
     // dx with wrap (4 per component), r^2 (2d - 1), sqrt, 1/r, cut test
     flops += 4 * d + 2 * d - 1 + 3;
-    for c in &ir.contribs {
+    for c in ir
+        .contribs
+        .iter()
+        .filter(|c| mode.active(&g.conds[c.cond]) != Some(false))
+    {
         flops += c.values.len();
     }
     (flops, kcalls)
+}
+
+/// Cost per pair of every valid variant: (effects on, flops, kernel evaluations).
+pub fn variant_costs(lp: &Loop, ir: &LoopIr) -> Vec<(Vec<bool>, usize, usize)> {
+    crate::valid_effect_sets(lp)
+        .into_iter()
+        .map(|on| {
+            let (f, k) = variant_cost(ir, &Mode::Fixed(on.clone()));
+            (on, f, k)
+        })
+        .collect()
+}
+
+/// The costliest variant's (flops, kernel evaluations) per pair.
+pub fn pair_cost(lp: &Loop, ir: &LoopIr) -> (usize, usize) {
+    variant_costs(lp, ir)
+        .into_iter()
+        .map(|(_, f, k)| (f, k))
+        .max()
+        .unwrap_or((0, 0))
 }
 
 struct Names {
@@ -285,20 +402,29 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
     let seen = reach(ir, mode);
     let negated = negated_sums(ir, mode);
     // the values used outside the pair block: accumulated terms and final outputs
-    let mut roots: Vec<Id> = ir.outputs.iter().flat_map(|o| o.finals.iter().copied()).collect();
-    for c in &ir.contribs {
-        if mode.active(&g.conds[c.cond]) != Some(false) {
-            let reduce = ir.outputs[c.out].reduce;
-            roots.extend(c.values.iter().map(|&v| summand(g, reduce, v).1));
-        }
-    }
-    let folds = single_use_reciprocals(g, mode, &seen, &roots);
-    let folded: HashSet<Id> = folds.values().map(|&(_, _, inv)| inv).collect();
+    let roots = roots(ir, mode);
+    let folds = fold_plan(lp, ir, mode);
     let mut names = Names {
         expr: vec![None; g.nodes.len()],
     };
     let mut used_names: HashSet<String> = [
-        "a", "b", "j", "n", "r", "r2", "rinv", "xb", "ai", "inp", "par", "bnd", "nbrs", "cut2", "cut2_a", "K",
+        "a",
+        "b",
+        "j",
+        "n",
+        "r",
+        "r2",
+        "rinv",
+        "xb",
+        "ai",
+        "inp",
+        "par",
+        "bnd",
+        "nbrs",
+        "cut2",
+        "cut2_a",
+        "K",
+        "fold_variant",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -314,6 +440,7 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
         used_names.insert(p.to_string());
     }
     let mut pre = TokenStream::new();
+    let mut fold_tables = TokenStream::new();
     let mut pair_stmts: std::collections::BTreeMap<Id, TokenStream> = Default::default();
     let mut selects: std::collections::BTreeMap<Id, crate::branches::Select> = Default::default();
     let mut post = TokenStream::new();
@@ -331,7 +458,7 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
         }
     };
     for (i, node) in g.nodes.iter().enumerate() {
-        if !seen[i] || folded.contains(&(i as Id)) {
+        if !seen[i] || folds.skipped.contains(&(i as Id)) {
             continue;
         }
         let id = i as Id;
@@ -378,8 +505,8 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
         }
         // x + (off - y) is x - y, and x - (off - y) is x + y: the negation costs nothing
         let rewritten = match *node {
-            Node::Mul(..) if folds.contains_key(&id) => {
-                let (x, d, _) = folds[&id];
+            Node::Mul(..) if folds.products.get(&id).is_some_and(|f| f.3 == FoldWhen::Always) => {
+                let (x, d, _, _) = folds.products[&id];
                 Some(Node::Div(x, d))
             }
             Node::Add(a, b) => match (off_minus(g, mode, a), off_minus(g, mode, b)) {
@@ -402,7 +529,28 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             },
             _ => None,
         };
-        let value: TokenStream = if let Some((a, c, x)) = gated_sub {
+        // a product folded in some variants only: both forms, chosen by the variant's bit
+        let table = match folds.products.get(&id) {
+            Some((x, den, _, FoldWhen::Table(t))) => Some((*x, *den, t.clone())),
+            _ => None,
+        };
+        let value: TokenStream = if let Some((x, den, t)) = table {
+            let (quotient, product) = if lane {
+                (
+                    emit_lane_node(m, lp, g, &Node::Div(x, den), d, |id| w(&names, id, here)),
+                    emit_lane_node(m, lp, g, node, d, |id| w(&names, id, here)),
+                )
+            } else {
+                let Node::Mul(a, b) = *node else {
+                    unreachable!("a folded product")
+                };
+                (bin(&names, x, den, quote!(/)), bin(&names, a, b, quote!(*)))
+            };
+            let tname = format_ident!("FOLD_{}", i);
+            let n = t.len();
+            fold_tables.extend(quote!(const #tname: [u64; #n] = [#(#t),*];));
+            quote!(if #tname[fold_variant / 64] >> (fold_variant % 64) & 1 == 1 { #quotient } else { #product })
+        } else if let Some((a, c, x)) = gated_sub {
             let ct = cond_tokens(lp, &g.conds[c]);
             let (a, x) = if lane {
                 (w(&names, a, here), w(&names, x, here))
@@ -522,6 +670,14 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             Level::Post => post.extend(stmt),
         }
         names.expr[i] = Some(var.into_token_stream());
+    }
+    if !fold_tables.is_empty() {
+        // the variant's bit in the fold tables: a constant once the variant is monomorphised
+        let bits = lp.effects.iter().enumerate().map(|(k, e)| {
+            let c = effect_const(&e.name);
+            quote!(((#c as usize) << #k))
+        });
+        pre = quote!(#fold_tables let fold_variant: usize = 0 #(| #bits)*; #pre);
     }
     // pair statements, with conditional terms inside branches on their condition
     let pair = if lanes {

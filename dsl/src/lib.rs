@@ -14,7 +14,7 @@ pub mod lower;
 pub mod parse;
 
 use ast::*;
-use emit::{effect_const, elem_ty, emit_eval, pair_cost, usage, Mode};
+use emit::{effect_const, elem_ty, emit_eval, pair_cost, usage, variant_cost, variant_costs, Mode};
 use lower::LoopIr;
 use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
@@ -176,11 +176,11 @@ pub fn loop_doc(lp: &Loop, irs: &[LoopIr]) -> String {
         }
     }
     if lp.kind == LoopKind::Gather {
-        s.push_str("\nCost per pair with every effect on (flops, kernel evaluations): ");
+        s.push_str("\nCost per pair of the costliest variant (flops, kernel evaluations): ");
         let parts: Vec<String> = irs
             .iter()
             .map(|ir| {
-                let (f, k) = pair_cost(ir);
+                let (f, k) = pair_cost(lp, ir);
                 format!("{}D: {} flops, {} kernel evaluations", ir.dim, f, k)
             })
             .collect();
@@ -290,14 +290,14 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
     };
     // the lane form pays where the pair body is long enough to hide its gathers (the force
     // loop); a short body (the density loop, ~40 flops) runs faster one neighbour at a time
-    let lanes = gather && irs.iter().map(|ir| pair_cost(ir).0).max().unwrap_or(0) >= LANE_FORM_MIN_FLOPS;
+    let lanes = gather && irs.iter().map(|ir| pair_cost(lp, ir).0).max().unwrap_or(0) >= LANE_FORM_MIN_FLOPS;
     let mut lane_arms = TokenStream::new();
     for ir in irs {
         let d = ir.dim;
         let f = format_ident!("eval_d{}", d);
         let body = emit_eval(m, lp, ir, &Mode::Generic, &kr, false);
-        let (fl, kc) = pair_cost(ir);
-        let fdoc = format!("`{name_str}` in {d}D: {fl} flops and {kc} kernel evaluations per pair (every effect on).");
+        let (fl, kc) = pair_cost(lp, ir);
+        let fdoc = format!("`{name_str}` in {d}D: {fl} flops and {kc} kernel evaluations per pair (the costliest variant; `cost_per_pair` gives each variant's).");
         evals.extend(quote! {
             #[doc = #fdoc]
             #[inline]
@@ -326,11 +326,37 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
     let mut flops = [0usize; 4];
     let mut kcalls = [0usize; 4];
     for ir in irs {
-        let (f, k) = pair_cost(ir);
+        let (f, k) = pair_cost(lp, ir);
         flops[ir.dim] = f;
         kcalls[ir.dim] = k;
     }
     let sets = valid_effect_sets(lp);
+    let cost_arms: Vec<TokenStream> = irs
+        .iter()
+        .flat_map(|ir| {
+            let d = ir.dim;
+            variant_costs(lp, ir)
+                .into_iter()
+                .map(move |(on, f, k)| quote!((#d, [#(#on),*]) => Ok((#f, #k)),))
+        })
+        .collect();
+    let cost_fn = if gather {
+        quote! {
+            /// (flops, kernel evaluations) per pair of the variant `eff` selects in dimension
+            /// `D`, counted in the code that variant runs (distance and periodic wrap included,
+            /// the kernel's own arithmetic not).
+            pub fn cost_per_pair<const D: usize>(eff: &Effects) -> Result<(usize, usize), #kr::rt::EffectError> {
+                check_variant::<D>(eff)?;
+                #[allow(unreachable_patterns)]
+                match (D, eff.key()) {
+                    #(#cost_arms)*
+                    _ => Err(invalid_combination(eff)),
+                }
+            }
+        }
+    } else {
+        quote!()
+    };
     let arms: Vec<TokenStream> = sets
         .iter()
         .map(|on| quote!([#(#on),*] => Ok(eval::<#kuse D, #(#on),*>),))
@@ -412,8 +438,16 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
                 eff: &Effects, inp: &Inputs<'_>, par: &Params, bnd: &#kr::rt::Boundary,
                 nl: &#kr::rt::NeighbourList, out: &mut [Out],
             ) -> Result<(), #kr::rt::EffectError> {
+                run_with(select::<K, D>(eff)?, inp, par, bnd, nl, out)
+            }
+
+            /// `run` with a variant already selected (`select`, `select_lanes`, or a solver's
+            /// own choice of form).
+            pub fn run_with(
+                f: EvalFn, inp: &Inputs<'_>, par: &Params, bnd: &#kr::rt::Boundary,
+                nl: &#kr::rt::NeighbourList, out: &mut [Out],
+            ) -> Result<(), #kr::rt::EffectError> {
                 use #kr::rt::rayon::prelude::*;
-                let f = select::<K, D>(eff)?;
                 inp.check_len(out.len())?;
                 if nl.len() != out.len() {
                     return Err(#kr::rt::EffectError(format!("loop `{}`: neighbour list has {} particles, output {}", NAME, nl.len(), out.len())));
@@ -455,7 +489,8 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
             pub const OPERATORS: &[#kr::rt::Operator] = &[#(#ops_meta)*];
             /// Operators declared conjugate (checked by `spmhd::conjugacy`).
             pub const CONJUGATES: &[(&str, &str)] = &[#(#conj)*];
-            /// Flops per pair by dimension (index = d), every effect on, kernel evaluations excluded.
+            /// Flops per pair by dimension (index = d) of the costliest variant, kernel evaluations
+            /// excluded; `cost_per_pair` gives the figures of the variant a scene runs.
             pub const FLOPS_PER_PAIR: [usize; 4] = [#(#flops),*];
             /// Kernel evaluations per pair by dimension (index = d).
             pub const KERNEL_EVALS_PER_PAIR: [usize; 4] = [#(#kcalls),*];
@@ -549,6 +584,8 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
 
             #lane_select
 
+            #cost_fn
+
             #run
         }
     }
@@ -600,6 +637,10 @@ pub fn show_loop(source: &str, loop_name: &str, dim: usize, effects: &[&str]) ->
         .map(|(e, _)| e.name.to_string())
         .collect();
     doc.push_str(&format!("\nThis variant: {dim}D, effects on: {enabled:?}.\n"));
+    if lp.kind == LoopKind::Gather {
+        let (f, k) = variant_cost(ir, &Mode::Fixed(on.clone()));
+        doc.push_str(&format!("Its cost per pair: {f} flops, {k} kernel evaluations.\n"));
+    }
     let f = format_ident!("{}_d{}", lp.name, dim);
     let args = if lp.kind == LoopKind::Gather {
         quote!(<K: Kernel>(inp: &Inputs<'_>, par: &Params, bnd: &Boundary, ai: &A, nbrs: &[u32]))

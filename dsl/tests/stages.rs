@@ -189,3 +189,38 @@ fn quotients_sharing_a_per_pair_denominator_share_one_division() {
     assert_eq!(n_on, 2, "two quotients by rho_b^2 should share one division:\n{on}");
     assert!(recip_on, "the shared reciprocal is missing:\n{on}");
 }
+
+#[test]
+fn the_generic_code_folds_a_reciprocal_only_in_the_variants_that_use_it_once() {
+    // heat off: P_b / rho_b^2 alone (variant bit 0); heat on: the reciprocal is shared
+    // (bit 1). The generic code must carry both forms and a table with exactly bit 0 set.
+    let code = sphdsl::pretty(sphdsl::expand(SHARED_DENOMINATOR.parse().unwrap()));
+    let eval = &code[code.find("pub fn eval_d3").expect("eval_d3")..];
+    let tables: Vec<&str> = eval.lines().filter(|l| l.contains("const FOLD_")).collect();
+    assert_eq!(tables.len(), 1, "one product folds in some variants only:\n{eval}");
+    assert!(
+        tables[0].contains("= [1u64]"),
+        "only the heat-off variant should fold: {}",
+        tables[0]
+    );
+    let chosen = eval.lines().any(|l| l.contains("if FOLD_") && l.contains(" / "));
+    assert!(chosen, "the folded form is not chosen by the table:\n{eval}");
+}
+
+#[test]
+fn each_variant_is_costed_as_its_own_code() {
+    let cost = |effects: &[&str]| -> usize {
+        let code = show_loop(SHARED_DENOMINATOR, "demo", 3, effects).unwrap();
+        let line = code
+            .lines()
+            .find(|l| l.contains("Its cost per pair:"))
+            .expect("a cost line");
+        let n = line.split("Its cost per pair: ").nth(1).unwrap();
+        n.split(' ').next().unwrap().parse().unwrap()
+    };
+    let (off, on) = (cost(&[]), cost(&["heat"]));
+    // heating adds W_a = C h^-3 w, m_b u_b, times 1/rho_b^2, times W_a and one accumulation;
+    // the reciprocal it then shares is the pressure term's division either way, but that
+    // term's (m_b P_b) / rho_b^2 becomes (m_b P_b) * (1/rho_b^2): one flop more
+    assert_eq!(on - off, 5 + 1, "heat off {off} flops, on {on}");
+}

@@ -88,8 +88,9 @@ pub fn check_cleaning_pair<K: Kernel, const D: usize>(p: &Particles, dom: &Domai
         f_borve: &ones,
     };
     let mut out = vec![force::Out::default(); n];
-    force::run::<K, D>(
-        &eff,
+    // the variant compiled in this crate (crate::variants), not one instantiated by the caller
+    force::run_with(
+        crate::variants::force_of::<K, D>(&eff).expect("a valid cleaning variant"),
         &inp,
         &force::Params {
             beta_av: 2.0,

@@ -290,7 +290,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
     }
     ws.times.neighbours += t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    let dens_eval = density::select::<K, D>(&var.density)?;
+    let dens_eval = crate::variants::density_of::<K, D>(&var.density)?;
     let hfact = num.hfact;
     let tol = num.h_tol;
     let vel_grad = var.density.velocity_gradients;
@@ -469,7 +469,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
         ph.conductivity.unwrap_or(0.0),
     );
     let fpar = force::Params { beta_av, alpha_u };
-    let feval = force_form::<K, D>(&var.force)?;
+    let feval = crate::variants::force_of::<K, D>(&var.force)?;
     // each chunk of particles evaluates its force outputs and writes them straight into the
     // particle storage, so no n-sized buffer of outputs is held
     let Particles {
@@ -825,21 +825,6 @@ fn rebuild_verlet<K: Kernel, const D: usize>(ws: &mut Workspace, p: &Particles, 
     ws.cand_h.clear();
     ws.cand_h.extend(p.h.iter().map(|&h| h as f32));
     ws.list_builds += 1;
-}
-
-/// The force loop's generated form. M4 in 3D runs the lane form (four neighbours at a time,
-/// the same bits per pair): on the step's list it was faster than the scalar form
-/// (bench_steps), now that the list's margin leaves ~10% of its entries beyond the support.
-/// Elsewhere the scalar form: in 2D the lane form was only 3-8% faster (bench_kernels), and
-/// generating it for every kernel and dimension made the solver's build three times longer. The concrete call instantiates the lane
-/// form once, whatever K and D.
-fn force_form<K: Kernel, const D: usize>(e: &force::Effects) -> Result<force::EvalFn, crate::rt::EffectError> {
-    use std::any::TypeId;
-    if D == 3 && TypeId::of::<K>() == TypeId::of::<crate::kernels::M4>() {
-        force::select_lanes::<crate::kernels::M4, 3>(e)
-    } else {
-        force::select::<K, D>(e)
-    }
 }
 
 fn check_finite(p: &Particles) -> Result<(), SolverError> {

@@ -23,3 +23,4 @@ pub mod run;
 pub mod scene;
 pub mod setups;
 pub mod study;
+pub mod variants;

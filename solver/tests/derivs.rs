@@ -238,7 +238,7 @@ fn drho_dh_matches_a_finite_difference() {
     };
     let bnd = Boundary::new([Some(1.0); 3]);
     let nbrs: Vec<u32> = (1..n as u32).collect();
-    let f = density::select::<M4, 3>(&density::Effects::default()).unwrap();
+    let f = spmhd::variants::density_of::<M4, 3>(&density::Effects::default()).unwrap();
     let mut ai = inp.load_a(0);
     let h0 = ai.h;
     let out = f(&inp, &density::Params {}, &bnd, &ai, &nbrs);

@@ -1,5 +1,5 @@
-//! Twin tests: the generated fused loops (`ops::density`, `ops::force`, through
-//! `select::<K, D>(&effects)`) against the hand-written twins in `spmhd::handwritten`, on random,
+//! Twin tests: the generated fused loops (`ops::density`, `ops::force`, through the variants
+//! the solver compiles, `spmhd::variants`) against the hand-written twins in `spmhd::handwritten`, on random,
 //! disordered particle sets in 1D, 2D and 3D with non-uniform h, in open and periodic boxes.
 //!
 //! **Tolerance.** For every particle and every output component c we require
@@ -25,6 +25,7 @@ use spmhd::handwritten;
 use spmhd::kernels::{WendlandC2, WendlandC4, M4, M6};
 use spmhd::ops::{density, force};
 use spmhd::rt::{Boundary, Kernel, NeighbourList};
+use spmhd::variants;
 
 const TOL: f64 = 1e-12;
 
@@ -533,7 +534,7 @@ fn gen_density<K: Kernel, const D: usize>(s: &Set) -> Vec<density::Out> {
     let eff = density::Effects {
         velocity_gradients: true,
     };
-    let f = density::select::<K, D>(&eff).expect("density variant");
+    let f = variants::density_of::<K, D>(&eff).expect("density variant");
     let inp = s.density_inputs();
     (0..s.n())
         .map(|a| f(&inp, &density::Params {}, &s.bnd, &inp.load_a(a), s.nl.of(a)))
@@ -559,7 +560,7 @@ fn compare_force<K: Kernel, const D: usize>(s: &Set, gen: &[force::Out], mode: M
 }
 
 fn gen_force<K: Kernel, const D: usize>(s: &Set, mode: Mode) -> Vec<force::Out> {
-    let f = force::select::<K, D>(&mode.effects()).expect("force variant");
+    let f = variants::force_scalar_eval(K::NAME, D, &mode.effects()).expect("force variant");
     let inp = s.force_inputs();
     (0..s.n())
         .map(|a| f(&inp, &s.par, &s.bnd, &inp.load_a(a), s.nl.of(a)))
@@ -628,12 +629,12 @@ fn force_case<K: Kernel, const D: usize>(mode: Mode, periodic: bool, seed: u64) 
     st.compared
 }
 
-/// The lane form of the force loop (`select_lanes`) against its scalar form (`select`): the
-/// same terms summed in another order, so within the twins' tolerance.
-fn lanes_case<const D: usize>(mode: Mode, periodic: bool, seed: u64) -> usize {
+/// The lane form of the force loop (`select_lanes`, given as `lanes`) against its scalar
+/// form (`select`): the same terms summed in another order, so within the twins' tolerance.
+fn lanes_case<const D: usize>(mode: Mode, periodic: bool, seed: u64, lanes: LaneForm) -> usize {
     let s = make_set::<M4, D>(n_for(D), periodic, seed);
     let scalar = gen_force::<M4, D>(&s, mode);
-    let f = force::select_lanes::<M4, D>(&mode.effects()).expect("force variant");
+    let f = lanes(&mode.effects()).expect("force variant");
     let inp = s.force_inputs();
     let what = format!("force {mode:?} M4 {D}D periodic={periodic}: lane form against scalar form");
     let mut st = Stats::default();
@@ -773,7 +774,8 @@ fn run_helpers_match() {
     let eff = density::Effects {
         velocity_gradients: true,
     };
-    density::run::<M4, 3>(&eff, &inp, &density::Params {}, &s.bnd, &s.nl, &mut gen).unwrap();
+    let dens = variants::density_of::<M4, 3>(&eff).unwrap();
+    density::run_with(dens, &inp, &density::Params {}, &s.bnd, &s.nl, &mut gen).unwrap();
     for a in 0..n {
         let one = handwritten::density::eval::<M4, 3>(&inp, &s.bnd, &inp.load_a(a), s.nl.of(a));
         assert_eq!(hand[a], one, "density run vs eval, particle {a}");
@@ -789,7 +791,8 @@ fn run_helpers_match() {
         }
         .unwrap();
         let mut gen = vec![force::Out::default(); n];
-        force::run::<M4, 3>(&mode.effects(), &inp, &s.par, &s.bnd, &s.nl, &mut gen).unwrap();
+        let f = variants::force_scalar_eval(M4::NAME, 3, &mode.effects()).unwrap();
+        force::run_with(f, &inp, &s.par, &s.bnd, &s.nl, &mut gen).unwrap();
         for a in 0..n {
             let ai = inp.load_a(a);
             let one = match mode {
@@ -873,14 +876,18 @@ fn negative_control_force() {
     compare_force::<M4, 3>(&s, &gen, Mode::FullMhd, "force").assert_ok("force (control)");
 }
 
+type LaneForm = fn(&force::Effects) -> Result<force::EvalFn, spmhd::rt::EffectError>;
+
+/// In 3D the form the solver runs (`spmhd::variants`), in 2D the one `bench_kernels` times.
+/// (1D is not instantiated: its ~300 variants would be compiled for this test alone.)
 #[test]
-fn force_lane_form_equals_scalar_form_1d_2d_3d() {
+fn force_lane_form_equals_scalar_form_2d_3d() {
+    let solver_3d: LaneForm = |e| variants::force_eval(M4::NAME, 3, e);
     let mut n = 0;
     for mode in [Mode::FullMhd, Mode::Hydro] {
         for periodic in [false, true] {
-            n += lanes_case::<1>(mode, periodic, 7);
-            n += lanes_case::<2>(mode, periodic, 8);
-            n += lanes_case::<3>(mode, periodic, 9);
+            n += lanes_case::<2>(mode, periodic, 8, force::select_lanes::<M4, 2>);
+            n += lanes_case::<3>(mode, periodic, 9, solver_3d);
         }
     }
     assert!(n > 0);

@@ -1,0 +1,66 @@
+//! Where the generated neighbour loops' variants are compiled: once, in this crate.
+//!
+//! `density::select::<K, D>` and `force::select::<K, D>` name every valid combination of
+//! their effects (about 300 for the force loop), and Rust compiles a generic function again in
+//! each crate that instantiates it. Generic solver code (a `Simulation<K, D>` stepped by a
+//! test, an example) that called them directly made every test binary compile all the force
+//! variants again. These functions are not generic: they dispatch on the kernel's name and the
+//! dimension, once per step, and link to the variants compiled here.
+use crate::kernels::{KernelKind, M4};
+use crate::ops::{density, force};
+use crate::rt::{EffectError, Kernel};
+
+/// The kernel a type stands for, or an error naming the fix.
+fn kind_of(name: &str) -> Result<KernelKind, EffectError> {
+    KernelKind::ALL.into_iter().find(|k| k.name() == name).ok_or_else(|| {
+        EffectError(format!(
+            "kernel `{name}` has no compiled loop variants: add it to `KernelKind` and to \
+             solver/src/variants.rs"
+        ))
+    })
+}
+
+/// `$f::<K, D>($arg)` for the kernel named `$name` and the dimension `$d`.
+macro_rules! by_kernel_and_dim {
+    ($name:expr, $d:expr, $($f:ident)::+, $arg:expr) => {{
+        let kind = kind_of($name)?;
+        crate::with_kernel!(kind, K => match $d {
+            1 => $($f)::+::<K, 1>($arg),
+            2 => $($f)::+::<K, 2>($arg),
+            3 => $($f)::+::<K, 3>($arg),
+            d => Err(EffectError(format!("no loops are generated for {d}D (1, 2 or 3)"))),
+        })
+    }};
+}
+
+/// The density loop's variant for these effects, kernel `K::NAME`, dimension `d`.
+pub fn density_eval(kernel: &str, d: usize, e: &density::Effects) -> Result<density::EvalFn, EffectError> {
+    by_kernel_and_dim!(kernel, d, density::select, e)
+}
+
+/// The force loop's variant. M4 in 3D runs the lane form (four neighbours at a time, the same
+/// terms per pair): on the step's list it was faster than the scalar form (bench_steps), now
+/// that the list's margin leaves ~10% of its entries beyond the support. Elsewhere the scalar
+/// form: in 2D the lane form was only 3-8% faster (bench_kernels), and generating it for every
+/// kernel and dimension made the solver's build three times longer.
+pub fn force_eval(kernel: &str, d: usize, e: &force::Effects) -> Result<force::EvalFn, EffectError> {
+    if kernel == M4::NAME && d == 3 {
+        return force::select_lanes::<M4, 3>(e);
+    }
+    force_scalar_eval(kernel, d, e)
+}
+
+/// The force loop's variant in scalar form (one neighbour at a time), for every kernel.
+pub fn force_scalar_eval(kernel: &str, d: usize, e: &force::Effects) -> Result<force::EvalFn, EffectError> {
+    by_kernel_and_dim!(kernel, d, force::select, e)
+}
+
+/// `density_eval` for a kernel type.
+pub fn density_of<K: Kernel, const D: usize>(e: &density::Effects) -> Result<density::EvalFn, EffectError> {
+    density_eval(K::NAME, D, e)
+}
+
+/// `force_eval` for a kernel type.
+pub fn force_of<K: Kernel, const D: usize>(e: &force::Effects) -> Result<force::EvalFn, EffectError> {
+    force_eval(K::NAME, D, e)
+}

@@ -55,12 +55,28 @@ pub fn force_scalar_eval(kernel: &str, d: usize, e: &force::Effects) -> Result<f
     by_kernel_and_dim!(kernel, d, force::select, e)
 }
 
+/// The name of kernel type `K`, if it is the built-in kernel of that name (a kernel of one's
+/// own that took a built-in's name would otherwise run the built-in's loops).
+fn builtin_name<K: Kernel>() -> Result<&'static str, EffectError> {
+    let kind = kind_of(K::NAME)?;
+    let builtin = crate::with_kernel!(kind, B => std::any::TypeId::of::<B>());
+    if builtin == std::any::TypeId::of::<K>() {
+        Ok(K::NAME)
+    } else {
+        Err(EffectError(format!(
+            "kernel type {} is named `{}`, like a built-in kernel: give it a name of its own",
+            std::any::type_name::<K>(),
+            K::NAME
+        )))
+    }
+}
+
 /// `density_eval` for a kernel type.
 pub fn density_of<K: Kernel, const D: usize>(e: &density::Effects) -> Result<density::EvalFn, EffectError> {
-    density_eval(K::NAME, D, e)
+    density_eval(builtin_name::<K>()?, D, e)
 }
 
 /// `force_eval` for a kernel type.
 pub fn force_of<K: Kernel, const D: usize>(e: &force::Effects) -> Result<force::EvalFn, EffectError> {
-    force_eval(K::NAME, D, e)
+    force_eval(builtin_name::<K>()?, D, e)
 }

@@ -254,3 +254,36 @@ fn drho_dh_matches_a_finite_difference() {
         out.drhodh
     );
 }
+
+/// A kernel of one's own: the variants are compiled for the built-in kernels only, and
+/// asking for another gets an error naming the fix, never another kernel's loops.
+#[derive(Clone, Copy)]
+struct Mine<const SAME_NAME: bool>;
+
+impl<const SAME_NAME: bool> spmhd::rt::Kernel for Mine<SAME_NAME> {
+    const NAME: &'static str = if SAME_NAME { "M4" } else { "mine" };
+    const RADIUS: f64 = 2.0;
+    const DEFAULT_HFACT: f64 = 1.2;
+    fn norm(_dim: usize) -> f64 {
+        1.0
+    }
+    fn w_dw(_q: f64, _dim: usize) -> (f64, f64) {
+        (0.0, 0.0)
+    }
+}
+
+#[test]
+fn a_kernel_without_compiled_variants_is_an_error_naming_the_fix() {
+    let e = spmhd::ops::density::Effects::default();
+    let unknown = spmhd::variants::density_of::<Mine<false>, 3>(&e)
+        .err()
+        .expect("an error");
+    assert!(
+        unknown.0.contains("`mine`") && unknown.0.contains("variants.rs"),
+        "{}",
+        unknown.0
+    );
+    let f = spmhd::ops::force::Effects::default();
+    let named_m4 = spmhd::variants::force_of::<Mine<true>, 3>(&f).err().expect("an error");
+    assert!(named_m4.0.contains("like a built-in kernel"), "{}", named_m4.0);
+}

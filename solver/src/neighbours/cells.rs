@@ -343,16 +343,34 @@ impl<const D: usize> CellGrid<D> {
             // distinct pairs: the order is the same whatever the thread count
             handed.par_sort_unstable();
             let extra_block = blocks.len() as u32;
-            let mut extra: Vec<u32> = Vec::new();
-            for group in handed.chunk_by(|p, q| p.0 == q.0) {
-                let a = group[0].0 as usize;
-                let (bi, s, e) = at[a];
-                let mine = &blocks[bi as usize][s as usize..e as usize];
-                let givers: Vec<u32> = group.iter().map(|&(_, g)| g).collect();
-                let s2 = extra.len();
-                extra.resize(s2 + mine.len() + givers.len(), 0);
-                merge_sorted(mine, &givers, &mut extra[s2..]);
-                at[a] = (extra_block, s2 as u32, extra.len() as u32);
+            let groups: Vec<&[(u32, u32)]> = handed.chunk_by(|p, q| p.0 == q.0).collect();
+            // where each recipient's merged list goes, then the merges in parallel (serial,
+            // they held back a 2-thread build)
+            let mut ends = Vec::with_capacity(groups.len());
+            let mut end = 0usize;
+            for g in &groups {
+                let (_, s, e) = at[g[0].0 as usize];
+                end += (e - s) as usize + g.len();
+                ends.push(end);
+            }
+            let mut extra = vec![0u32; end];
+            let mut outs: Vec<&mut [u32]> = Vec::with_capacity(groups.len());
+            let mut rest = &mut extra[..];
+            let mut start = 0;
+            for &e in &ends {
+                let (out, r) = std::mem::take(&mut rest).split_at_mut(e - start);
+                outs.push(out);
+                rest = r;
+                start = e;
+            }
+            groups.par_iter().zip(outs).with_min_len(256).for_each(|(g, out)| {
+                let (bi, s, e) = at[g[0].0 as usize];
+                merge_sorted(&blocks[bi as usize][s as usize..e as usize], g, out);
+            });
+            let mut start = 0;
+            for (g, &e) in groups.iter().zip(&ends) {
+                at[g[0].0 as usize] = (extra_block, start as u32, e as u32);
+                start = e;
             }
             blocks.push(extra);
         }
@@ -388,15 +406,16 @@ fn distances<const D: usize, const WRAP: bool>(pa: &[f64; 3], bx: &[Vec<f64>; 3]
     }
 }
 
-/// Merge two sorted disjoint index lists into `out` (of their total length).
-fn merge_sorted(p: &[u32], q: &[u32], out: &mut [u32]) {
+/// Merge a sorted index list and the givers of handed pairs (recipient, giver), sorted and
+/// disjoint from it, into `out` (of their total length).
+fn merge_sorted(p: &[u32], handed: &[(u32, u32)], out: &mut [u32]) {
     let (mut i, mut j) = (0, 0);
     for o in out.iter_mut() {
-        if j >= q.len() || (i < p.len() && p[i] < q[j]) {
+        if j >= handed.len() || (i < p.len() && p[i] < handed[j].1) {
             *o = p[i];
             i += 1;
         } else {
-            *o = q[j];
+            *o = handed[j].1;
             j += 1;
         }
     }

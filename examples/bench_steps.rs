@@ -5,7 +5,7 @@
 //! about 10^4, 10^5 and 10^6 particles, with the exponent of time per step against N.
 //! Not part of the test command: timings belong in benchmarks.
 //!
-//!     cargo run --release -p spmhd-examples --example bench_steps [-- --steps N --nx3 64 --nx2 128 --only 2d|3d --threads T --scaling]
+//!     cargo run --release -p spmhd-examples --example bench_steps [-- --steps N --nx3 64 --nx2 128 --only 2d|3d --threads T --scaling --shuffle --reorder N --warm T]
 use spmhd::config::*;
 use spmhd::derivs::PhaseTimes;
 use spmhd::kernels::M4;
@@ -46,13 +46,42 @@ impl Result {
     }
 }
 
-fn run<K: Kernel, const D: usize>(s: &Setup, steps: u64, threads: usize) -> Result {
+/// Put the setup's particles in a random order (a fixed xorshift shuffle): what a scene read
+/// from a file, or a long run that has mixed its particles, may give the solver.
+fn shuffle(s: &mut Setup) {
+    let n = s.particles.len();
+    let mut ord: Vec<u32> = (0..n as u32).collect();
+    let mut st = 0x9E37_79B9_7F4A_7C15u64;
+    for i in (1..n).rev() {
+        st ^= st << 13;
+        st ^= st >> 7;
+        st ^= st << 17;
+        ord.swap(i, (st % (i as u64 + 1)) as usize);
+    }
+    s.particles.permute(&ord);
+}
+
+fn run<K: Kernel, const D: usize>(s: &Setup, steps: u64, threads: usize, warm: f64) -> Result {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
         spmhd::memory::reset_peak();
         let mut sim = s.clone().start::<K, D>().unwrap();
+        if warm > 0.0 {
+            // evolve to t = warm in the setup's order (the same state whatever --reorder says),
+            // then put the particles in the order --reorder asks for
+            let every = sim.numerics.reorder_every;
+            sim.numerics.reorder_every = 0;
+            while sim.t < warm {
+                let dt = sim.timestep();
+                sim.step(dt).unwrap();
+            }
+            sim.numerics.reorder_every = every;
+            if every > 0 {
+                sim.reorder();
+            }
+        }
         sim.ws.times = PhaseTimes::default();
-        let (it0, ev0) = (sim.ws.h_iterations, sim.ws.evaluations);
+        let (it0, ev0, b0) = (sim.ws.h_iterations, sim.ws.evaluations, sim.ws.list_builds);
         let t0 = Instant::now();
         for _ in 0..steps {
             let dt = sim.timestep();
@@ -77,7 +106,7 @@ fn run<K: Kernel, const D: usize>(s: &Setup, steps: u64, threads: usize) -> Resu
             threads,
             wall,
             neighbours,
-            builds: sim.ws.list_builds,
+            builds: sim.ws.list_builds - b0,
             phases: sim.ws.times.clone(),
             pairs: dens_pairs + force_pairs,
             flops,
@@ -158,6 +187,22 @@ fn main() {
     let nx2: usize = arg(&args, "--nx2", 128);
     let nx3: usize = arg(&args, "--nx3", 64);
     let only: String = arg(&args, "--only", String::new());
+    // --shuffle: start from a random particle order; --reorder N: re-sort every N steps (0: never)
+    // --warm T: evolve to t = T before timing (in the setup's order)
+    let warm: f64 = arg(&args, "--warm", 0.0);
+    let shuffled = args.iter().any(|a| a == "--shuffle");
+    let reorder: Option<u64> = args
+        .iter()
+        .position(|a| a == "--reorder")
+        .and_then(|i| args.get(i + 1)?.parse().ok());
+    let prepare = |s: &mut Setup| {
+        if shuffled {
+            shuffle(s);
+        }
+        if let Some(r) = reorder {
+            s.numerics.reorder_every = r;
+        }
+    };
     // --threads N: run only N threads (both columns show it), for profiling one configuration
     let threads = Some(arg(&args, "--threads", 0usize)).filter(|&t| t > 0);
     let (t1, t2) = threads.map(|t| (t, t)).unwrap_or((1, 2));
@@ -165,17 +210,19 @@ fn main() {
     if only != "3d" && only != "scaling" {
         // NDSPMHD's scheme: M4, hfact 1.2, MM viscosity switch; here with constrained cleaning
         let mut s = problems::orszag_tang_2d(nx2);
+        prepare(&mut s);
         s.physics.cleaning = Some(Cleaning {
             sigma: 0.2,
             ..Default::default()
         });
-        let (a, b) = (run::<M4, 2>(&s, steps, t1), run::<M4, 2>(&s, steps, t2));
+        let (a, b) = (run::<M4, 2>(&s, steps, t1, warm), run::<M4, 2>(&s, steps, t2, warm));
         report("2D Orszag-Tang", ("NDSPMHD", 2.7, None), &a, &b);
     }
     if only != "2d" && only != "scaling" {
         // Phantom's scheme (PEERS.md): sigma = 1, alpha_B = 1 with |v x rhat|, conductivity, Borve ramp
-        let s = problems::orszag_tang_3d(nx3);
-        let (a, b) = (run::<M4, 3>(&s, steps, t1), run::<M4, 3>(&s, steps, t2));
+        let mut s = problems::orszag_tang_3d(nx3);
+        prepare(&mut s);
+        let (a, b) = (run::<M4, 3>(&s, steps, t1, warm), run::<M4, 3>(&s, steps, t2, warm));
         report("3D Orszag-Tang slab", ("Phantom", 13.8, Some(7.4)), &a, &b);
     }
     if args.iter().any(|a| a == "--scaling") || only == "scaling" {
@@ -188,7 +235,7 @@ fn main() {
         println!("|---|---|---|---|---|");
         let mut pts = Vec::new();
         for nx in [20, 64, 200] {
-            let r = run::<M4, 3>(&problems::orszag_tang_3d(nx), steps.min(5), t1);
+            let r = run::<M4, 3>(&problems::orszag_tang_3d(nx), steps.min(5), t1, 0.0);
             println!(
                 "| {nx} | {} | {:.3} | {:.3} | {} |",
                 r.n,

@@ -157,6 +157,9 @@ pub struct Numerics {
     pub h_tol: f64,
     pub courant: f64,
     pub force_factor: f64,
+    /// steps between re-sorts of the particles along a Hilbert curve, for cache locality
+    /// (`crate::ordering`); 0 never re-sorts
+    pub reorder_every: u64,
 }
 
 impl Default for Numerics {
@@ -167,6 +170,7 @@ impl Default for Numerics {
             h_tol: 1e-4,
             courant: 0.3,
             force_factor: 0.25,
+            reorder_every: 16,
         }
     }
 }

@@ -243,6 +243,12 @@ impl Workspace {
         &self.cand
     }
 
+    /// Drop the neighbour list (after the particles were re-sorted: it names them by place);
+    /// the next evaluation builds a new one.
+    pub fn forget_list(&mut self) {
+        self.cand_x.clear();
+    }
+
     /// Bytes the workspace holds: the Verlet list, its positions and h, the local loops' outputs.
     pub fn bytes(&self) -> usize {
         self.cand.bytes()

@@ -108,8 +108,23 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
             .reduce(|| f64::INFINITY, f64::min)
     }
 
+    /// Re-sort the particles along a Hilbert curve (`crate::ordering`). The rates move with
+    /// their particles, so the step goes on as before; the neighbour list, which names
+    /// particles by place, is rebuilt at the next evaluation.
+    pub fn reorder(&mut self) {
+        let t = Instant::now();
+        let order = crate::ordering::hilbert_order::<D>(&self.p.x);
+        self.p.permute(&order);
+        self.ws.forget_list();
+        self.ws.times.neighbours += t.elapsed().as_secs_f64();
+    }
+
     /// One KDK step of size dt.
     pub fn step(&mut self, dt: f64) -> Result<(), SolverError> {
+        // by the step count, which a snapshot keeps: a restarted run re-sorts at the same steps
+        if self.numerics.reorder_every > 0 && self.steps % self.numerics.reorder_every == 0 {
+            self.reorder();
+        }
         let t0 = Instant::now();
         let hdt = 0.5 * dt;
         // with Euler potentials B is derived, not evolved

@@ -16,6 +16,7 @@ pub mod lanes;
 pub mod memory;
 pub mod neighbours;
 pub mod ops;
+pub mod ordering;
 pub mod particles;
 pub mod progress;
 pub mod rt;

@@ -1,8 +1,13 @@
 //! Particle storage, structure of arrays: one contiguous array per field. Vectors are stored
 //! with three components whatever the dimension (v and B always have three, SPEC.md 8;
 //! positions use the first d). Every field the generated loops read is a plain slice.
+use rayon::prelude::*;
+
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Particles {
+    /// the particle's place when the run began: its identity, since the simulation
+    /// re-sorts particles in memory along a space-filling curve (`crate::ordering`)
+    pub id: Vec<u64>,
     // evolved
     pub x: Vec<[f64; 3]>,
     pub v: Vec<[f64; 3]>,
@@ -48,6 +53,18 @@ pub struct Particles {
     pub dalpha: Vec<f64>,
 }
 
+/// Calls `$m!(fields...)` with every per-particle field but `id` (one list for resizing,
+/// counting bytes and permuting, so that a new field cannot be missed by one of them).
+macro_rules! with_fields {
+    ($m:ident) => {
+        $m!(
+            x, v, u, bevol, psi_ev, alpha, alpha_ep, beta_ep, m, h, rho, omega, div_v, curl_v, p, cs, b, vwave, c_h,
+            psi, f_borve, alpha_b, dvdt, dudt, dbevol, div_b, div_b_sym, grad_b, curl_b, drhodt, vsig_max, dpsi,
+            dalpha
+        )
+    };
+}
+
 impl Particles {
     /// Particles with the evolved fields given and every derived field zero-sized to n.
     pub fn new(x: Vec<[f64; 3]>, m: Vec<f64>, h: Vec<f64>) -> Self {
@@ -69,16 +86,16 @@ impl Particles {
         self.x.is_empty()
     }
 
-    /// Give every field n entries (new entries zero; alpha defaults set by the caller).
+    /// Give every field n entries (new entries zero, new ids the next numbers; alpha
+    /// defaults set by the caller).
     pub fn resize(&mut self, n: usize) {
         macro_rules! rs {
             ($($f:ident),*) => { $( self.$f.resize(n, Default::default()); )* };
         }
-        rs!(
-            x, v, u, bevol, psi_ev, alpha, alpha_ep, beta_ep, m, h, rho, omega, div_v, curl_v, p, cs, b, vwave, c_h,
-            psi, f_borve, alpha_b
-        );
-        rs!(dvdt, dudt, dbevol, div_b, div_b_sym, grad_b, curl_b, drhodt, vsig_max, dpsi, dalpha);
+        with_fields!(rs);
+        let from = self.id.len() as u64;
+        self.id.truncate(n);
+        self.id.extend(from..n as u64);
     }
 
     /// Bytes the particle arrays hold (their capacity), all fields.
@@ -86,9 +103,22 @@ impl Particles {
         macro_rules! by {
             ($($f:ident),*) => { 0 $( + self.$f.capacity() * std::mem::size_of_val(&self.$f.first().copied().unwrap_or_default()) )* };
         }
-        by!(
-            x, v, u, bevol, psi_ev, alpha, alpha_ep, beta_ep, m, h, rho, omega, div_v, curl_v, p, cs, b, vwave, c_h,
-            psi, f_borve, alpha_b
-        ) + by!(dvdt, dudt, dbevol, div_b, div_b_sym, grad_b, curl_b, drhodt, vsig_max, dpsi, dalpha)
+        with_fields!(by) + self.id.capacity() * 8
+    }
+
+    /// Move particle `order[i]` to place i, in every field that holds one entry per particle
+    /// (a field a run does not use may be empty; it stays so).
+    pub fn permute(&mut self, order: &[u32]) {
+        let n = self.len();
+        assert_eq!(order.len(), n, "a permutation of {n} particles needs {n} entries");
+        macro_rules! pm {
+            ($($f:ident),*) => { $(
+                if self.$f.len() == n {
+                    self.$f = order.par_iter().with_min_len(4096).map(|&i| self.$f[i as usize]).collect();
+                }
+            )* };
+        }
+        with_fields!(pm);
+        pm!(id);
     }
 }

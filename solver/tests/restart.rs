@@ -34,6 +34,9 @@ fn first_difference(a: &Particles, b: &Particles) -> Option<String> {
     cmp!(x, v, u, bevol, psi_ev, alpha, alpha_ep, beta_ep, m, h, rho, omega, div_v, curl_v, p, cs, b);
     cmp!(vwave, c_h, psi, f_borve, alpha_b, dvdt, dudt, dbevol, div_b, div_b_sym, grad_b, curl_b);
     cmp!(drhodt, vsig_max, dpsi, dalpha);
+    if a.id != b.id {
+        return Some("id: the particles are in a different order".into());
+    }
     None
 }
 

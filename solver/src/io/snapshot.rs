@@ -20,7 +20,10 @@
 //!           /DivergenceError           (n)    f64  h |div B| / |B| (0 where B = 0)
 //!           /ViscosityParameters       (n)    f64  alpha
 //!           /Pressures                 (n)    f64  P
-//!           /ParticleIDs               (n)    u64  0 .. n-1, the storage order
+//!           /ParticleIDs               (n)    u64  each particle's place when the run began
+//!                                                 (rows are in memory order, which the run
+//!                                                 re-sorts along a Hilbert curve: sort by
+//!                                                 this to follow particles between files)
 //! /RestartState/<field>                the other fields of `Particles` under their Rust names
 //!                                      (rates of the last evaluation, B, grad B, ...), so that
 //!                                      a restart continues with the same bits (a field
@@ -80,6 +83,7 @@ pub fn snapshot_bytes(
 ) -> Result<Vec<u8>, String> {
     // Destructured without `..`: a field added to `Particles` must be added here too.
     let Particles {
+        id,
         x,
         v,
         u,
@@ -246,8 +250,14 @@ pub fn snapshot_bytes(
     scal(&mut g, "DivergenceError", &div_err, "h |div B| / |B| (0 where B = 0)");
     scal(&mut g, "ViscosityParameters", alpha, "artificial viscosity alpha");
     scal(&mut g, "Pressures", pressure, "pressures");
-    let ids: Vec<u64> = (0..nn).collect();
-    g.create_dataset("ParticleIDs").with_u64_data(&ids).with_shape(&[nn]);
+    let ids: Vec<u64> = if full(id.len()) { id.clone() } else { (0..nn).collect() };
+    g.create_dataset("ParticleIDs")
+        .with_u64_data(&ids)
+        .with_shape(&[nn])
+        .set_attr(
+            "Description",
+            AttrValue::VarLenString("each particle's place when the run began (rows are re-sorted in memory)".into()),
+        );
     fb.add_group(g.finish());
 
     // RestartState: the rest of the state, under the field names
@@ -450,6 +460,10 @@ fn parse(bytes: Vec<u8>) -> Result<Snapshot, String> {
     p.c_h = s1(&pt, "PartType0", "CleaningSpeed")?;
     p.alpha = s1(&pt, "PartType0", "ViscosityParameters")?;
     p.p = s1(&pt, "PartType0", "Pressures")?;
+    // files from other tools may carry no ids: then the rows' order stands for them
+    if pt.dataset("ParticleIDs").is_ok() {
+        p.id = read_ids(&pt, n)?;
+    }
 
     let complete = match file.group("RestartState") {
         Err(_) => false,
@@ -498,6 +512,28 @@ fn parse(bytes: Vec<u8>) -> Result<Snapshot, String> {
         scene_text,
         complete,
     })
+}
+
+fn read_ids(g: &hdf5_pure::Group, n: usize) -> Result<Vec<u64>, String> {
+    let full = "PartType0/ParticleIDs";
+    let d = g.dataset("ParticleIDs").map_err(|e| format!("no `{full}` ({e})"))?;
+    let shape = d
+        .shape()
+        .map_err(|e| format!("cannot read the shape of `{full}`: {e}"))?;
+    if shape != [n as u64] {
+        return Err(format!("`{full}` has shape {shape:?}; expected [{n}]"));
+    }
+    let v = match d.dtype() {
+        Ok(DType::U64) => d.read_u64(),
+        Ok(DType::I64) => d.read_i64().map(|v| v.into_iter().map(|i| i as u64).collect()),
+        Ok(other) => return Err(format!("`{full}` holds {other:?}; expected 64-bit integers")),
+        Err(e) => return Err(format!("cannot read the type of `{full}`: {e}")),
+    }
+    .map_err(|e| format!("cannot read `{full}`: {e}"))?;
+    if v.len() != n {
+        return Err(format!("`{full}` has {} values; expected {n}", v.len()));
+    }
+    Ok(v)
 }
 
 fn to3(v: &[f64]) -> Vec<[f64; 3]> {

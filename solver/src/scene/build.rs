@@ -306,6 +306,7 @@ impl Scene {
             h_tol,
             courant,
             force_factor,
+            reorder_every: n.reorder_every,
         };
         // output and setup
         positive(origin, "output.every", file.output.every)?;

@@ -60,6 +60,10 @@ pub struct NumericsSection {
     pub force_factor: f64,
     #[serde(default = "d_htol")]
     pub h_tolerance: f64,
+    /// steps between re-sorts of the particles in memory along a Hilbert curve (cache
+    /// locality; results change only by rounding); 0 never re-sorts
+    #[serde(default = "d_reorder")]
+    pub reorder_every: u64,
 }
 
 fn d_kernel() -> String {
@@ -74,6 +78,9 @@ fn d_force() -> f64 {
 fn d_htol() -> f64 {
     1e-4
 }
+fn d_reorder() -> u64 {
+    crate::config::Numerics::default().reorder_every
+}
 
 impl Default for NumericsSection {
     fn default() -> Self {
@@ -83,6 +90,7 @@ impl Default for NumericsSection {
             courant: d_courant(),
             force_factor: d_force(),
             h_tolerance: d_htol(),
+            reorder_every: d_reorder(),
         }
     }
 }

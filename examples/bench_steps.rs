@@ -35,6 +35,9 @@ struct Result {
     flops: f64,
     bytes: usize,
     peak_mb: f64,
+    /// the time of one re-sort along the Hilbert curve (`Simulation::reorder`), after the run
+    resort: f64,
+    reorder_every: u64,
 }
 
 impl Result {
@@ -100,6 +103,11 @@ fn run<K: Kernel, const D: usize>(s: &Setup, steps: u64, threads: usize, warm: f
         let (df, dk) = density::cost_per_pair::<D>(&var.density).unwrap();
         let (ff, fk) = force::cost_per_pair::<D>(&var.force).unwrap();
         let flops = dens_pairs * (df + KERNEL_FLOPS * dk) as f64 + force_pairs * (ff + KERNEL_FLOPS * fk) as f64;
+        let bytes = sim.bytes();
+        // last: a re-sort drops the neighbour list that the statistics above read
+        let t = Instant::now();
+        sim.reorder();
+        let resort = t.elapsed().as_secs_f64();
         Result {
             n,
             steps,
@@ -110,8 +118,10 @@ fn run<K: Kernel, const D: usize>(s: &Setup, steps: u64, threads: usize, warm: f
             phases: sim.ws.times.clone(),
             pairs: dens_pairs + force_pairs,
             flops,
-            bytes: sim.bytes(),
+            bytes,
             peak_mb: spmhd::memory::peak_mb(),
+            resort,
+            reorder_every: sim.numerics.reorder_every,
         }
     })
 }
@@ -158,6 +168,22 @@ fn report(name: &str, peer: (&str, f64, Option<f64>), r1: &Result, r2: &Result) 
     }
     println!("{ratios}; phases ({} thr): {}", r1.threads, phases(&r1.phases));
     println!("  phases ({} thr): {}", r2.threads, phases(&r2.phases));
+    let step = r1.wall / r1.steps as f64;
+    let every = if r1.reorder_every > 0 {
+        format!(
+            "re-sorting every {} steps: {:.2}% of the run",
+            r1.reorder_every,
+            100.0 * r1.resort / step / r1.reorder_every as f64
+        )
+    } else {
+        "this run never re-sorts (--reorder 0)".into()
+    };
+    println!(
+        "  one re-sort along the Hilbert curve ({} thr): {:.1} ms, {:.1}% of a step; {every}",
+        r1.threads,
+        r1.resort * 1e3,
+        100.0 * r1.resort / step
+    );
     if r2.threads != r1.threads {
         // which phases lose the parallel efficiency: each phase's time, r1 over r2
         let (a, b) = (&r1.phases, &r2.phases);

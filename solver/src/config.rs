@@ -157,8 +157,8 @@ pub struct Numerics {
     pub h_tol: f64,
     pub courant: f64,
     pub force_factor: f64,
-    /// steps between re-sorts of the particles along a Hilbert curve, for cache locality
-    /// (`crate::ordering`); 0 never re-sorts
+    /// steps between checks of the particles' order in memory: a check re-sorts them along a
+    /// Hilbert curve, for cache locality, when they have scattered (`crate::ordering`); 0 never
     pub reorder_every: u64,
 }
 

@@ -246,6 +246,7 @@ impl Workspace {
     /// Drop the neighbour list (after the particles were re-sorted: it names them by place);
     /// the next evaluation builds a new one.
     pub fn forget_list(&mut self) {
+        self.cand = NeighbourList::default();
         self.cand_x.clear();
     }
 

@@ -121,9 +121,15 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
 
     /// One KDK step of size dt.
     pub fn step(&mut self, dt: f64) -> Result<(), SolverError> {
-        // by the step count, which a snapshot keeps: a restarted run re-sorts at the same steps
+        // by the step count and the state, which a snapshot keeps: a restarted run re-sorts
+        // at the same steps
         if self.numerics.reorder_every > 0 && self.steps % self.numerics.reorder_every == 0 {
-            self.reorder();
+            let t = Instant::now();
+            let scattered = crate::ordering::scattered_share::<D>(&self.p.x, &self.p.h, K::RADIUS, &self.domain.bnd);
+            self.ws.times.neighbours += t.elapsed().as_secs_f64();
+            if scattered > crate::ordering::SCATTERED_LIMIT {
+                self.reorder();
+            }
         }
         let t0 = Instant::now();
         let hdt = 0.5 * dt;

@@ -3,9 +3,41 @@
 //! lines already in cache. A lattice set up row by row starts well ordered, but particles mix
 //! as they move, and a scene read from a file may come in any order: in the 3D Orszag-Tang
 //! slab, a shuffled order makes a step about three times slower (`bench_steps --shuffle
-//! --reorder 0`). The simulation re-sorts every `Numerics::reorder_every` steps
-//! (`Simulation::reorder`).
+//! --reorder 0`). Every `Numerics::reorder_every` steps the simulation checks the order, and
+//! re-sorts (`Simulation::reorder`) when more than `SCATTERED_LIMIT` of the particles are not
+//! neighbours of the next one in memory. It does not re-sort a lattice still in its rows: from
+//! the set-up lattice, the 2D Orszag-Tang step was about 20% slower in Hilbert order than in
+//! row order on this project's machine (though cachegrind counts fewer cache misses).
+use crate::rt::Boundary;
 use rayon::prelude::*;
+
+/// Re-sort when more than this share of the particles are scattered (`scattered_share`). A
+/// lattice in rows has only its row ends (1-2%), a shuffled set nearly all.
+pub const SCATTERED_LIMIT: f64 = 0.1;
+
+/// The share of particles whose successor in memory lies beyond R max(h_a, h_b) of them. An
+/// exact count, so the same with any thread count, and a function of the state alone: a run
+/// restarted from a snapshot decides as the run that wrote it did.
+pub fn scattered_share<const D: usize>(x: &[[f64; 3]], h: &[f64], radius: f64, bnd: &Boundary) -> f64 {
+    if x.len() < 2 {
+        return 0.0;
+    }
+    let apart = (0..x.len() - 1)
+        .into_par_iter()
+        .with_min_len(4096)
+        .filter(|&a| {
+            let mut r2 = 0.0;
+            for k in 0..D {
+                let s = bnd.wrap(k, x[a + 1][k] - x[a][k]);
+                r2 += s * s;
+            }
+            let reach = radius * h[a].max(h[a + 1]);
+            // a NaN distance counts as apart
+            !(r2 <= reach * reach)
+        })
+        .count();
+    apart as f64 / (x.len() - 1) as f64
+}
 
 /// The permutation that puts particles in Hilbert order: `order[i]` is the old index of the
 /// particle that goes to place i. Keys are the positions quantised on cubic cells over the
@@ -185,6 +217,25 @@ mod tests {
         curve_is_hilbert::<2>(3);
         curve_is_hilbert::<3>(2);
         curve_is_hilbert::<3>(3);
+    }
+
+    #[test]
+    fn a_lattice_in_rows_is_not_scattered_and_a_shuffled_one_is() {
+        let bnd = Boundary::open();
+        let rows: Vec<[f64; 3]> = (0..256)
+            .map(|i| [(i % 16) as f64 + 0.5, (i / 16) as f64 + 0.5, 0.0])
+            .collect();
+        let h = vec![1.2; 256];
+        // (open box) each row end jumps back to the next row's start: 15 of 255 successors are apart
+        let s = scattered_share::<2>(&rows, &h, 2.0, &bnd);
+        assert!((s - 15.0 / 255.0).abs() < 1e-12, "{s}");
+        let shuffled: Vec<[f64; 3]> = (0..256).map(|i| rows[(i * 37) % 256]).collect();
+        assert!(scattered_share::<2>(&shuffled, &h, 2.0, &bnd) > 0.9);
+        let sorted: Vec<[f64; 3]> = hilbert_order::<2>(&shuffled)
+            .iter()
+            .map(|&i| shuffled[i as usize])
+            .collect();
+        assert_eq!(scattered_share::<2>(&sorted, &h, 2.0, &bnd), 0.0);
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! Re-sorting the particles along the Hilbert curve (`spmhd::ordering`) moves them in memory
-//! and changes nothing else: a run that starts from a reversed order and re-sorts every 4
-//! steps follows the same particles (matched by id) as a run that never re-sorts, to
-//! rounding (the sums over neighbours add in another order).
+//! and changes nothing else: a run that starts from a scrambled order (re-sorted at its first
+//! step) follows the same particles (matched by id) as a run that never re-sorts, to rounding
+//! (the sums over neighbours add in another order).
 use spmhd::integrate::Simulation;
 use spmhd::kernels::M4;
 use spmhd::setups::problems;
@@ -14,8 +14,10 @@ fn a_resorted_run_follows_the_same_particles_as_one_never_resorted() {
     let mut sorted = plain.clone();
     sorted.numerics.reorder_every = 4;
     let n = sorted.particles.len();
-    let reversed: Vec<u32> = (0..n as u32).rev().collect();
-    sorted.particles.permute(&reversed);
+    // Knuth's multiplicative hash is a bijection on u32: sorting by it scrambles
+    let mut scrambled: Vec<u32> = (0..n as u32).collect();
+    scrambled.sort_by_key(|&i| i.wrapping_mul(2_654_435_761));
+    sorted.particles.permute(&scrambled);
 
     let mut a: Simulation<M4, 2> = plain.start().unwrap();
     let mut b: Simulation<M4, 2> = sorted.start().unwrap();
@@ -63,4 +65,19 @@ fn a_resorted_run_follows_the_same_particles_as_one_never_resorted() {
         "a re-sorted run drifts from the plain one by {worst:e} (rounding gives about 3e-15)"
     );
     assert!(a.t == b.t);
+}
+
+#[test]
+fn a_lattice_in_its_rows_is_left_in_place() {
+    let mut s = problems::orszag_tang_2d(32);
+    s.numerics.reorder_every = 1;
+    let mut sim: Simulation<M4, 2> = s.start().unwrap();
+    for _ in 0..3 {
+        let dt = sim.timestep();
+        sim.step(dt).unwrap();
+    }
+    assert!(
+        sim.p.id.iter().enumerate().all(|(i, &id)| id == i as u64),
+        "a lattice in rows was re-sorted"
+    );
 }

@@ -104,6 +104,21 @@ fn orszag_tang_restart_is_bit_identical() {
     straight_vs_restarted(problems::orszag_tang_2d(24), "orszag_tang");
 }
 
+/// From a scrambled order the run re-sorts along the Hilbert curve at step 0: the snapshot at
+/// step 10 keeps the particles' ids (ParticleIDs) and their order, and the restart goes on
+/// with the same bits.
+#[test]
+fn a_resorted_run_restarts_bit_identically() {
+    let mut s = problems::orszag_tang_2d(24);
+    let n = s.particles.len();
+    // Knuth's multiplicative hash is a bijection on u32: sorting by it scrambles
+    let mut scrambled: Vec<u32> = (0..n as u32).collect();
+    scrambled.sort_by_key(|&i| i.wrapping_mul(2_654_435_761));
+    s.particles.permute(&scrambled);
+    s.numerics.reorder_every = 5;
+    straight_vs_restarted(s, "resorted");
+}
+
 /// With the switches on, alpha and the alpha_B switch's grad B carry state between steps.
 #[test]
 fn orszag_tang_with_switches_restart_is_bit_identical() {

@@ -103,7 +103,7 @@ fn runs_give_the_same_bits_with_one_and_two_threads() {
             && one.psi_ev == two.psi_ev
             && one.h == two.h
             && one.id == two.id,
-        "the two runs differ (they re-sort along the Hilbert curve at steps 0 and 16: ids equal = {})",
+        "the two runs differ (ids, which a re-sort along the Hilbert curve would change, equal: {})",
         one.id == two.id
     );
 }

@@ -60,8 +60,9 @@ pub struct NumericsSection {
     pub force_factor: f64,
     #[serde(default = "d_htol")]
     pub h_tolerance: f64,
-    /// steps between re-sorts of the particles in memory along a Hilbert curve (cache
-    /// locality; results change only by rounding); 0 never re-sorts
+    /// steps between checks of the particles' order in memory; a check re-sorts them along a
+    /// Hilbert curve (cache locality; results change only by rounding) when more than 10% of
+    /// them are not neighbours of the next one; 0 never re-sorts
     #[serde(default = "d_reorder")]
     pub reorder_every: u64,
 }

@@ -228,154 +228,174 @@ impl<const D: usize> CellGrid<D> {
 
     /// Neighbour lists for every particle under the pair rule (parallel, deterministic order).
     /// Work goes by cell: the candidates around a cell are copied once into a contiguous
-    /// buffer that each of its particles scans. Each particle keeps only pairs within its
-    /// own reach R h_a, so one large h does not widen every search; under `MaxH`, a pair that
-    /// only b's larger h reaches (r_ab >= R h_a) is found by b and handed to a.
+    /// buffer that each of its particles scans. Each particle keeps only
+    /// pairs within its own reach R h_a, so one large h does not widen every search; under
+    /// `MaxH`, a pair that only b's larger h reaches (r_ab >= R h_a) is found by b and handed
+    /// to a.
     pub fn list(&self, x: &[[f64; 3]], h: &[f64], radius: f64, bnd: &Boundary, rule: PairRule) -> NeighbourList {
         let n = x.len();
         let ncell = self.start.len() - 1;
-        // per chunk of cells: its particles' lists (one block), where each is, and the pairs
-        // handed over (recipient, giver)
-        struct Chunk {
-            idx: Vec<u32>,
-            who: Vec<(u32, u32, u32)>,
-            handed: Vec<(u32, u32)>,
-        }
         let chunks: Vec<Chunk> = (0..ncell)
             .into_par_iter()
             .step_by(CELL_CHUNK)
-            .map(|first| {
-                let mut ch = Chunk {
-                    idx: Vec::new(),
-                    who: Vec::new(),
-                    handed: Vec::new(),
+            .map(|first| self.list_cells(first..(first + CELL_CHUNK).min(ncell), x, h, radius, bnd, rule))
+            .collect();
+        // the handed pairs, by recipient then giver: distinct pairs, so the order is the same
+        // whatever the thread count
+        let mut handed: Vec<(u32, u32)> = Vec::with_capacity(chunks.iter().map(|c| c.handed.len()).sum());
+        for ch in &chunks {
+            handed.extend_from_slice(&ch.handed);
+        }
+        handed.par_sort_unstable();
+        // where the pairs handed to each particle start in `handed`
+        let mut first = vec![0u32; n + 1];
+        for &(r, _) in &handed {
+            first[r as usize + 1] += 1;
+        }
+        for a in 0..n {
+            first[a + 1] += first[a];
+        }
+        let handed_to = |a: u32| &handed[first[a as usize] as usize..first[a as usize + 1] as usize];
+        // each chunk's final block, its own hits merged with the pairs handed to its particles
+        // (disjoint sets, both in index order), allocated at its exact size: a list is about
+        // a quarter of the solver's memory, and a block grown by doubling holds up to twice it
+        let finals: Vec<(Vec<u32>, Vec<(u32, u32, u32)>)> = chunks
+            .into_par_iter()
+            .map(|ch| {
+                let Chunk { mut idx, mut who, .. } = ch;
+                let extra: usize = if handed.is_empty() {
+                    0
+                } else {
+                    who.iter().map(|&(a, _, _)| handed_to(a).len()).sum()
                 };
-                let mut around = Vec::new();
-                let mut buf_b: Vec<u32> = Vec::new();
-                // candidate positions by axis, so that the distance pass vectorises
-                let mut buf_x: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
-                let mut r2s: Vec<f64> = Vec::new();
-                let (mut hits, mut hit_r2): (Vec<u32>, Vec<f64>) = (Vec::new(), Vec::new());
-                for c in first..(first + CELL_CHUNK).min(ncell) {
-                    let (lo, hi) = (self.start[c], self.start[c + 1]);
-                    if lo == hi {
-                        continue;
-                    }
-                    let members = &self.order[lo..hi];
-                    let hmax = members.iter().map(|&a| h[a as usize]).fold(0.0, f64::max);
-                    let mut span = [0i64; 3];
-                    for k in 0..D {
-                        span[k] = ((radius * hmax / self.cell[k]).ceil() as i64).max(1);
-                    }
-                    let mut cc = [0i64; 3];
-                    let mut rest = c;
-                    for (k, v) in cc.iter_mut().enumerate().take(D) {
-                        *v = (rest % self.nc[k]) as i64;
-                        rest /= self.nc[k];
-                    }
-                    // candidates at their periodic image beside this cell: the distance pass
-                    // then needs no minimum-image wrap
-                    let shifted = self.cells_around(cc, span, &mut around);
-                    buf_b.clear();
-                    for b in buf_x.iter_mut() {
-                        b.clear();
-                    }
-                    for &(o, shift) in &around {
-                        let (l, r) = (self.start[o], self.start[o + 1]);
-                        buf_b.extend_from_slice(&self.order[l..r]);
-                        for k in 0..D {
-                            buf_x[k].extend(self.xs[l..r].iter().map(|p| p[k] + shift[k]));
-                        }
-                    }
-                    let m = buf_b.len();
-                    r2s.resize(m, 0.0);
-                    hits.resize(m, 0);
-                    hit_r2.resize(m, 0.0);
-                    for &a in members {
-                        let au = a as usize;
-                        let r2max = (radius * h[au]) * (radius * h[au]);
-                        // pass 1: distances (branch-free, vectorised)
-                        if shifted {
-                            distances::<D, false>(&x[au], &buf_x, bnd, &mut r2s);
-                        } else {
-                            distances::<D, true>(&x[au], &buf_x, bnd, &mut r2s);
-                        }
-                        // pass 2: the hits, compacted without a branch per candidate
-                        let mut k = 0;
-                        for (&b, &r2) in buf_b.iter().zip(&r2s) {
-                            hits[k] = b;
-                            hit_r2[k] = r2;
-                            k += (r2 < r2max && b != a) as usize;
-                        }
-                        if rule == PairRule::MaxH {
-                            for (&b, &r2) in hits[..k].iter().zip(&hit_r2[..k]) {
-                                let rb = radius * h[b as usize];
-                                if r2 >= rb * rb {
-                                    ch.handed.push((b, a));
-                                }
-                            }
-                        }
-                        // in order of index, so that sums do not depend on the grid a list was
-                        // built on (a restarted run rebuilds at another step, and gives the same bits)
-                        let mine = &mut hits[..k];
-                        mine.sort_unstable();
-                        let s = ch.idx.len() as u32;
-                        ch.idx.extend_from_slice(mine);
-                        ch.who.push((a, s, ch.idx.len() as u32));
-                    }
+                if extra == 0 {
+                    idx.shrink_to_fit();
+                    return (idx, who);
                 }
-                ch
+                let mut out = vec![0u32; idx.len() + extra];
+                let mut end = 0;
+                for w in who.iter_mut() {
+                    let (a, s, e) = *w;
+                    let own = &idx[s as usize..e as usize];
+                    let g = handed_to(a);
+                    let start = end;
+                    end += own.len() + g.len();
+                    merge_sorted(own, g, &mut out[start..end]);
+                    *w = (a, start as u32, end as u32);
+                }
+                (out, who)
             })
             .collect();
         let mut at = vec![(0u32, 0u32, 0u32); n];
-        let mut handed: Vec<(u32, u32)> = Vec::new();
-        let mut blocks = Vec::with_capacity(chunks.len() + 1);
-        for (ci, ch) in chunks.into_iter().enumerate() {
-            for &(a, s, e) in &ch.who {
+        let mut blocks = Vec::with_capacity(finals.len());
+        for (ci, (idx, who)) in finals.into_iter().enumerate() {
+            for &(a, s, e) in &who {
                 at[a as usize] = (ci as u32, s, e);
             }
-            handed.extend_from_slice(&ch.handed);
-            blocks.push(ch.idx);
-        }
-        // a recipient's list, its own hits merged with the pairs handed to it (disjoint sets,
-        // both in index order), goes into one more block
-        if !handed.is_empty() {
-            // distinct pairs: the order is the same whatever the thread count
-            handed.par_sort_unstable();
-            let extra_block = blocks.len() as u32;
-            let groups: Vec<&[(u32, u32)]> = handed.chunk_by(|p, q| p.0 == q.0).collect();
-            // where each recipient's merged list goes, then the merges in parallel (serial,
-            // they held back a 2-thread build)
-            let mut ends = Vec::with_capacity(groups.len());
-            let mut end = 0usize;
-            for g in &groups {
-                let (_, s, e) = at[g[0].0 as usize];
-                end += (e - s) as usize + g.len();
-                ends.push(end);
-            }
-            let mut extra = vec![0u32; end];
-            let mut outs: Vec<&mut [u32]> = Vec::with_capacity(groups.len());
-            let mut rest = &mut extra[..];
-            let mut start = 0;
-            for &e in &ends {
-                let (out, r) = std::mem::take(&mut rest).split_at_mut(e - start);
-                outs.push(out);
-                rest = r;
-                start = e;
-            }
-            groups.par_iter().zip(outs).with_min_len(256).for_each(|(g, out)| {
-                let (bi, s, e) = at[g[0].0 as usize];
-                merge_sorted(&blocks[bi as usize][s as usize..e as usize], g, out);
-            });
-            let mut start = 0;
-            for (g, &e) in groups.iter().zip(&ends) {
-                at[g[0].0 as usize] = (extra_block, start as u32, e as u32);
-                start = e;
-            }
-            blocks.push(extra);
+            blocks.push(idx);
         }
         NeighbourList::from_blocks(blocks, at)
     }
+
+    /// The lists of the particles in a run of cells (one work item of `list`).
+    fn list_cells(
+        &self,
+        cells: std::ops::Range<usize>,
+        x: &[[f64; 3]],
+        h: &[f64],
+        radius: f64,
+        bnd: &Boundary,
+        rule: PairRule,
+    ) -> Chunk {
+        let mut ch = Chunk {
+            idx: Vec::new(),
+            who: Vec::new(),
+            handed: Vec::new(),
+        };
+        let mut around = Vec::new();
+        let mut buf_b: Vec<u32> = Vec::new();
+        // candidate positions by axis, so that the distance pass vectorises
+        let mut buf_x: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+        let mut r2s: Vec<f64> = Vec::new();
+        let (mut hits, mut hit_r2): (Vec<u32>, Vec<f64>) = (Vec::new(), Vec::new());
+        for c in cells {
+            let (lo, hi) = (self.start[c], self.start[c + 1]);
+            if lo == hi {
+                continue;
+            }
+            let members = &self.order[lo..hi];
+            let hmax = members.iter().map(|&a| h[a as usize]).fold(0.0, f64::max);
+            let mut span = [0i64; 3];
+            for k in 0..D {
+                span[k] = ((radius * hmax / self.cell[k]).ceil() as i64).max(1);
+            }
+            let mut cc = [0i64; 3];
+            let mut rest = c;
+            for (k, v) in cc.iter_mut().enumerate().take(D) {
+                *v = (rest % self.nc[k]) as i64;
+                rest /= self.nc[k];
+            }
+            // candidates at their periodic image beside this cell: the distance pass then
+            // needs no minimum-image wrap
+            let shifted = self.cells_around(cc, span, &mut around);
+            buf_b.clear();
+            for b in buf_x.iter_mut() {
+                b.clear();
+            }
+            for &(o, shift) in &around {
+                let (l, r) = (self.start[o], self.start[o + 1]);
+                buf_b.extend_from_slice(&self.order[l..r]);
+                for k in 0..D {
+                    buf_x[k].extend(self.xs[l..r].iter().map(|p| p[k] + shift[k]));
+                }
+            }
+            let m = buf_b.len();
+            r2s.resize(m, 0.0);
+            hits.resize(m, 0);
+            hit_r2.resize(m, 0.0);
+            for &a in members {
+                let au = a as usize;
+                let r2max = (radius * h[au]) * (radius * h[au]);
+                // pass 1: distances (branch-free, vectorised)
+                if shifted {
+                    distances::<D, false>(&x[au], &buf_x, bnd, &mut r2s);
+                } else {
+                    distances::<D, true>(&x[au], &buf_x, bnd, &mut r2s);
+                }
+                // pass 2: the hits, compacted without a branch per candidate
+                let mut k = 0;
+                for (&b, &r2) in buf_b.iter().zip(&r2s) {
+                    hits[k] = b;
+                    hit_r2[k] = r2;
+                    k += (r2 < r2max && b != a) as usize;
+                }
+                if rule == PairRule::MaxH {
+                    for (&b, &r2) in hits[..k].iter().zip(&hit_r2[..k]) {
+                        let rb = radius * h[b as usize];
+                        if r2 >= rb * rb {
+                            ch.handed.push((b, a));
+                        }
+                    }
+                }
+                // in order of index, so that sums do not depend on the grid a list was built on
+                // (a restarted run rebuilds at another step, and gives the same bits)
+                let mine = &mut hits[..k];
+                mine.sort_unstable();
+                let s = ch.idx.len() as u32;
+                ch.idx.extend_from_slice(mine);
+                ch.who.push((a, s, ch.idx.len() as u32));
+            }
+        }
+        ch
+    }
+}
+
+/// One work item's lists: one block, where each particle's list is in it, and the pairs
+/// handed over (recipient, giver).
+struct Chunk {
+    idx: Vec<u32>,
+    who: Vec<(u32, u32, u32)>,
+    handed: Vec<(u32, u32)>,
 }
 
 /// Squared distances from `pa` to the candidates (positions by axis), minimum-image
@@ -458,6 +478,8 @@ mod tests {
         let cl = grid.list(&x, &h, 2.0, &bnd, rule);
         let nv = naive_list::<D>(&x, &h, 2.0, &bnd, rule);
         assert_eq!(cl, nv, "{D}D periodic={periodic} {rule:?} cells >= {min_cell}");
+        // the blocks hold the entries and no spare room (4 bytes an entry, 12 a particle)
+        assert_eq!(cl.bytes(), 4 * cl.pairs() + 12 * n, "{D}D {rule:?}: a list with spare capacity");
         assert!(nv.pairs() > n, "the test must contain pairs");
     }
 

@@ -61,7 +61,7 @@ fn shuffle(s: &mut Setup) {
         st ^= st << 17;
         ord.swap(i, (st % (i as u64 + 1)) as usize);
     }
-    s.particles.permute(&ord);
+    s.particles.permute(&ord).unwrap();
 }
 
 fn run<K: Kernel, const D: usize>(s: &Setup, steps: u64, threads: usize, warm: f64) -> Result {

@@ -775,14 +775,7 @@ fn verlet_drift<const D: usize>(ws: &Workspace, x: &[[f64; 3]], bnd: &Boundary) 
     }
     x.par_iter()
         .zip(&ws.cand_x)
-        .map(|(a, b)| {
-            let mut r2 = 0.0;
-            for k in 0..D {
-                let s = bnd.wrap(k, a[k] - b[k]);
-                r2 += s * s;
-            }
-            r2
-        })
+        .map(|(a, b)| bnd.r2::<D>(a, b))
         .reduce(|| 0.0, f64::max)
         .sqrt()
 }

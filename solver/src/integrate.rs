@@ -114,7 +114,9 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
     pub fn reorder(&mut self) {
         let t = Instant::now();
         let order = crate::ordering::hilbert_order::<D>(&self.p.x);
-        self.p.permute(&order);
+        self.p
+            .permute(&order)
+            .expect("hilbert_order gives a permutation of the particles");
         self.ws.forget_list();
         self.ws.times.neighbours += t.elapsed().as_secs_f64();
     }

@@ -26,11 +26,7 @@ pub fn scattered_share<const D: usize>(x: &[[f64; 3]], h: &[f64], radius: f64, b
         .into_par_iter()
         .with_min_len(4096)
         .filter(|&a| {
-            let mut r2 = 0.0;
-            for k in 0..D {
-                let s = bnd.wrap(k, x[a + 1][k] - x[a][k]);
-                r2 += s * s;
-            }
+            let r2 = bnd.r2::<D>(&x[a + 1], &x[a]);
             let reach = radius * h[a].max(h[a + 1]);
             // a NaN distance counts as apart
             !(r2 <= reach * reach)

@@ -54,7 +54,10 @@ pub struct Particles {
 }
 
 /// Calls `$m!(fields...)` with every per-particle field but `id` (one list for resizing,
-/// counting bytes and permuting, so that a new field cannot be missed by one of them).
+/// counting bytes and permuting, so that a new field cannot be missed by one of them; the
+/// restart test compares them all bit by bit).
+#[doc(hidden)]
+#[macro_export]
 macro_rules! with_fields {
     ($m:ident) => {
         $m!(
@@ -107,10 +110,24 @@ impl Particles {
     }
 
     /// Move particle `order[i]` to place i, in every field that holds one entry per particle
-    /// (a field a run does not use may be empty; it stays so).
-    pub fn permute(&mut self, order: &[u32]) {
+    /// (a field a run does not use may be empty; it stays so). `order` must name every
+    /// particle once: anything else is refused, and the particles are left as they were.
+    pub fn permute(&mut self, order: &[u32]) -> Result<(), String> {
         let n = self.len();
-        assert_eq!(order.len(), n, "a permutation of {n} particles needs {n} entries");
+        if order.len() != n {
+            return Err(format!(
+                "a permutation of {n} particles needs {n} entries, not {}",
+                order.len()
+            ));
+        }
+        let mut seen = vec![false; n];
+        for (place, &i) in order.iter().enumerate() {
+            match seen.get_mut(i as usize) {
+                Some(s) if !*s => *s = true,
+                Some(_) => return Err(format!("order[{place}] = {i} names a particle a second time")),
+                None => return Err(format!("order[{place}] = {i} is not a particle (there are {n})")),
+            }
+        }
         macro_rules! pm {
             ($($f:ident),*) => { $(
                 if self.$f.len() == n {
@@ -120,5 +137,43 @@ impl Particles {
         }
         with_fields!(pm);
         pm!(id);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Particles;
+
+    fn three() -> Particles {
+        Particles::new(
+            vec![[0.0; 3], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]],
+            vec![1.0, 2.0, 3.0],
+            vec![0.5; 3],
+        )
+    }
+
+    #[test]
+    fn permute_moves_every_field_and_the_ids() {
+        let mut p = three();
+        p.permute(&[2, 0, 1]).unwrap();
+        assert_eq!(p.m, [3.0, 1.0, 2.0]);
+        assert_eq!(p.x[0], [2.0, 0.0, 0.0]);
+        assert_eq!(p.id, [2, 0, 1]);
+    }
+
+    #[test]
+    fn permute_refuses_what_is_not_a_permutation_and_changes_nothing() {
+        for (order, says) in [
+            (&[0u32, 1][..], "needs 3 entries"),
+            (&[0, 1, 1][..], "a second time"),
+            (&[0, 1, 3][..], "is not a particle"),
+        ] {
+            let mut p = three();
+            let e = p.permute(order).unwrap_err();
+            assert!(e.contains(says), "{order:?}: {e}");
+            assert_eq!(p.m, [1.0, 2.0, 3.0]);
+            assert_eq!(p.id, [0, 1, 2]);
+        }
     }
 }

@@ -58,6 +58,16 @@ impl Boundary {
         let r = (s * self.inv_period[k] + ROUND) - ROUND;
         s - self.period[k] * r
     }
+    /// Squared minimum-image distance between two positions in D dimensions.
+    #[inline(always)]
+    pub fn r2<const D: usize>(&self, a: &[f64; 3], b: &[f64; 3]) -> f64 {
+        let mut r2 = 0.0;
+        for k in 0..D {
+            let s = self.wrap(k, a[k] - b[k]);
+            r2 += s * s;
+        }
+        r2
+    }
     /// `wrap` for a lane group.
     #[inline(always)]
     pub fn wrap_lanes(&self, k: usize, s: Lanes) -> Lanes {

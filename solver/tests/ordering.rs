@@ -17,7 +17,7 @@ fn a_resorted_run_follows_the_same_particles_as_one_never_resorted() {
     // Knuth's multiplicative hash is a bijection on u32: sorting by it scrambles
     let mut scrambled: Vec<u32> = (0..n as u32).collect();
     scrambled.sort_by_key(|&i| i.wrapping_mul(2_654_435_761));
-    sorted.particles.permute(&scrambled);
+    sorted.particles.permute(&scrambled).unwrap();
 
     let mut a: Simulation<M4, 2> = plain.start().unwrap();
     let mut b: Simulation<M4, 2> = sorted.start().unwrap();

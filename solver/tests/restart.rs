@@ -31,9 +31,8 @@ fn first_difference(a: &Particles, b: &Particles) -> Option<String> {
             }
         )* };
     }
-    cmp!(x, v, u, bevol, psi_ev, alpha, alpha_ep, beta_ep, m, h, rho, omega, div_v, curl_v, p, cs, b);
-    cmp!(vwave, c_h, psi, f_borve, alpha_b, dvdt, dudt, dbevol, div_b, div_b_sym, grad_b, curl_b);
-    cmp!(drhodt, vsig_max, dpsi, dalpha);
+    // every field, from the list that resizes and permutes them
+    spmhd::with_fields!(cmp);
     if a.id != b.id {
         return Some("id: the particles are in a different order".into());
     }
@@ -114,7 +113,7 @@ fn a_resorted_run_restarts_bit_identically() {
     // Knuth's multiplicative hash is a bijection on u32: sorting by it scrambles
     let mut scrambled: Vec<u32> = (0..n as u32).collect();
     scrambled.sort_by_key(|&i| i.wrapping_mul(2_654_435_761));
-    s.particles.permute(&scrambled);
+    s.particles.permute(&scrambled).unwrap();
     s.numerics.reorder_every = 5;
     straight_vs_restarted(s, "resorted");
 }

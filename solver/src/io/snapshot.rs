@@ -515,25 +515,20 @@ fn parse(bytes: Vec<u8>) -> Result<Snapshot, String> {
 }
 
 fn read_ids(g: &hdf5_pure::Group, n: usize) -> Result<Vec<u64>, String> {
-    let full = "PartType0/ParticleIDs";
-    let d = g.dataset("ParticleIDs").map_err(|e| format!("no `{full}` ({e})"))?;
-    let shape = d
-        .shape()
-        .map_err(|e| format!("cannot read the shape of `{full}`: {e}"))?;
-    if shape != [n as u64] {
-        return Err(format!("`{full}` has shape {shape:?}; expected [{n}]"));
-    }
-    let v = match d.dtype() {
-        Ok(DType::U64) => d.read_u64(),
-        Ok(DType::I64) => d.read_i64().map(|v| v.into_iter().map(|i| i as u64).collect()),
-        Ok(other) => return Err(format!("`{full}` holds {other:?}; expected 64-bit integers")),
-        Err(e) => return Err(format!("cannot read the type of `{full}`: {e}")),
-    }
-    .map_err(|e| format!("cannot read `{full}`: {e}"))?;
-    if v.len() != n {
-        return Err(format!("`{full}` has {} values; expected {n}", v.len()));
-    }
-    Ok(v)
+    read_checked(
+        g,
+        "PartType0",
+        "ParticleIDs",
+        n,
+        None,
+        false,
+        "64-bit integers",
+        |d, t| match t {
+            DType::U64 => Some(d.read_u64()),
+            DType::I64 => Some(d.read_i64().map(|v| v.into_iter().map(|i| i as u64).collect())),
+            _ => None,
+        },
+    )
 }
 
 fn to3(v: &[f64]) -> Vec<[f64; 3]> {
@@ -550,6 +545,25 @@ fn read_f64s(
     cols: Option<u64>,
     may_be_empty: bool,
 ) -> Result<Vec<f64>, String> {
+    read_checked(g, gname, name, n, cols, may_be_empty, "64-bit floats", |d, t| {
+        (t == DType::F64).then(|| d.read_f64())
+    })
+}
+
+/// A dataset of n rows (and `cols` columns), its shape, element type and length checked;
+/// with `may_be_empty`, zero rows as well. `read` reads the element types it takes (None
+/// for any other), `expected` names them for the error.
+#[allow(clippy::too_many_arguments)]
+fn read_checked<T>(
+    g: &hdf5_pure::Group,
+    gname: &str,
+    name: &str,
+    n: usize,
+    cols: Option<u64>,
+    may_be_empty: bool,
+    expected: &str,
+    read: impl FnOnce(&hdf5_pure::Dataset, DType) -> Option<Result<Vec<T>, hdf5_pure::Error>>,
+) -> Result<Vec<T>, String> {
     let full = format!("{gname}/{name}");
     let d = g.dataset(name).map_err(|e| format!("no `{full}` ({e})"))?;
     let shape = d
@@ -567,12 +581,13 @@ fn read_f64s(
     if shape != want {
         return Err(format!("`{full}` has shape {shape:?}; expected {want:?}"));
     }
-    match d.dtype() {
-        Ok(DType::F64) => {}
-        Ok(other) => return Err(format!("`{full}` holds {other:?}; expected 64-bit floats")),
-        Err(e) => return Err(format!("cannot read the type of `{full}`: {e}")),
-    }
-    let v = d.read_f64().map_err(|e| format!("cannot read `{full}`: {e}"))?;
+    let t = d
+        .dtype()
+        .map_err(|e| format!("cannot read the type of `{full}`: {e}"))?;
+    let v = match read(&d, t.clone()) {
+        Some(r) => r.map_err(|e| format!("cannot read `{full}`: {e}"))?,
+        None => return Err(format!("`{full}` holds {t:?}; expected {expected}")),
+    };
     let len = want.iter().product::<u64>() as usize;
     if v.len() != len {
         return Err(format!("`{full}` has {} values; expected {len}", v.len()));

@@ -150,11 +150,7 @@ impl<const D: usize> CellGrid<D> {
                 if b == a {
                     continue;
                 }
-                let mut r2 = 0.0;
-                for k in 0..D {
-                    let s = bnd.wrap(k, p[k] - xb[k]);
-                    r2 += s * s;
-                }
+                let r2 = bnd.r2::<D>(p, xb);
                 if keep(b, r2) {
                     out.push(b as u32);
                 }
@@ -479,7 +475,11 @@ mod tests {
         let nv = naive_list::<D>(&x, &h, 2.0, &bnd, rule);
         assert_eq!(cl, nv, "{D}D periodic={periodic} {rule:?} cells >= {min_cell}");
         // the blocks hold the entries and no spare room (4 bytes an entry, 12 a particle)
-        assert_eq!(cl.bytes(), 4 * cl.pairs() + 12 * n, "{D}D {rule:?}: a list with spare capacity");
+        assert_eq!(
+            cl.bytes(),
+            4 * cl.pairs() + 12 * n,
+            "{D}D {rule:?}: a list with spare capacity"
+        );
         assert!(nv.pairs() > n, "the test must contain pairs");
     }
 

@@ -36,11 +36,7 @@ pub fn filter_max_h<const D: usize>(
                 .copied()
                 .filter(|&b| {
                     let b = b as usize;
-                    let mut r2 = 0.0;
-                    for k in 0..D {
-                        let s = bnd.wrap(k, x[a][k] - x[b][k]);
-                        r2 += s * s;
-                    }
+                    let r2 = bnd.r2::<D>(&x[a], &x[b]);
                     let hh = radius * ha.max(h[b]);
                     r2 < hh * hh
                 })

@@ -16,11 +16,7 @@ pub fn naive_list<const D: usize>(
             (0..n)
                 .filter(|&b| b != a)
                 .filter(|&b| {
-                    let mut r2 = 0.0;
-                    for k in 0..D {
-                        let s = bnd.wrap(k, x[a][k] - x[b][k]);
-                        r2 += s * s;
-                    }
+                    let r2 = bnd.r2::<D>(&x[a], &x[b]);
                     let hh = match rule {
                         PairRule::OwnH => h[a],
                         PairRule::MaxH => h[a].max(h[b]),

@@ -85,11 +85,7 @@ pub fn min_separation<K: Kernel, const D: usize>(sim: &Simulation<K, D>) -> f64 
     for a in 0..p.len() {
         for &b in nl.of(a) {
             let b = b as usize;
-            let mut r2 = 0.0;
-            for k in 0..D {
-                let s = bnd.wrap(k, p.x[a][k] - p.x[b][k]);
-                r2 += s * s;
-            }
+            let r2 = bnd.r2::<D>(&p.x[a], &p.x[b]);
             let h = p.h[a].max(p.h[b]);
             if r2 < (K::RADIUS * h).powi(2) {
                 m = m.min(r2.sqrt() / h);

@@ -196,11 +196,19 @@ impl<const D: usize> CellGrid<D> {
                 ((c[k] - span[k]).max(0), (c[k] + span[k]).min(n - 1))
             };
         }
+        // the ranges reach less than one box length outside (a wider span takes the whole
+        // axis): wrap by one add or subtract, as `gather` does (an integer remainder per axis
+        // and cell cost more than a small cell's distance tests)
         let wrap = |k: usize, v: i64| -> (usize, f64) {
             let n = self.nc[k] as i64;
-            let w = v.rem_euclid(n);
-            // v below the box: the image sits one period lower
-            (w as usize, ((v - w) / n) as f64 * self.period_of(k))
+            if v < 0 {
+                // below the box: the image sits one period lower
+                ((v + n) as usize, -self.period_of(k))
+            } else if v >= n {
+                ((v - n) as usize, self.period_of(k))
+            } else {
+                (v as usize, 0.0)
+            }
         };
         for cz in range[2].0..=range[2].1 {
             for cy in range[1].0..=range[1].1 {
@@ -268,18 +276,26 @@ impl<const D: usize> CellGrid<D> {
                     idx.shrink_to_fit();
                     return (idx, who);
                 }
-                let mut out = vec![0u32; idx.len() + extra];
-                let mut end = 0;
-                for w in who.iter_mut() {
-                    let (a, s, e) = *w;
-                    let own = &idx[s as usize..e as usize];
+                // merged in place from the back: a particle's list only moves towards the end,
+                // so every entry is read before it is overwritten (a new block per chunk cost
+                // a fresh allocation, its page faults and a copy of every list)
+                let len0 = idx.len();
+                idx.resize(len0 + extra, 0);
+                let mut end = idx.len();
+                for w in who.iter_mut().rev() {
+                    let (a, s, e) = (w.0, w.1 as usize, w.2 as usize);
                     let g = handed_to(a);
-                    let start = end;
-                    end += own.len() + g.len();
-                    merge_sorted(own, g, &mut out[start..end]);
+                    let start = end - (e - s) - g.len();
+                    if g.is_empty() {
+                        idx.copy_within(s..e, start);
+                    } else {
+                        merge_from_back(&mut idx, s..e, g, end);
+                    }
                     *w = (a, start as u32, end as u32);
+                    end = start;
                 }
-                (out, who)
+                idx.shrink_to_fit();
+                (idx, who)
             })
             .collect();
         let mut at = vec![(0u32, 0u32, 0u32); n];
@@ -320,16 +336,16 @@ impl<const D: usize> CellGrid<D> {
                 continue;
             }
             let members = &self.order[lo..hi];
-            let hmax = members.iter().map(|&a| h[a as usize]).fold(0.0, f64::max);
-            let mut span = [0i64; 3];
-            for k in 0..D {
-                span[k] = ((radius * hmax / self.cell[k]).ceil() as i64).max(1);
-            }
             let mut cc = [0i64; 3];
             let mut rest = c;
             for (k, v) in cc.iter_mut().enumerate().take(D) {
                 *v = (rest % self.nc[k]) as i64;
                 rest /= self.nc[k];
+            }
+            let hmax = members.iter().map(|&a| h[a as usize]).fold(0.0, f64::max);
+            let mut span = [0i64; 3];
+            for k in 0..D {
+                span[k] = ((radius * hmax / self.cell[k]).ceil() as i64).max(1);
             }
             // candidates at their periodic image beside this cell: the distance pass then
             // needs no minimum-image wrap
@@ -422,19 +438,23 @@ fn distances<const D: usize, const WRAP: bool>(pa: &[f64; 3], bx: &[Vec<f64>; 3]
     }
 }
 
-/// Merge a sorted index list and the givers of handed pairs (recipient, giver), sorted and
-/// disjoint from it, into `out` (of their total length).
-fn merge_sorted(p: &[u32], handed: &[(u32, u32)], out: &mut [u32]) {
-    let (mut i, mut j) = (0, 0);
-    for o in out.iter_mut() {
-        if j >= handed.len() || (i < p.len() && p[i] < handed[j].1) {
-            *o = p[i];
-            i += 1;
+/// Merge the sorted list at `own` with the givers of handed pairs (recipient, giver),
+/// sorted and disjoint from it, into `idx[end - own.len() - handed.len()..end]`, a range
+/// that starts at or after `own.start`.
+fn merge_from_back(idx: &mut [u32], own: std::ops::Range<usize>, handed: &[(u32, u32)], end: usize) {
+    let (s, mut i, mut j, mut k) = (own.start, own.end, handed.len(), end);
+    while j > 0 {
+        k -= 1;
+        if i > s && idx[i - 1] > handed[j - 1].1 {
+            idx[k] = idx[i - 1];
+            i -= 1;
         } else {
-            *o = handed[j].1;
-            j += 1;
+            idx[k] = handed[j - 1].1;
+            j -= 1;
         }
     }
+    // the rest of the own list goes just before (k - i never decreases: no entry is lost)
+    idx.copy_within(s..i, k - (i - s));
 }
 
 /// Cells per parallel work item of a list build.

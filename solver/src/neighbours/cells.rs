@@ -280,6 +280,8 @@ impl<const D: usize> CellGrid<D> {
                 // so every entry is read before it is overwritten (a new block per chunk cost
                 // a fresh allocation, its page faults and a copy of every list)
                 let len0 = idx.len();
+                // at most one reallocation, to the exact size
+                idx.reserve_exact(extra);
                 idx.resize(len0 + extra, 0);
                 let mut end = idx.len();
                 for w in who.iter_mut().rev() {
@@ -453,7 +455,8 @@ fn merge_from_back(idx: &mut [u32], own: std::ops::Range<usize>, handed: &[(u32,
             j -= 1;
         }
     }
-    // the rest of the own list goes just before (k - i never decreases: no entry is lost)
+    // k - i - j stays at (start - own.start) >= 0: a write never reaches an own entry not yet
+    // read, and the rest of the own list goes to the start of the range
     idx.copy_within(s..i, k - (i - s));
 }
 
@@ -518,9 +521,11 @@ mod tests {
     fn cell_list_equals_brute_force_in_every_dimension_and_boundary() {
         for periodic in [false, true] {
             for rule in [PairRule::OwnH, PairRule::MaxH] {
-                // cells of the largest reach; and cells so wide that a search spans the whole
-                // periodic box (each cell once, distances wrapped)
-                for min_cell in [2.0 * 0.08, 0.45] {
+                // cells of a quarter of the largest reach (many work items, some with
+                // recipients of handed pairs and some without); of the largest reach; and so
+                // wide that a search spans the whole periodic box (each cell once, distances
+                // wrapped)
+                for min_cell in [0.04, 2.0 * 0.08, 0.45] {
                     compare::<1>(periodic, rule, min_cell);
                     compare::<2>(periodic, rule, min_cell);
                     compare::<3>(periodic, rule, min_cell);

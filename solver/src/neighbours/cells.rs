@@ -232,10 +232,9 @@ impl<const D: usize> CellGrid<D> {
 
     /// Neighbour lists for every particle under the pair rule (parallel, deterministic order).
     /// Work goes by cell: the candidates around a cell are copied once into a contiguous
-    /// buffer that each of its particles scans. Each particle keeps only
-    /// pairs within its own reach R h_a, so one large h does not widen every search; under
-    /// `MaxH`, a pair that only b's larger h reaches (r_ab >= R h_a) is found by b and handed
-    /// to a.
+    /// buffer that each of its particles scans. Each particle keeps only pairs within its
+    /// own reach R h_a, so one large h does not widen every search; under `MaxH`, a pair that
+    /// only b's larger h reaches (r_ab >= R h_a) is found by b and handed to a.
     pub fn list(&self, x: &[[f64; 3]], h: &[f64], radius: f64, bnd: &Boundary, rule: PairRule) -> NeighbourList {
         let n = x.len();
         let ncell = self.start.len() - 1;
@@ -261,8 +260,8 @@ impl<const D: usize> CellGrid<D> {
         }
         let handed_to = |a: u32| &handed[first[a as usize] as usize..first[a as usize + 1] as usize];
         // each chunk's final block, its own hits merged with the pairs handed to its particles
-        // (disjoint sets, both in index order), allocated at its exact size: a list is about
-        // a quarter of the solver's memory, and a block grown by doubling holds up to twice it
+        // (disjoint sets, both in index order), trimmed to its exact size: a list is about a
+        // quarter of the solver's memory, and a block grown by doubling holds up to twice it
         let finals: Vec<(Vec<u32>, Vec<(u32, u32, u32)>)> = chunks
             .into_par_iter()
             .map(|ch| {
@@ -277,8 +276,8 @@ impl<const D: usize> CellGrid<D> {
                     return (idx, who);
                 }
                 // merged in place from the back: a particle's list only moves towards the end,
-                // so every entry is read before it is overwritten (a new block per chunk cost
-                // a fresh allocation, its page faults and a copy of every list)
+                // so every entry is read before it is overwritten (a new block per work item
+                // cost an allocation, its page faults and a copy of every list)
                 let len0 = idx.len();
                 // at most one reallocation, to the exact size
                 idx.reserve_exact(extra);

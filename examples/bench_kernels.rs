@@ -8,7 +8,7 @@ use spmhd::integrate::Simulation;
 use spmhd::kernels::M4;
 use spmhd::neighbours::{CellGrid, PairRule};
 use spmhd::ops::{density, force};
-use spmhd::rt::{Kernel, NeighbourList};
+use spmhd::rt::{Kernel, LaneIsa, NeighbourList};
 use spmhd::setups::problems;
 use std::time::Instant;
 
@@ -51,8 +51,8 @@ fn best(reps: usize, mut f: impl FnMut()) -> f64 {
     Interleaved::run(reps, &mut [&mut f]).best(0)
 }
 
-/// How the force loop's lane form is obtained for a dimension.
-type LaneForm = fn(&force::Effects) -> Result<force::EvalFn, spmhd::rt::EffectError>;
+/// How the force loop's lane form is obtained for a dimension, in an instruction set.
+type LaneForm = fn(&force::Effects, LaneIsa) -> Result<force::EvalFn, spmhd::rt::EffectError>;
 
 struct Row {
     name: String,
@@ -151,9 +151,19 @@ fn bench<K: Kernel, const D: usize>(
         ..Default::default()
     };
     let scalar = |e: &force::Effects| spmhd::variants::force_scalar_eval(K::NAME, D, e).unwrap();
-    let lanes = lane_form(&eff).unwrap();
-    let mut o: Vec<Vec<force::Out>> = (0..6).map(|_| vec![force::Out::default(); n]).collect();
-    let [o1, o2, o3, o4, o5, o6] = &mut o[..] else {
+    // the lane form in the baseline instruction set and in the widest this CPU has
+    let wide = LaneIsa::best();
+    let lanes = lane_form(&eff, LaneIsa::Baseline).unwrap();
+    let lanes_wide = lane_form(&eff, wide).unwrap();
+    let run_lanes = |f: force::EvalFn, o: &mut [force::Out]| {
+        use rayon::prelude::*;
+        o.par_iter_mut()
+            .enumerate()
+            .with_min_len(64)
+            .for_each(|(a, o)| *o = f(&finp, &par, bnd, &finp.load_a(a), nl.of(a)))
+    };
+    let mut o: Vec<Vec<force::Out>> = (0..7).map(|_| vec![force::Out::default(); n]).collect();
+    let [o1, o2, o3, o4, o5, o6, o7] = &mut o[..] else {
         unreachable!()
     };
     let t = Interleaved::run(
@@ -164,14 +174,16 @@ fn bench<K: Kernel, const D: usize>(
             &mut || force::run_with(scalar(&hydro), &finp, &par, bnd, nl, o3).unwrap(),
             &mut || handwritten::force::run_hydro::<K, D>(&finp, &par, bnd, nl, o4).unwrap(),
             &mut || force::run_with(scalar(&no_clean), &finp, &par, bnd, nl, o5).unwrap(),
-            &mut || {
-                use rayon::prelude::*;
-                o6.par_iter_mut()
-                    .enumerate()
-                    .with_min_len(64)
-                    .for_each(|(a, o)| *o = lanes(&finp, &par, bnd, &finp.load_a(a), nl.of(a)))
-            },
+            &mut || run_lanes(lanes, o6),
+            &mut || run_lanes(lanes_wide, o7),
         ],
+    );
+    assert!(
+        o6.iter()
+            .zip(o7.iter())
+            .all(|(a, b)| format!("{a:?}") == format!("{b:?}")),
+        "the lane form gave other bits in {} than in the baseline instruction set",
+        wide.name()
     );
     rows.push(Row {
         name: format!("{label} force, full MHD + cleaning"),
@@ -197,16 +209,19 @@ fn bench<K: Kernel, const D: usize>(
         hand: None,
         paired: None,
     });
-    rows.push(Row {
-        name: format!(
-            "{label} force, full MHD + cleaning, lane form (`select_lanes`; the solver runs it for M4 in 3D, the scalar form elsewhere)"
-        ),
-        n,
-        pairs: nl.pairs(),
-        gen: t.best(5),
-        hand: Some(t.best(1)),
-        paired: Some(t.paired(5, 1)),
-    });
+    for (i, isa) in [(5, LaneIsa::Baseline), (6, wide)] {
+        rows.push(Row {
+            name: format!(
+                "{label} force, full MHD + cleaning, lane form in {} (`select_lanes_in`; the solver runs it for M4 in 3D in the widest set the CPU has, the scalar form elsewhere)",
+                isa.name()
+            ),
+            n,
+            pairs: nl.pairs(),
+            gen: t.best(i),
+            hand: Some(t.best(1)),
+            paired: Some(t.paired(i, 1)),
+        });
+    }
 }
 
 fn main() {
@@ -223,11 +238,11 @@ fn main() {
             "2D Orszag-Tang 128x148",
             &s2,
             reps,
-            force::select_lanes::<M4, 2>,
+            force::select_lanes_in::<M4, 2>,
             &mut rows,
         );
         let s3 = problems::orszag_tang_3d(32).start::<M4, 3>().unwrap();
-        let solver_3d: LaneForm = |e| spmhd::variants::force_eval(M4::NAME, 3, e);
+        let solver_3d: LaneForm = |e, isa| spmhd::variants::force_lanes_eval(M4::NAME, 3, e, isa);
         bench("3D Orszag-Tang slab 32x36x24", &s3, reps, solver_3d, &mut rows);
     });
     println!(

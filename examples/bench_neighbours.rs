@@ -49,7 +49,11 @@ fn main() {
     let arg = |k: &str, d: usize| spmhd_examples::arg(&args, k, d);
     let (threads, reps) = (arg("--threads", 1), arg("--reps", 5));
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-    println!("M4, {threads} thread(s), best of {reps}; ns per particle\n");
+    let isa = spmhd_examples::limit_isa(&args);
+    println!(
+        "M4, {threads} thread(s), best of {reps}, {}; ns per particle\n",
+        isa.name()
+    );
     println!("| problem | particles | list entries per particle | cell size | grid | list |");
     println!("|---|---|---|---|---|---|");
     pool.install(|| {

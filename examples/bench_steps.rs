@@ -5,7 +5,7 @@
 //! about 10^4, 10^5 and 10^6 particles, with the exponent of time per step against N.
 //! Not part of the test command: timings belong in benchmarks.
 //!
-//!     cargo run --release -p spmhd-examples --example bench_steps [-- --steps N --nx3 64 --nx2 128 --only 2d|3d --threads T --scaling --shuffle --reorder N --warm T]
+//!     cargo run --release -p spmhd-examples --example bench_steps [-- --steps N --nx3 64 --nx2 128 --only 2d|3d --threads T --scaling --shuffle --reorder N --warm T --isa baseline|avx2]
 use spmhd::config::*;
 use spmhd::derivs::PhaseTimes;
 use spmhd::kernels::M4;
@@ -15,10 +15,17 @@ use spmhd::setups::{problems, Setup};
 use std::time::Instant;
 
 /// One core's measured double-precision ceiling on this machine kind (PEERS.md: AVX-512 FMA,
-/// built with -march=native), and the ceiling of the baseline x86-64 code we build (SSE2:
-/// one 2-wide add and one 2-wide multiply per cycle at 2.6 GHz).
+/// built with -march=native).
 const PEAK_GFLOPS_CORE: f64 = 105.0;
-const SSE2_GFLOPS_CORE: f64 = 2.6 * 4.0;
+
+/// The ceiling of the widest instruction set our loops run in, at PEERS.md's 2.6 GHz: one add
+/// and one multiply per cycle, 2 wide in SSE2, 4 in AVX2 (no FMA: we never fuse, for the bits).
+fn isa_gflops_core() -> (&'static str, f64) {
+    match spmhd::rt::LaneIsa::best() {
+        spmhd::rt::LaneIsa::Baseline => ("SSE2", 2.6 * 4.0),
+        spmhd::rt::LaneIsa::Avx2 => ("AVX2", 2.6 * 8.0),
+    }
+}
 /// Flops of one M4 kernel evaluation (w and dw/dq on one branch of the cubic).
 const KERNEL_FLOPS: usize = 12;
 
@@ -143,8 +150,9 @@ fn phases(ph: &PhaseTimes) -> String {
 fn report(name: &str, peer: (&str, f64, Option<f64>), r1: &Result, r2: &Result) {
     eprintln!("{name}: {} neighbour-list builds in {} steps", r1.builds, r1.steps);
     let eff = 100.0 * r1.us() / (r2.threads as f64 / r1.threads as f64 * r2.us());
+    let (isa, isa_gflops) = isa_gflops_core();
     println!(
-        "| {name} | {} | {:.1} | {} | {:.3} ({} thr) | {:.3} ({} thr) | {eff:.0}% | {:.0} | {:.2} ({:.1}% of {:.0}; {:.0}% of SSE2 {:.1}) | {:.2} | {:.2} |",
+        "| {name} | {} | {:.1} | {} | {:.3} ({} thr) | {:.3} ({} thr) | {eff:.0}% | {:.0} | {:.2} ({:.1}% of {:.0}; {:.0}% of {isa} {:.1}) | {:.2} | {:.2} |",
         r1.n,
         r1.neighbours,
         r1.steps,
@@ -156,8 +164,8 @@ fn report(name: &str, peer: (&str, f64, Option<f64>), r1: &Result, r2: &Result) 
         r1.gflops(),
         100.0 * r1.gflops() / (PEAK_GFLOPS_CORE * r1.threads as f64),
         PEAK_GFLOPS_CORE * r1.threads as f64,
-        100.0 * r1.gflops() / (SSE2_GFLOPS_CORE * r1.threads as f64),
-        SSE2_GFLOPS_CORE * r1.threads as f64,
+        100.0 * r1.gflops() / (isa_gflops * r1.threads as f64),
+        isa_gflops * r1.threads as f64,
         r1.bytes as f64 / r1.n as f64 / 1e3,
         r1.peak_mb * 1e3 / r1.n as f64,
     );
@@ -232,6 +240,11 @@ fn main() {
     // --threads N: run only N threads (both columns show it), for profiling one configuration
     let threads = Some(arg(&args, "--threads", 0usize)).filter(|&t| t > 0);
     let (t1, t2) = threads.map(|t| (t, t)).unwrap_or((1, 2));
+    let isa = spmhd_examples::limit_isa(&args);
+    println!(
+        "instruction set of the lane-form loops and list builds: {} (--isa)",
+        isa.name()
+    );
     header();
     if only != "3d" && only != "scaling" {
         // NDSPMHD's scheme: M4, hfact 1.2, MM viscosity switch; here with constrained cleaning

@@ -311,9 +311,10 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
             let fl = format_ident!("eval_lanes_d{}", d);
             let body = emit_eval(m, lp, ir, &Mode::Generic, &kr, true);
             let fdoc = format!("`{name_str}` in {d}D, lane form: the pair terms of `LANES` neighbours at once.");
+            // always inlined, so that `eval_lanes_avx2` compiles the whole body for AVX2
             evals.extend(quote! {
                 #[doc = #fdoc]
-                #[inline]
+                #[inline(always)]
                 #[allow(non_snake_case, unused_variables, unused_mut, unused_parens, clippy::all)]
                 pub fn #fl<#kgen #(const #eff_consts: bool),*>(#args_decl) -> Out {
                     #body
@@ -366,6 +367,10 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
         .iter()
         .map(|on| quote!([#(#on),*] => Ok(eval_lanes::<#kuse D, #(#on),*>),))
         .collect();
+    let lane_arms_avx2: Vec<TokenStream> = sets
+        .iter()
+        .map(|on| quote!([#(#on),*] => Ok(eval_lanes_avx2_entry::<#kuse D, #(#on),*>),))
+        .collect();
     let select_generics = if gather {
         quote!(K: #kr::rt::Kernel, const D: usize)
     } else {
@@ -380,12 +385,31 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
             /// (`bench_kernels`). Instantiating it for every variant of every kernel in every
             /// dimension made the solver's build three times longer; the caller picks where (the
             /// solver: M4 in 3D).
+            ///
+            /// It runs in the widest instruction set this CPU has (`LaneIsa::best`).
             pub fn select_lanes<#select_generics>(eff: &Effects) -> Result<EvalFn, #kr::rt::EffectError> {
+                select_lanes_in::<K, D>(eff, #kr::rt::LaneIsa::best())
+            }
+
+            /// `select_lanes` in a given instruction set (the same bits in each).
+            pub fn select_lanes_in<#select_generics>(eff: &Effects, isa: #kr::rt::LaneIsa) -> Result<EvalFn, #kr::rt::EffectError> {
+                if !isa.available() {
+                    return Err(#kr::rt::EffectError(format!(
+                        "loop `{}`: this CPU cannot run the {} lane form (use LaneIsa::best())", NAME, isa.name()
+                    )));
+                }
                 check_variant::<D>(eff)?;
                 #[allow(unreachable_patterns)]
-                match eff.key() {
-                    #(#lane_arms_sel)*
-                    _ => Err(invalid_combination(eff)),
+                match isa {
+                    #[cfg(target_arch = "x86_64")]
+                    #kr::rt::LaneIsa::Avx2 => match eff.key() {
+                        #(#lane_arms_avx2)*
+                        _ => Err(invalid_combination(eff)),
+                    },
+                    _ => match eff.key() {
+                        #(#lane_arms_sel)*
+                        _ => Err(invalid_combination(eff)),
+                    },
                 }
             }
         }
@@ -395,13 +419,29 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
     let lane_eval = if lanes {
         quote! {
             /// Evaluate one particle in dimension `D`, lane form.
-            #[inline]
+            #[inline(always)]
             #[allow(unused_variables)]
             pub fn eval_lanes<#kgen const D: usize, #(const #eff_consts: bool),*>(#args_decl) -> Out {
                 match D {
                     #lane_arms
                     _ => panic!("loop `{}` is not generated for {}D (it has {:?})", NAME, D, DIMS),
                 }
+            }
+
+            /// `eval_lanes` compiled for AVX2: the same operations, a lane group per register.
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            #[allow(unused_variables)]
+            unsafe fn eval_lanes_avx2<#kgen const D: usize, #(const #eff_consts: bool),*>(#args_decl) -> Out {
+                eval_lanes::<#kuse D, #(#eff_consts),*>(#args_use)
+            }
+
+            /// The safe entry to `eval_lanes_avx2` that `select_lanes_in` hands out.
+            #[cfg(target_arch = "x86_64")]
+            #[allow(unused_variables)]
+            fn eval_lanes_avx2_entry<#kgen const D: usize, #(const #eff_consts: bool),*>(#args_decl) -> Out {
+                // SAFETY: `select_lanes_in` returns this only where `LaneIsa::Avx2.available()`.
+                unsafe { eval_lanes_avx2::<#kuse D, #(#eff_consts),*>(#args_use) }
             }
         }
     } else {

@@ -8,3 +8,22 @@ pub fn arg<T: std::str::FromStr>(args: &[String], key: &str, default: T) -> T {
         .and_then(|v| v.parse().ok())
         .unwrap_or(default)
 }
+
+/// `--isa baseline|avx2`: the widest instruction set the solver may pick for its lane-form
+/// loops and list builds (the same bits in each). Returns the one it will use; exits with the
+/// reason on a name it does not know or a set this CPU lacks.
+pub fn limit_isa(args: &[String]) -> spmhd::rt::LaneIsa {
+    use spmhd::rt::LaneIsa;
+    if let Some(i) = args.iter().position(|a| a == "--isa") {
+        let set = args
+            .get(i + 1)
+            .ok_or_else(|| "--isa needs a value: baseline or avx2".to_string())
+            .and_then(|v| LaneIsa::parse(v))
+            .and_then(LaneIsa::limit_to);
+        if let Err(e) = set {
+            eprintln!("error: {e}");
+            std::process::exit(2);
+        }
+    }
+    LaneIsa::best()
+}

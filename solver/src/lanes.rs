@@ -10,6 +10,7 @@
 //! `select_lanes`, see `sphdsl::LANE_FORM_MIN_FLOPS`); the solver runs it for M4 in 3D and the
 //! scalar form elsewhere (`derivs::force_form`).
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
+use std::sync::atomic::{AtomicU8, Ordering};
 
 /// Neighbours per lane group.
 pub const LANES: usize = 4;
@@ -195,6 +196,75 @@ impl SubAssign for Lanes {
     #[inline(always)]
     fn sub_assign(&mut self, o: Lanes) {
         *self = *self - o;
+    }
+}
+
+/// The instruction set a lane-form loop runs in. Both run the same IEEE operations in the same
+/// order (no fused multiply-add: Rust never contracts `a * b + c`), so they give the same
+/// bits; AVX2 holds a whole lane group in one register where the x86-64 baseline (SSE2) needs
+/// two. The solver takes the widest the CPU has (`LaneIsa::best`), checked at run time, so one
+/// binary runs on any x86-64.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum LaneIsa {
+    /// The target's baseline (SSE2 on x86-64).
+    Baseline,
+    /// 256-bit AVX2 (x86-64 only).
+    Avx2,
+}
+
+/// The widest `LaneIsa` (as u8) that `LaneIsa::best` may pick.
+static WIDEST_ALLOWED: AtomicU8 = AtomicU8::new(u8::MAX);
+
+impl LaneIsa {
+    /// Every instruction set, narrowest first.
+    pub const ALL: [LaneIsa; 2] = [LaneIsa::Baseline, LaneIsa::Avx2];
+
+    /// Whether this CPU can run it.
+    pub fn available(self) -> bool {
+        match self {
+            LaneIsa::Baseline => true,
+            #[cfg(target_arch = "x86_64")]
+            LaneIsa::Avx2 => std::is_x86_feature_detected!("avx2"),
+            #[cfg(not(target_arch = "x86_64"))]
+            LaneIsa::Avx2 => false,
+        }
+    }
+
+    /// The widest instruction set this CPU has, up to the limit `limit_to` set.
+    pub fn best() -> Self {
+        let cap = WIDEST_ALLOWED.load(Ordering::Relaxed);
+        LaneIsa::ALL
+            .into_iter()
+            .rev()
+            .find(|i| *i as u8 <= cap && i.available())
+            .unwrap_or(LaneIsa::Baseline)
+    }
+
+    /// From now on, let `best` pick nothing wider than `isa` (benchmarks compare the
+    /// instruction sets in one process this way; the bits are the same in each).
+    pub fn limit_to(isa: LaneIsa) -> Result<(), String> {
+        if !isa.available() {
+            return Err(format!("this CPU cannot run {}", isa.name()));
+        }
+        WIDEST_ALLOWED.store(isa as u8, Ordering::Relaxed);
+        Ok(())
+    }
+
+    /// The instruction set named `s` (`baseline` or `avx2`), or an error listing them.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        match s {
+            "baseline" | "sse2" => Ok(LaneIsa::Baseline),
+            "avx2" => Ok(LaneIsa::Avx2),
+            _ => Err(format!("unknown instruction set `{s}`: use `baseline` or `avx2`")),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            LaneIsa::Baseline => "baseline (SSE2)",
+            LaneIsa::Avx2 => "AVX2",
+        }
     }
 }
 

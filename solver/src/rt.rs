@@ -1,6 +1,6 @@
 //! Runtime support that generated loops refer to (`::spmhd::rt`): the kernel interface,
 //! boundaries, neighbour lists and error types. Nothing physical lives here.
-pub use crate::lanes::{Lanes, Mask, LANES};
+pub use crate::lanes::{LaneIsa, Lanes, Mask, LANES};
 pub use rayon;
 
 /// A smoothing kernel W(r, h) = C_d h^-d w(r/h), with compact support of radius `RADIUS` (in h).

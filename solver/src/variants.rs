@@ -8,7 +8,7 @@
 //! dimension, once per step, and link to the variants compiled here.
 use crate::kernels::{KernelKind, M4};
 use crate::ops::{density, force};
-use crate::rt::{EffectError, Kernel};
+use crate::rt::{EffectError, Kernel, LaneIsa};
 
 /// The kernel a type stands for, or an error naming the fix.
 fn kind_of(name: &str) -> Result<KernelKind, EffectError> {
@@ -45,9 +45,26 @@ pub fn density_eval(kernel: &str, d: usize, e: &density::Effects) -> Result<dens
 /// kernel and dimension made the solver's build three times longer.
 pub fn force_eval(kernel: &str, d: usize, e: &force::Effects) -> Result<force::EvalFn, EffectError> {
     if kernel == M4::NAME && d == 3 {
-        return force::select_lanes::<M4, 3>(e);
+        return force_lanes_eval(kernel, d, e, LaneIsa::best());
     }
     force_scalar_eval(kernel, d, e)
+}
+
+/// The force loop's lane form in an instruction set (the same bits in each; AVX2 was 18%
+/// faster than SSE2 in 3D, bench_kernels). Compiled for M4 in 3D only.
+pub fn force_lanes_eval(
+    kernel: &str,
+    d: usize,
+    e: &force::Effects,
+    isa: LaneIsa,
+) -> Result<force::EvalFn, EffectError> {
+    if kernel == M4::NAME && d == 3 {
+        return force::select_lanes_in::<M4, 3>(e, isa);
+    }
+    Err(EffectError(format!(
+        "the force loop's lane form is compiled for M4 in 3D only, not for `{kernel}` in {d}D: \
+         use force_scalar_eval, or add the pair to solver/src/variants.rs"
+    )))
 }
 
 /// The force loop's variant in scalar form (one neighbour at a time), for every kernel.

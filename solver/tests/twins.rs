@@ -24,7 +24,7 @@
 use spmhd::handwritten;
 use spmhd::kernels::{WendlandC2, WendlandC4, M4, M6};
 use spmhd::ops::{density, force};
-use spmhd::rt::{Boundary, Kernel, NeighbourList};
+use spmhd::rt::{Boundary, Kernel, LaneIsa, NeighbourList};
 use spmhd::variants;
 
 const TOL: f64 = 1e-12;
@@ -891,4 +891,56 @@ fn force_lane_form_equals_scalar_form_2d_3d() {
         }
     }
     assert!(n > 0);
+}
+
+/// The lane form the solver runs (M4, 3D) gives the same bits in every instruction set this CPU
+/// has as in the baseline one: the solver picks the widest at run time, and a scene must not
+/// change its bits with the machine it runs on.
+#[test]
+fn force_lane_form_same_bits_in_every_instruction_set() {
+    let mut compared = 0;
+    for mode in [Mode::FullMhd, Mode::Hydro] {
+        for periodic in [false, true] {
+            let s = make_set::<M4, 3>(n_for(3), periodic, 21);
+            let inp = s.force_inputs();
+            let eval = |isa| variants::force_lanes_eval(M4::NAME, 3, &mode.effects(), isa).expect("lane form");
+            let base = eval(LaneIsa::Baseline);
+            for isa in LaneIsa::ALL
+                .into_iter()
+                .filter(|i| i.available() && *i != LaneIsa::Baseline)
+            {
+                let f = eval(isa);
+                for a in 0..s.n() {
+                    let ai = inp.load_a(a);
+                    let (w, b) = (
+                        f(&inp, &s.par, &s.bnd, &ai, s.nl.of(a)),
+                        base(&inp, &s.par, &s.bnd, &ai, s.nl.of(a)),
+                    );
+                    let (w, b) = (force_flat(&w), force_flat(&b));
+                    for c in 0..NF {
+                        assert_eq!(
+                            w[c].to_bits(),
+                            b[c].to_bits(),
+                            "{mode:?} periodic={periodic}, particle {a}, {}: {} gives {:e}, the baseline {:e}",
+                            FORCE_NAMES[c],
+                            isa.name(),
+                            w[c],
+                            b[c]
+                        );
+                        compared += 1;
+                    }
+                }
+            }
+        }
+    }
+    if LaneIsa::best() == LaneIsa::Baseline {
+        eprintln!("this CPU has only the baseline instruction set: nothing to compare");
+    } else {
+        assert!(compared > 0);
+    }
+    // the lane form is compiled only where the solver runs it; elsewhere a clear error
+    let err = variants::force_lanes_eval(M4::NAME, 2, &Mode::FullMhd.effects(), LaneIsa::Baseline)
+        .err()
+        .expect("2D refused");
+    assert!(err.0.contains("M4 in 3D only"), "{}", err.0);
 }

@@ -1,5 +1,5 @@
 use super::PairRule;
-use crate::rt::{Boundary, NeighbourList};
+use crate::rt::{Boundary, LaneIsa, NeighbourList};
 use rayon::prelude::*;
 
 /// Particles binned into cells (counting sort), for gathering neighbours within a radius.
@@ -310,8 +310,44 @@ impl<const D: usize> CellGrid<D> {
         NeighbourList::from_blocks(blocks, at)
     }
 
-    /// The lists of the particles in a run of cells (one work item of `list`).
+    /// The lists of the particles in a run of cells (one work item of `list`), in the widest
+    /// instruction set this CPU has: the distance pass and the compaction take 4 candidates per
+    /// AVX2 instruction. Comparisons of the same IEEE distances, so the same lists in each.
     fn list_cells(
+        &self,
+        cells: std::ops::Range<usize>,
+        x: &[[f64; 3]],
+        h: &[f64],
+        radius: f64,
+        bnd: &Boundary,
+        rule: PairRule,
+    ) -> Chunk {
+        #[cfg(target_arch = "x86_64")]
+        if LaneIsa::best() == LaneIsa::Avx2 {
+            // SAFETY: the CPU has AVX2 (checked at run time just above)
+            return unsafe { self.list_cells_avx2(cells, x, h, radius, bnd, rule) };
+        }
+        self.list_cells_in(cells, x, h, radius, bnd, rule)
+    }
+
+    /// `list_cells_in` compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn list_cells_avx2(
+        &self,
+        cells: std::ops::Range<usize>,
+        x: &[[f64; 3]],
+        h: &[f64],
+        radius: f64,
+        bnd: &Boundary,
+        rule: PairRule,
+    ) -> Chunk {
+        self.list_cells_in(cells, x, h, radius, bnd, rule)
+    }
+
+    /// The body of `list_cells`, always inlined so that each instruction set compiles it whole.
+    #[inline(always)]
+    fn list_cells_in(
         &self,
         cells: std::ops::Range<usize>,
         x: &[[f64; 3]],
@@ -413,7 +449,7 @@ struct Chunk {
 
 /// Squared distances from `pa` to the candidates (positions by axis), minimum-image
 /// wrapped if WRAP (else the candidates already sit at their nearest image).
-#[inline]
+#[inline(always)]
 fn distances<const D: usize, const WRAP: bool>(pa: &[f64; 3], bx: &[Vec<f64>; 3], bnd: &Boundary, r2: &mut [f64]) {
     let m = r2.len();
     let d = |k: usize, s: f64| if WRAP { bnd.wrap(k, s) } else { s };

@@ -113,7 +113,10 @@ fn bench<K: Kernel, const D: usize>(
         ],
     );
     rows.push(Row {
-        name: format!("{label} density"),
+        name: format!(
+            "{label} density (the form the solver runs: lanes in {} for M4 in 3D, scalar elsewhere)",
+            LaneIsa::best().name()
+        ),
         n,
         pairs: own.pairs(),
         gen: t.best(0),

@@ -92,8 +92,9 @@ pub fn valid_effect_sets(lp: &Loop) -> Vec<Vec<bool>> {
         .collect()
 }
 
-/// Flops per pair from which a neighbour loop is generated in lane form.
-pub const LANE_FORM_MIN_FLOPS: usize = 120;
+/// Flops per pair from which a neighbour loop is generated in lane form (the force loop, ~260
+/// in 3D, and the density loop, ~60; in AVX2 both ran faster in it on the 3D slab).
+pub const LANE_FORM_MIN_FLOPS: usize = 30;
 
 fn krate(m: &Module) -> TokenStream {
     match &m.krate {
@@ -288,8 +289,8 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
     } else {
         quote!(par, ai)
     };
-    // the lane form pays where the pair body is long enough to hide its gathers (the force
-    // loop); a short body (the density loop, ~40 flops) runs faster one neighbour at a time
+    // the lane form pays where the pair body is long enough to hide its gathers: in SSE2 only
+    // the force loop's, in AVX2 the density loop's too (~60 flops in 3D, 0.90x the scalar time)
     let lanes = gather && irs.iter().map(|ir| pair_cost(lp, ir).0).max().unwrap_or(0) >= LANE_FORM_MIN_FLOPS;
     let mut lane_arms = TokenStream::new();
     for ir in irs {

@@ -196,6 +196,8 @@ fn the_generic_code_folds_a_reciprocal_only_in_the_variants_that_use_it_once() {
     // (bit 1). The generic code must carry both forms and a table with exactly bit 0 set.
     let code = sphdsl::pretty(sphdsl::expand(SHARED_DENOMINATOR.parse().unwrap()));
     let eval = &code[code.find("pub fn eval_d3").expect("eval_d3")..];
+    // the scalar form alone (a lane form, generated for a body this long, has its own table)
+    let eval = &eval[..eval[1..].find("pub fn ").map_or(eval.len(), |e| e + 1)];
     let tables: Vec<&str> = eval.lines().filter(|l| l.contains("const FOLD_")).collect();
     assert_eq!(tables.len(), 1, "one product folds in some variants only:\n{eval}");
     assert!(

@@ -3,12 +3,13 @@
 //! A generated loop evaluates its pair terms for `LANES` neighbours at once, on `Lanes`
 //! (one f64 per neighbour) and `Mask` (one bool per neighbour). Every operation is
 //! element-wise IEEE arithmetic, written as plain loops over the lanes that the compiler
-//! turns into vector instructions (SSE2, the baseline x86-64 target). No operation is fused
-//! or reassociated, so a lane computes exactly the bits the scalar form computes for the same
-//! pair; only the order of the final sum over neighbours differs (four partial sums, added
-//! pairwise at the end). The DSL generates this form for long pair bodies (the force loop,
-//! `select_lanes`, see `sphdsl::LANE_FORM_MIN_FLOPS`); the solver runs it for M4 in 3D and the
-//! scalar form elsewhere (`derivs::force_form`).
+//! turns into vector instructions (SSE2, the baseline x86-64 target, or AVX2 where the CPU has
+//! it: `LaneIsa`). No operation is fused or reassociated, so a lane computes exactly the bits
+//! the scalar form computes for the same pair; only the order of the final sum over neighbours
+//! differs (four partial sums, added pairwise at the end). The DSL generates this form for
+//! pair bodies of at least `sphdsl::LANE_FORM_MIN_FLOPS` (`select_lanes`: the force and
+//! density loops); the solver runs it for M4 in 3D and the scalar form elsewhere
+//! (`variants.rs`).
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 use std::sync::atomic::{AtomicU8, Ordering};
 

@@ -34,8 +34,39 @@ macro_rules! by_kernel_and_dim {
 }
 
 /// The density loop's variant for these effects, kernel `K::NAME`, dimension `d`.
+/// M4 in 3D runs the lane form here too: in AVX2 it took 0.90x the scalar form's time on the
+/// 3D slab (bench_kernels), and the 3D step 0.96x (bench_steps).
 pub fn density_eval(kernel: &str, d: usize, e: &density::Effects) -> Result<density::EvalFn, EffectError> {
+    if kernel == M4::NAME && d == 3 {
+        return density_lanes_eval(kernel, d, e, LaneIsa::best());
+    }
+    density_scalar_eval(kernel, d, e)
+}
+
+/// The density loop's variant in scalar form, for every kernel.
+pub fn density_scalar_eval(kernel: &str, d: usize, e: &density::Effects) -> Result<density::EvalFn, EffectError> {
     by_kernel_and_dim!(kernel, d, density::select, e)
+}
+
+/// The density loop's lane form in an instruction set (the same bits in each). Compiled for
+/// M4 in 3D only.
+pub fn density_lanes_eval(
+    kernel: &str,
+    d: usize,
+    e: &density::Effects,
+    isa: LaneIsa,
+) -> Result<density::EvalFn, EffectError> {
+    if kernel == M4::NAME && d == 3 {
+        return density::select_lanes_in::<M4, 3>(e, isa);
+    }
+    Err(lanes_not_compiled("density", kernel, d))
+}
+
+fn lanes_not_compiled(name: &str, kernel: &str, d: usize) -> EffectError {
+    EffectError(format!(
+        "the {name} loop's lane form is compiled for M4 in 3D only, not for `{kernel}` in {d}D: \
+         use the scalar form, or add the pair to solver/src/variants.rs"
+    ))
 }
 
 /// The force loop's variant. M4 in 3D runs the lane form (four neighbours at a time, the same
@@ -61,10 +92,7 @@ pub fn force_lanes_eval(
     if kernel == M4::NAME && d == 3 {
         return force::select_lanes_in::<M4, 3>(e, isa);
     }
-    Err(EffectError(format!(
-        "the force loop's lane form is compiled for M4 in 3D only, not for `{kernel}` in {d}D: \
-         use force_scalar_eval, or add the pair to solver/src/variants.rs"
-    )))
+    Err(lanes_not_compiled("force", kernel, d))
 }
 
 /// The force loop's variant in scalar form (one neighbour at a time), for every kernel.

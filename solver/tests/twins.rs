@@ -530,11 +530,15 @@ fn compare_density<K: Kernel, const D: usize>(s: &Set, gen: &[density::Out], wha
     st
 }
 
+/// The density loop in the form the solver runs (`variants::density_of`).
 fn gen_density<K: Kernel, const D: usize>(s: &Set) -> Vec<density::Out> {
     let eff = density::Effects {
         velocity_gradients: true,
     };
-    let f = variants::density_of::<K, D>(&eff).expect("density variant");
+    gen_density_with(s, variants::density_of::<K, D>(&eff).expect("density variant"))
+}
+
+fn gen_density_with(s: &Set, f: density::EvalFn) -> Vec<density::Out> {
     let inp = s.density_inputs();
     (0..s.n())
         .map(|a| f(&inp, &density::Params {}, &s.bnd, &inp.load_a(a), s.nl.of(a)))
@@ -694,10 +698,23 @@ fn density_m4_2d() {
     density_case::<M4, 2>(true, 4);
 }
 
+/// In 3D the solver runs M4's lane form (`variants::density_eval`); its scalar form is checked
+/// against the twin here too.
 #[test]
 fn density_m4_3d() {
     density_case::<M4, 3>(false, 5);
     density_case::<M4, 3>(true, 6);
+    let eff = density::Effects {
+        velocity_gradients: true,
+    };
+    let scalar = variants::density_scalar_eval(M4::NAME, 3, &eff).expect("density variant");
+    for (periodic, seed) in [(false, 7), (true, 8)] {
+        let s = make_set::<M4, 3>(n_for(3), periodic, seed);
+        let what = format!("density M4 3D scalar form, periodic={periodic}");
+        let st = compare_density::<M4, 3>(&s, &gen_density_with(&s, scalar), &what);
+        st.assert_ok(&what);
+        assert!(st.compared > 0);
+    }
 }
 
 #[test]
@@ -893,11 +910,11 @@ fn force_lane_form_equals_scalar_form_2d_3d() {
     assert!(n > 0);
 }
 
-/// The lane form the solver runs (M4, 3D) gives the same bits in every instruction set this CPU
-/// has as in the baseline one: the solver picks the widest at run time, and a scene must not
+/// The lane forms the solver runs (force and density, M4, 3D) give the same bits in every
+/// instruction set this CPU has as in the baseline one: the solver picks the widest at run time, and a scene must not
 /// change its bits with the machine it runs on.
 #[test]
-fn force_lane_form_same_bits_in_every_instruction_set() {
+fn lane_forms_same_bits_in_every_instruction_set() {
     let mut compared = 0;
     for mode in [Mode::FullMhd, Mode::Hydro] {
         for periodic in [false, true] {
@@ -929,6 +946,43 @@ fn force_lane_form_same_bits_in_every_instruction_set() {
                         );
                         compared += 1;
                     }
+                }
+            }
+        }
+    }
+    // the density loop's lane form, which the solver runs for M4 in 3D too
+    for periodic in [false, true] {
+        let s = make_set::<M4, 3>(n_for(3), periodic, 22);
+        let inp = s.density_inputs();
+        let eff = density::Effects {
+            velocity_gradients: true,
+        };
+        let eval = |isa| variants::density_lanes_eval(M4::NAME, 3, &eff, isa).expect("lane form");
+        let base = eval(LaneIsa::Baseline);
+        for isa in LaneIsa::ALL
+            .into_iter()
+            .filter(|i| i.available() && *i != LaneIsa::Baseline)
+        {
+            let f = eval(isa);
+            for a in 0..s.n() {
+                let ai = inp.load_a(a);
+                let par = density::Params {};
+                let (w, b) = (
+                    f(&inp, &par, &s.bnd, &ai, s.nl.of(a)),
+                    base(&inp, &par, &s.bnd, &ai, s.nl.of(a)),
+                );
+                let (w, b) = (density_flat(&w), density_flat(&b));
+                for c in 0..w.len() {
+                    assert_eq!(
+                        w[c].to_bits(),
+                        b[c].to_bits(),
+                        "density periodic={periodic}, particle {a}, {}: {} gives {:e}, the baseline {:e}",
+                        DENSITY_NAMES[c],
+                        isa.name(),
+                        w[c],
+                        b[c]
+                    );
+                    compared += 1;
                 }
             }
         }

@@ -114,7 +114,7 @@ fn bench<K: Kernel, const D: usize>(
     );
     rows.push(Row {
         name: format!(
-            "{label} density (the form the solver runs: lanes in {} for M4 in 3D, scalar elsewhere)",
+            "{label} density (the form the solver runs: for M4 lanes in {})",
             LaneIsa::best().name()
         ),
         n,
@@ -215,7 +215,7 @@ fn bench<K: Kernel, const D: usize>(
     for (i, isa) in [(5, LaneIsa::Baseline), (6, wide)] {
         rows.push(Row {
             name: format!(
-                "{label} force, full MHD + cleaning, lane form in {} (`select_lanes_in`; the solver runs it for M4 in 3D in the widest set the CPU has, the scalar form elsewhere)",
+                "{label} force, full MHD + cleaning, lane form in {} (`select_lanes_in`; the solver runs it for M4 in the widest set the CPU has)",
                 isa.name()
             ),
             n,
@@ -236,14 +236,9 @@ fn main() {
     let mut rows = Vec::new();
     pool.install(|| {
         let s2 = problems::orszag_tang_2d(128).start::<M4, 2>().unwrap();
-        // the solver has the lane form only for M4 in 3D; the 2D one is compiled here alone
-        bench(
-            "2D Orszag-Tang 128x148",
-            &s2,
-            reps,
-            force::select_lanes_in::<M4, 2>,
-            &mut rows,
-        );
+        // the lane forms the solver compiled (spmhd::variants)
+        let solver_2d: LaneForm = |e, isa| spmhd::variants::force_lanes_eval(M4::NAME, 2, e, isa);
+        bench("2D Orszag-Tang 128x148", &s2, reps, solver_2d, &mut rows);
         let s3 = problems::orszag_tang_3d(32).start::<M4, 3>().unwrap();
         let solver_3d: LaneForm = |e, isa| spmhd::variants::force_lanes_eval(M4::NAME, 3, e, isa);
         bench("3D Orszag-Tang slab 32x36x24", &s3, reps, solver_3d, &mut rows);

@@ -385,7 +385,7 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
             /// entries: on exact lists it takes 0.8x the scalar time of the 3D force loop
             /// (`bench_kernels`). Instantiating it for every variant of every kernel in every
             /// dimension made the solver's build three times longer; the caller picks where (the
-            /// solver: M4 in 3D).
+            /// solver: M4 in 2D and 3D).
             ///
             /// It runs in the widest instruction set this CPU has (`LaneIsa::best`).
             pub fn select_lanes<#select_generics>(eff: &Effects) -> Result<EvalFn, #kr::rt::EffectError> {

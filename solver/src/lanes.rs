@@ -8,7 +8,7 @@
 //! the scalar form computes for the same pair; only the order of the final sum over neighbours
 //! differs (four partial sums, added pairwise at the end). The DSL generates this form for
 //! pair bodies of at least `sphdsl::LANE_FORM_MIN_FLOPS` (`select_lanes`: the force and
-//! density loops); the solver runs it for M4 in 3D and the scalar form elsewhere
+//! density loops); the solver runs it for M4 in 2D and 3D and the scalar form elsewhere
 //! (`variants.rs`).
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 use std::sync::atomic::{AtomicU8, Ordering};

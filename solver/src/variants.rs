@@ -33,11 +33,36 @@ macro_rules! by_kernel_and_dim {
     }};
 }
 
-/// The density loop's variant for these effects, kernel `K::NAME`, dimension `d`.
-/// M4 in 3D runs the lane form here too: in AVX2 it took 0.90x the scalar form's time on the
-/// 3D slab (bench_kernels), and the 3D step 0.96x (bench_steps).
+/// Where the solver runs a loop's lane form (four neighbours at a time, the same terms per
+/// pair): M4 in 2D and 3D. Measured on the EPYC host (bench_steps, alternated with the build
+/// before): the 3D density loop in AVX2 took 0.90x its scalar time and the 3D step 0.96x; the
+/// 2D force and density loops brought the 2D step from 1.51 to 1.34-1.35 us/particle-step in
+/// AVX2 and left it unchanged in SSE2 (1.50 against 1.51). Other kernels run the scalar form:
+/// each (kernel, dimension) in lane form compiles about 600 more variants (two instruction
+/// sets), and generating them all made the solver's build three times longer.
+fn runs_lanes(kernel: &str, d: usize) -> bool {
+    kernel == M4::NAME && (d == 2 || d == 3)
+}
+
+/// `$f::<M4, d>($e, $isa)` for the dimensions that have a lane form, or an error naming them.
+macro_rules! lanes_by_dim {
+    ($name:expr, $kernel:expr, $d:expr, $($f:ident)::+, $e:expr, $isa:expr) => {
+        match ($kernel == M4::NAME, $d) {
+            (true, 2) => $($f)::+::<M4, 2>($e, $isa),
+            (true, 3) => $($f)::+::<M4, 3>($e, $isa),
+            _ => Err(EffectError(format!(
+                "the {} loop's lane form is compiled for M4 in 2D and 3D only, not for `{}` in {}D: \
+                 use the scalar form, or add the pair to solver/src/variants.rs",
+                $name, $kernel, $d
+            ))),
+        }
+    };
+}
+
+/// The density loop's variant for these effects, kernel `K::NAME`, dimension `d`: the lane
+/// form where `runs_lanes`, in the widest instruction set the CPU has.
 pub fn density_eval(kernel: &str, d: usize, e: &density::Effects) -> Result<density::EvalFn, EffectError> {
-    if kernel == M4::NAME && d == 3 {
+    if runs_lanes(kernel, d) {
         return density_lanes_eval(kernel, d, e, LaneIsa::best());
     }
     density_scalar_eval(kernel, d, e)
@@ -48,51 +73,35 @@ pub fn density_scalar_eval(kernel: &str, d: usize, e: &density::Effects) -> Resu
     by_kernel_and_dim!(kernel, d, density::select, e)
 }
 
-/// The density loop's lane form in an instruction set (the same bits in each). Compiled for
-/// M4 in 3D only.
+/// The density loop's lane form in an instruction set (the same bits in each).
 pub fn density_lanes_eval(
     kernel: &str,
     d: usize,
     e: &density::Effects,
     isa: LaneIsa,
 ) -> Result<density::EvalFn, EffectError> {
-    if kernel == M4::NAME && d == 3 {
-        return density::select_lanes_in::<M4, 3>(e, isa);
-    }
-    Err(lanes_not_compiled("density", kernel, d))
+    lanes_by_dim!("density", kernel, d, density::select_lanes_in, e, isa)
 }
 
-fn lanes_not_compiled(name: &str, kernel: &str, d: usize) -> EffectError {
-    EffectError(format!(
-        "the {name} loop's lane form is compiled for M4 in 3D only, not for `{kernel}` in {d}D: \
-         use the scalar form, or add the pair to solver/src/variants.rs"
-    ))
-}
-
-/// The force loop's variant. M4 in 3D runs the lane form (four neighbours at a time, the same
-/// terms per pair): on the step's list it was faster than the scalar form (bench_steps), now
-/// that the list's margin leaves ~10% of its entries beyond the support. Elsewhere the scalar
-/// form: in 2D the lane form was only 3-8% faster (bench_kernels), and generating it for every
-/// kernel and dimension made the solver's build three times longer.
+/// The force loop's variant: the lane form where `runs_lanes` (on the step's list, whose
+/// margin leaves ~10% of its entries beyond the support), in the widest instruction set the
+/// CPU has; the scalar form elsewhere.
 pub fn force_eval(kernel: &str, d: usize, e: &force::Effects) -> Result<force::EvalFn, EffectError> {
-    if kernel == M4::NAME && d == 3 {
+    if runs_lanes(kernel, d) {
         return force_lanes_eval(kernel, d, e, LaneIsa::best());
     }
     force_scalar_eval(kernel, d, e)
 }
 
 /// The force loop's lane form in an instruction set (the same bits in each; AVX2 was 18%
-/// faster than SSE2 in 3D, bench_kernels). Compiled for M4 in 3D only.
+/// faster than SSE2 in 3D, bench_kernels).
 pub fn force_lanes_eval(
     kernel: &str,
     d: usize,
     e: &force::Effects,
     isa: LaneIsa,
 ) -> Result<force::EvalFn, EffectError> {
-    if kernel == M4::NAME && d == 3 {
-        return force::select_lanes_in::<M4, 3>(e, isa);
-    }
-    Err(lanes_not_compiled("force", kernel, d))
+    lanes_by_dim!("force", kernel, d, force::select_lanes_in, e, isa)
 }
 
 /// The force loop's variant in scalar form (one neighbour at a time), for every kernel.

@@ -696,22 +696,27 @@ fn density_m4_1d() {
 fn density_m4_2d() {
     density_case::<M4, 2>(false, 3);
     density_case::<M4, 2>(true, 4);
+    density_scalar_form::<2>();
 }
 
-/// In 3D the solver runs M4's lane form (`variants::density_eval`); its scalar form is checked
-/// against the twin here too.
 #[test]
 fn density_m4_3d() {
     density_case::<M4, 3>(false, 5);
     density_case::<M4, 3>(true, 6);
+    density_scalar_form::<3>();
+}
+
+/// For M4 in 2D and 3D the solver runs the lane form (`variants::density_eval`, which
+/// `density_case` checks); the scalar form against the twin too.
+fn density_scalar_form<const D: usize>() {
     let eff = density::Effects {
         velocity_gradients: true,
     };
-    let scalar = variants::density_scalar_eval(M4::NAME, 3, &eff).expect("density variant");
+    let scalar = variants::density_scalar_eval(M4::NAME, D, &eff).expect("density variant");
     for (periodic, seed) in [(false, 7), (true, 8)] {
-        let s = make_set::<M4, 3>(n_for(3), periodic, seed);
-        let what = format!("density M4 3D scalar form, periodic={periodic}");
-        let st = compare_density::<M4, 3>(&s, &gen_density_with(&s, scalar), &what);
+        let s = make_set::<M4, D>(n_for(D), periodic, seed);
+        let what = format!("density M4 {D}D scalar form, periodic={periodic}");
+        let st = compare_density::<M4, D>(&s, &gen_density_with(&s, scalar), &what);
         st.assert_ok(&what);
         assert!(st.compared > 0);
     }
@@ -895,106 +900,94 @@ fn negative_control_force() {
 
 type LaneForm = fn(&force::Effects) -> Result<force::EvalFn, spmhd::rt::EffectError>;
 
-/// In 3D the form the solver runs (`spmhd::variants`), in 2D the one `bench_kernels` times.
-/// (1D is not instantiated: its ~300 variants would be compiled for this test alone.)
+/// The forms the solver runs for M4 (`spmhd::variants`). (1D is not instantiated: its ~300
+/// variants would be compiled for this test alone.)
 #[test]
 fn force_lane_form_equals_scalar_form_2d_3d() {
+    let solver_2d: LaneForm = |e| variants::force_eval(M4::NAME, 2, e);
     let solver_3d: LaneForm = |e| variants::force_eval(M4::NAME, 3, e);
     let mut n = 0;
     for mode in [Mode::FullMhd, Mode::Hydro] {
         for periodic in [false, true] {
-            n += lanes_case::<2>(mode, periodic, 8, force::select_lanes::<M4, 2>);
+            n += lanes_case::<2>(mode, periodic, 8, solver_2d);
             n += lanes_case::<3>(mode, periodic, 9, solver_3d);
         }
     }
     assert!(n > 0);
 }
 
-/// The lane forms the solver runs (force and density, M4, 3D) give the same bits in every
-/// instruction set this CPU has as in the baseline one: the solver picks the widest at run time, and a scene must not
-/// change its bits with the machine it runs on.
+/// The lane forms the solver runs (force and density, M4, 2D and 3D) give the same bits in
+/// every instruction set this CPU has as in the baseline one: the solver picks the widest at
+/// run time, and a scene must not change its bits with the machine it runs on.
 #[test]
 fn lane_forms_same_bits_in_every_instruction_set() {
-    let mut compared = 0;
-    for mode in [Mode::FullMhd, Mode::Hydro] {
-        for periodic in [false, true] {
-            let s = make_set::<M4, 3>(n_for(3), periodic, 21);
-            let inp = s.force_inputs();
-            let eval = |isa| variants::force_lanes_eval(M4::NAME, 3, &mode.effects(), isa).expect("lane form");
-            let base = eval(LaneIsa::Baseline);
-            for isa in LaneIsa::ALL
-                .into_iter()
-                .filter(|i| i.available() && *i != LaneIsa::Baseline)
-            {
-                let f = eval(isa);
-                for a in 0..s.n() {
-                    let ai = inp.load_a(a);
-                    let (w, b) = (
-                        f(&inp, &s.par, &s.bnd, &ai, s.nl.of(a)),
-                        base(&inp, &s.par, &s.bnd, &ai, s.nl.of(a)),
-                    );
-                    let (w, b) = (force_flat(&w), force_flat(&b));
-                    for c in 0..NF {
-                        assert_eq!(
-                            w[c].to_bits(),
-                            b[c].to_bits(),
-                            "{mode:?} periodic={periodic}, particle {a}, {}: {} gives {:e}, the baseline {:e}",
-                            FORCE_NAMES[c],
-                            isa.name(),
-                            w[c],
-                            b[c]
-                        );
-                        compared += 1;
-                    }
-                }
-            }
-        }
-    }
-    // the density loop's lane form, which the solver runs for M4 in 3D too
-    for periodic in [false, true] {
-        let s = make_set::<M4, 3>(n_for(3), periodic, 22);
-        let inp = s.density_inputs();
-        let eff = density::Effects {
-            velocity_gradients: true,
-        };
-        let eval = |isa| variants::density_lanes_eval(M4::NAME, 3, &eff, isa).expect("lane form");
-        let base = eval(LaneIsa::Baseline);
-        for isa in LaneIsa::ALL
-            .into_iter()
-            .filter(|i| i.available() && *i != LaneIsa::Baseline)
-        {
-            let f = eval(isa);
-            for a in 0..s.n() {
-                let ai = inp.load_a(a);
-                let par = density::Params {};
-                let (w, b) = (
-                    f(&inp, &par, &s.bnd, &ai, s.nl.of(a)),
-                    base(&inp, &par, &s.bnd, &ai, s.nl.of(a)),
-                );
-                let (w, b) = (density_flat(&w), density_flat(&b));
-                for c in 0..w.len() {
-                    assert_eq!(
-                        w[c].to_bits(),
-                        b[c].to_bits(),
-                        "density periodic={periodic}, particle {a}, {}: {} gives {:e}, the baseline {:e}",
-                        DENSITY_NAMES[c],
-                        isa.name(),
-                        w[c],
-                        b[c]
-                    );
-                    compared += 1;
-                }
-            }
-        }
-    }
+    let compared = same_bits_across_isas::<2>(31) + same_bits_across_isas::<3>(21);
     if LaneIsa::best() == LaneIsa::Baseline {
         eprintln!("this CPU has only the baseline instruction set: nothing to compare");
     } else {
         assert!(compared > 0);
     }
     // the lane form is compiled only where the solver runs it; elsewhere a clear error
-    let err = variants::force_lanes_eval(M4::NAME, 2, &Mode::FullMhd.effects(), LaneIsa::Baseline)
+    let err = variants::force_lanes_eval(M6::NAME, 3, &Mode::FullMhd.effects(), LaneIsa::Baseline)
         .err()
-        .expect("2D refused");
-    assert!(err.0.contains("M4 in 3D only"), "{}", err.0);
+        .expect("M6 refused");
+    assert!(err.0.contains("M4 in 2D and 3D only"), "{}", err.0);
+}
+
+/// Every output of both lane-form loops in each wider instruction set against the baseline,
+/// bit for bit; the number of values compared.
+fn same_bits_across_isas<const D: usize>(seed: u64) -> usize {
+    let wider = || {
+        LaneIsa::ALL
+            .into_iter()
+            .filter(|i| i.available() && *i != LaneIsa::Baseline)
+    };
+    let assert_same = |what: &str, a: usize, names: &[&str], w: &[f64], b: &[f64], isa: LaneIsa| {
+        for c in 0..w.len() {
+            assert_eq!(
+                w[c].to_bits(),
+                b[c].to_bits(),
+                "{what} {D}D, particle {a}, {}: {} gives {:e}, the baseline {:e}",
+                names[c],
+                isa.name(),
+                w[c],
+                b[c]
+            );
+        }
+        w.len()
+    };
+    let mut compared = 0;
+    for periodic in [false, true] {
+        let s = make_set::<M4, D>(n_for(D), periodic, seed);
+        for mode in [Mode::FullMhd, Mode::Hydro] {
+            let inp = s.force_inputs();
+            let eval = |isa| variants::force_lanes_eval(M4::NAME, D, &mode.effects(), isa).expect("lane form");
+            let base = eval(LaneIsa::Baseline);
+            for isa in wider() {
+                let f = eval(isa);
+                for a in 0..s.n() {
+                    let (ai, nl) = (inp.load_a(a), s.nl.of(a));
+                    let (w, b) = (f(&inp, &s.par, &s.bnd, &ai, nl), base(&inp, &s.par, &s.bnd, &ai, nl));
+                    let what = format!("force {mode:?} periodic={periodic}");
+                    compared += assert_same(&what, a, &FORCE_NAMES, &force_flat(&w), &force_flat(&b), isa);
+                }
+            }
+        }
+        let inp = s.density_inputs();
+        let eff = density::Effects {
+            velocity_gradients: true,
+        };
+        let eval = |isa| variants::density_lanes_eval(M4::NAME, D, &eff, isa).expect("lane form");
+        let base = eval(LaneIsa::Baseline);
+        for isa in wider() {
+            let f = eval(isa);
+            for a in 0..s.n() {
+                let (ai, nl, par) = (inp.load_a(a), s.nl.of(a), density::Params {});
+                let (w, b) = (f(&inp, &par, &s.bnd, &ai, nl), base(&inp, &par, &s.bnd, &ai, nl));
+                let what = format!("density periodic={periodic}");
+                compared += assert_same(&what, a, &DENSITY_NAMES, &density_flat(&w), &density_flat(&b), isa);
+            }
+        }
+    }
+    compared
 }

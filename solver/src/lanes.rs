@@ -202,7 +202,8 @@ impl SubAssign for Lanes {
 
 /// The instruction set a lane-form loop runs in. Both run the same IEEE operations in the same
 /// order (no fused multiply-add: Rust never contracts `a * b + c`), so they give the same
-/// bits; AVX2 holds a whole lane group in one register where the x86-64 baseline (SSE2) needs
+/// bits (one caveat: IEEE leaves max(+0, -0) and min(+0, -0) free to return either zero, and
+/// `f64::max` compiles to the same operand order in both sets, which the twins test checks); AVX2 holds a whole lane group in one register where the x86-64 baseline (SSE2) needs
 /// two. The solver takes the widest the CPU has (`LaneIsa::best`), checked at run time, so one
 /// binary runs on any x86-64.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -255,15 +256,20 @@ impl LaneIsa {
     /// The instruction set named `s` (`baseline` or `avx2`), or an error listing them.
     pub fn parse(s: &str) -> Result<Self, String> {
         match s {
-            "baseline" | "sse2" => Ok(LaneIsa::Baseline),
-            "avx2" => Ok(LaneIsa::Avx2),
-            _ => Err(format!("unknown instruction set `{s}`: use `baseline` or `avx2`")),
+            _ if s.eq_ignore_ascii_case("baseline") || s.eq_ignore_ascii_case("sse2") => Ok(LaneIsa::Baseline),
+            _ if s.eq_ignore_ascii_case("avx2") => Ok(LaneIsa::Avx2),
+            _ => Err(format!(
+                "unknown instruction set `{s}`: use `baseline` (also `sse2`) or `avx2`"
+            )),
         }
     }
 
     pub fn name(self) -> &'static str {
         match self {
+            #[cfg(target_arch = "x86_64")]
             LaneIsa::Baseline => "baseline (SSE2)",
+            #[cfg(not(target_arch = "x86_64"))]
+            LaneIsa::Baseline => "baseline",
             LaneIsa::Avx2 => "AVX2",
         }
     }

@@ -44,10 +44,11 @@ fn runs_lanes(kernel: &str, d: usize) -> bool {
     kernel == M4::NAME && (d == 2 || d == 3)
 }
 
-/// `$f::<M4, d>($e, $isa)` for the dimensions that have a lane form, or an error naming them.
+/// `$f::<M4, d>($e, $isa)` where `runs_lanes` (its arms: the pairs `runs_lanes` names), or an
+/// error naming them.
 macro_rules! lanes_by_dim {
     ($name:expr, $kernel:expr, $d:expr, $($f:ident)::+, $e:expr, $isa:expr) => {
-        match ($kernel == M4::NAME, $d) {
+        match (runs_lanes($kernel, $d), $d) {
             (true, 2) => $($f)::+::<M4, 2>($e, $isa),
             (true, 3) => $($f)::+::<M4, 3>($e, $isa),
             _ => Err(EffectError(format!(

@@ -900,12 +900,12 @@ fn negative_control_force() {
 
 type LaneForm = fn(&force::Effects) -> Result<force::EvalFn, spmhd::rt::EffectError>;
 
-/// The forms the solver runs for M4 (`spmhd::variants`). (1D is not instantiated: its ~300
+/// The lane forms the solver compiled for M4 (`spmhd::variants`), which it runs in 2D and 3D. (1D is not instantiated: its ~300
 /// variants would be compiled for this test alone.)
 #[test]
 fn force_lane_form_equals_scalar_form_2d_3d() {
-    let solver_2d: LaneForm = |e| variants::force_eval(M4::NAME, 2, e);
-    let solver_3d: LaneForm = |e| variants::force_eval(M4::NAME, 3, e);
+    let solver_2d: LaneForm = |e| variants::force_lanes_eval(M4::NAME, 2, e, LaneIsa::best());
+    let solver_3d: LaneForm = |e| variants::force_lanes_eval(M4::NAME, 3, e, LaneIsa::best());
     let mut n = 0;
     for mode in [Mode::FullMhd, Mode::Hydro] {
         for periodic in [false, true] {
@@ -922,7 +922,7 @@ fn force_lane_form_equals_scalar_form_2d_3d() {
 #[test]
 fn lane_forms_same_bits_in_every_instruction_set() {
     let compared = same_bits_across_isas::<2>(31) + same_bits_across_isas::<3>(21);
-    if LaneIsa::best() == LaneIsa::Baseline {
+    if !LaneIsa::Avx2.available() {
         eprintln!("this CPU has only the baseline instruction set: nothing to compare");
     } else {
         assert!(compared > 0);

@@ -236,12 +236,35 @@ impl<const D: usize> CellGrid<D> {
     /// own reach R h_a, so one large h does not widen every search; under `MaxH`, a pair that
     /// only b's larger h reaches (r_ab >= R h_a) is found by b and handed to a.
     pub fn list(&self, x: &[[f64; 3]], h: &[f64], radius: f64, bnd: &Boundary, rule: PairRule) -> NeighbourList {
+        self.list_in(x, h, radius, bnd, rule, LaneIsa::best())
+    }
+
+    /// `list`, searched in the instruction set `isa` (the same lists in each; `list` takes the
+    /// widest the CPU has). An `isa` this CPU lacks runs the baseline.
+    pub fn list_in(
+        &self,
+        x: &[[f64; 3]],
+        h: &[f64],
+        radius: f64,
+        bnd: &Boundary,
+        rule: PairRule,
+        isa: LaneIsa,
+    ) -> NeighbourList {
         let n = x.len();
+        let wide = isa == LaneIsa::Avx2 && isa.available();
+        let q = Query {
+            x,
+            h,
+            radius,
+            bnd,
+            rule,
+            wide,
+        };
         let ncell = self.start.len() - 1;
         let chunks: Vec<Chunk> = (0..ncell)
             .into_par_iter()
             .step_by(CELL_CHUNK)
-            .map(|first| self.list_cells(first..(first + CELL_CHUNK).min(ncell), x, h, radius, bnd, rule))
+            .map(|first| self.list_cells(first..(first + CELL_CHUNK).min(ncell), &q))
             .collect();
         // the handed pairs, by recipient then giver: distinct pairs, so the order is the same
         // whatever the thread count
@@ -313,49 +336,33 @@ impl<const D: usize> CellGrid<D> {
     /// The lists of the particles in a run of cells (one work item of `list`), in the widest
     /// instruction set this CPU has: the distance pass and the compaction take 4 candidates per
     /// AVX2 instruction. Comparisons of the same IEEE distances, so the same lists in each.
-    fn list_cells(
-        &self,
-        cells: std::ops::Range<usize>,
-        x: &[[f64; 3]],
-        h: &[f64],
-        radius: f64,
-        bnd: &Boundary,
-        rule: PairRule,
-    ) -> Chunk {
+    fn list_cells(&self, cells: std::ops::Range<usize>, q: &Query) -> Chunk {
         #[cfg(target_arch = "x86_64")]
-        if LaneIsa::best() == LaneIsa::Avx2 {
-            // SAFETY: the CPU has AVX2 (checked at run time just above)
-            return unsafe { self.list_cells_avx2(cells, x, h, radius, bnd, rule) };
+        if q.wide {
+            // SAFETY: `list_in` sets `wide` only where the CPU has AVX2
+            return unsafe { self.list_cells_avx2(cells, q) };
         }
-        self.list_cells_in(cells, x, h, radius, bnd, rule)
+        self.list_cells_in(cells, q)
     }
 
     /// `list_cells_in` compiled for AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn list_cells_avx2(
-        &self,
-        cells: std::ops::Range<usize>,
-        x: &[[f64; 3]],
-        h: &[f64],
-        radius: f64,
-        bnd: &Boundary,
-        rule: PairRule,
-    ) -> Chunk {
-        self.list_cells_in(cells, x, h, radius, bnd, rule)
+    unsafe fn list_cells_avx2(&self, cells: std::ops::Range<usize>, q: &Query) -> Chunk {
+        self.list_cells_in(cells, q)
     }
 
     /// The body of `list_cells`, always inlined so that each instruction set compiles it whole.
     #[inline(always)]
-    fn list_cells_in(
-        &self,
-        cells: std::ops::Range<usize>,
-        x: &[[f64; 3]],
-        h: &[f64],
-        radius: f64,
-        bnd: &Boundary,
-        rule: PairRule,
-    ) -> Chunk {
+    fn list_cells_in(&self, cells: std::ops::Range<usize>, q: &Query) -> Chunk {
+        let Query {
+            x,
+            h,
+            radius,
+            bnd,
+            rule,
+            ..
+        } = *q;
         let mut ch = Chunk {
             idx: Vec::new(),
             who: Vec::new(),
@@ -437,6 +444,18 @@ impl<const D: usize> CellGrid<D> {
         }
         ch
     }
+}
+
+/// What `list` searches for: every pair within `radius` h of the positions `x` under `rule`.
+#[derive(Clone, Copy)]
+struct Query<'a> {
+    x: &'a [[f64; 3]],
+    h: &'a [f64],
+    radius: f64,
+    bnd: &'a Boundary,
+    rule: PairRule,
+    /// search in AVX2 (checked available)
+    wide: bool,
 }
 
 /// One work item's lists: one block, where each particle's list is in it, and the pairs
@@ -529,9 +548,18 @@ mod tests {
             Boundary::open()
         };
         let grid = CellGrid::<D>::build(&x, &bnd, [0.0; 3], min_cell);
-        let cl = grid.list(&x, &h, 2.0, &bnd, rule);
         let nv = naive_list::<D>(&x, &h, 2.0, &bnd, rule);
-        assert_eq!(cl, nv, "{D}D periodic={periodic} {rule:?} cells >= {min_cell}");
+        // every instruction set the CPU has finds the same lists
+        for isa in LaneIsa::ALL.into_iter().filter(|i| i.available()) {
+            let cl = grid.list_in(&x, &h, 2.0, &bnd, rule, isa);
+            assert_eq!(
+                cl,
+                nv,
+                "{D}D periodic={periodic} {rule:?} cells >= {min_cell}, {}",
+                isa.name()
+            );
+        }
+        let cl = grid.list(&x, &h, 2.0, &bnd, rule);
         // the blocks hold the entries and no spare room (4 bytes an entry, 12 a particle)
         assert_eq!(
             cl.bytes(),

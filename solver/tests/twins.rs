@@ -934,8 +934,8 @@ fn lane_forms_same_bits_in_every_instruction_set() {
     assert!(err.0.contains("M4 in 2D and 3D only"), "{}", err.0);
 }
 
-/// Every output of both lane-form loops in each wider instruction set against the baseline,
-/// bit for bit; the number of values compared.
+/// Every output of both lane-form loops, in every variant, in each wider instruction set
+/// against the baseline, bit for bit; the number of values compared.
 fn same_bits_across_isas<const D: usize>(seed: u64) -> usize {
     let wider = || {
         LaneIsa::ALL
@@ -959,33 +959,45 @@ fn same_bits_across_isas<const D: usize>(seed: u64) -> usize {
     let mut compared = 0;
     for periodic in [false, true] {
         let s = make_set::<M4, D>(n_for(D), periodic, seed);
-        for mode in [Mode::FullMhd, Mode::Hydro] {
-            let inp = s.force_inputs();
-            let eval = |isa| variants::force_lanes_eval(M4::NAME, D, &mode.effects(), isa).expect("lane form");
-            let base = eval(LaneIsa::Baseline);
+        // every valid set of effects (each variant is compiled on its own for each set), on
+        // every particle for the two main ones and on a sample of 64 for the others
+        let inp = s.force_inputs();
+        let mut variants_seen = 0;
+        for bits in 0u32..1 << force::EFFECTS.len() {
+            let mut eff = force::Effects::default();
+            for (k, name) in force::EFFECTS.iter().enumerate() {
+                eff.set(name, bits >> k & 1 == 1).expect("effect");
+            }
+            let Ok(base) = variants::force_lanes_eval(M4::NAME, D, &eff, LaneIsa::Baseline) else {
+                continue; // not a valid combination
+            };
+            variants_seen += 1;
+            let main = eff == Mode::FullMhd.effects() || eff == Mode::Hydro.effects();
+            let step = if main { 1 } else { s.n().div_ceil(64) };
             for isa in wider() {
-                let f = eval(isa);
-                for a in 0..s.n() {
+                let f = variants::force_lanes_eval(M4::NAME, D, &eff, isa).expect("lane form");
+                for a in (0..s.n()).step_by(step) {
                     let (ai, nl) = (inp.load_a(a), s.nl.of(a));
                     let (w, b) = (f(&inp, &s.par, &s.bnd, &ai, nl), base(&inp, &s.par, &s.bnd, &ai, nl));
-                    let what = format!("force {mode:?} periodic={periodic}");
+                    let what = format!("force {:?} periodic={periodic}", eff.enabled());
                     compared += assert_same(&what, a, &FORCE_NAMES, &force_flat(&w), &force_flat(&b), isa);
                 }
             }
         }
+        assert!(variants_seen > 100, "only {variants_seen} force variants found");
         let inp = s.density_inputs();
-        let eff = density::Effects {
-            velocity_gradients: true,
-        };
-        let eval = |isa| variants::density_lanes_eval(M4::NAME, D, &eff, isa).expect("lane form");
-        let base = eval(LaneIsa::Baseline);
-        for isa in wider() {
-            let f = eval(isa);
-            for a in 0..s.n() {
-                let (ai, nl, par) = (inp.load_a(a), s.nl.of(a), density::Params {});
-                let (w, b) = (f(&inp, &par, &s.bnd, &ai, nl), base(&inp, &par, &s.bnd, &ai, nl));
-                let what = format!("density periodic={periodic}");
-                compared += assert_same(&what, a, &DENSITY_NAMES, &density_flat(&w), &density_flat(&b), isa);
+        for velocity_gradients in [false, true] {
+            let eff = density::Effects { velocity_gradients };
+            let eval = |isa| variants::density_lanes_eval(M4::NAME, D, &eff, isa).expect("lane form");
+            let base = eval(LaneIsa::Baseline);
+            for isa in wider() {
+                let f = eval(isa);
+                for a in 0..s.n() {
+                    let (ai, nl, par) = (inp.load_a(a), s.nl.of(a), density::Params {});
+                    let (w, b) = (f(&inp, &par, &s.bnd, &ai, nl), base(&inp, &par, &s.bnd, &ai, nl));
+                    let what = format!("density velocity_gradients={velocity_gradients} periodic={periodic}");
+                    compared += assert_same(&what, a, &DENSITY_NAMES, &density_flat(&w), &density_flat(&b), isa);
+                }
             }
         }
     }

@@ -19,12 +19,10 @@ use std::time::Instant;
 const PEAK_GFLOPS_CORE: f64 = 105.0;
 
 /// The ceiling of the widest instruction set our loops run in, at PEERS.md's 2.6 GHz: one add
-/// and one multiply per cycle, 2 wide in SSE2, 4 in AVX2 (no FMA: we never fuse, for the bits).
+/// and one multiply per cycle, each `f64_width` wide (no FMA: we never fuse, for the bits).
 fn isa_gflops_core() -> (&'static str, f64) {
-    match spmhd::rt::LaneIsa::best() {
-        spmhd::rt::LaneIsa::Baseline => ("SSE2", 2.6 * 4.0),
-        spmhd::rt::LaneIsa::Avx2 => ("AVX2", 2.6 * 8.0),
-    }
+    let isa = spmhd::rt::LaneIsa::best();
+    (isa.name(), 2.6 * 2.0 * isa.f64_width() as f64)
 }
 /// Flops of one M4 kernel evaluation (w and dw/dq on one branch of the cubic).
 const KERNEL_FLOPS: usize = 12;

@@ -289,8 +289,9 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
     } else {
         quote!(par, ai)
     };
-    // the lane form pays where the pair body is long enough to hide its gathers: in SSE2 only
-    // the force loop's, in AVX2 the density loop's too (~60 flops in 3D, 0.90x the scalar time)
+    // the lane form pays where the pair body is long enough to hide its gathers: the force
+    // loop's, and in AVX2 the density loop's too (~60 flops in 3D, 0.90x the scalar time; its
+    // SSE2 lane form was not timed alone against its scalar form)
     let lanes = gather && irs.iter().map(|ir| pair_cost(lp, ir).0).max().unwrap_or(0) >= LANE_FORM_MIN_FLOPS;
     let mut lane_arms = TokenStream::new();
     for ir in irs {

@@ -203,8 +203,9 @@ impl SubAssign for Lanes {
 /// The instruction set a lane-form loop runs in. Both run the same IEEE operations in the same
 /// order (no fused multiply-add: Rust never contracts `a * b + c`), so they give the same
 /// bits (one caveat: IEEE leaves max(+0, -0) and min(+0, -0) free to return either zero, and
-/// `f64::max` compiles to the same operand order in both sets, which the twins test checks); AVX2 holds a whole lane group in one register where the x86-64 baseline (SSE2) needs
-/// two. The solver takes the widest the CPU has (`LaneIsa::best`), checked at run time, so one
+/// `f64::max` compiles to the same operand order in both sets, which the twins test checks).
+/// AVX2 holds a whole lane group in one register where the x86-64 baseline (SSE2) needs two.
+/// The solver takes the widest the CPU has (`LaneIsa::best`), checked at run time, so one
 /// binary runs on any x86-64.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u8)]
@@ -261,6 +262,17 @@ impl LaneIsa {
             _ => Err(format!(
                 "unknown instruction set `{s}`: use `baseline` (also `sse2`) or `avx2`"
             )),
+        }
+    }
+
+    /// f64 values per vector register (the width of one add or multiply).
+    pub fn f64_width(self) -> usize {
+        match self {
+            #[cfg(target_arch = "x86_64")]
+            LaneIsa::Baseline => 2,
+            #[cfg(not(target_arch = "x86_64"))]
+            LaneIsa::Baseline => 1,
+            LaneIsa::Avx2 => 4,
         }
     }
 

@@ -3,6 +3,7 @@
 //!
 //!     cargo run --release -p spmhd-examples --example show_kernels -- force 2 mhd cleaning
 //!     cargo run --release -p spmhd-examples --example show_kernels -- density 3
+//!     cargo run --release -p spmhd-examples --example show_kernels -- force 3 mhd --lanes
 //!     cargo run --release -p spmhd-examples --example show_kernels -- --list
 use spmhd::ops;
 
@@ -16,7 +17,7 @@ fn main() {
         ("switches", ops::switches::SOURCE, ops::switches::EFFECTS),
     ];
     if args.is_empty() || args[0] == "--list" || args[0] == "--help" {
-        println!("usage: show_kernels LOOP DIM [EFFECT ...]\n\nloops and their effects:");
+        println!("usage: show_kernels LOOP DIM [EFFECT ...] [--lanes]\n\n--lanes: the lane form (LANES neighbours at once)\n\nloops and their effects:");
         for (n, _, e) in &loops {
             println!("  {n:14} {}", e.join(" "));
         }
@@ -27,8 +28,19 @@ fn main() {
         std::process::exit(2);
     };
     let dim: usize = args.get(1).and_then(|d| d.parse().ok()).unwrap_or(3);
-    let effects: Vec<&str> = args.iter().skip(2).map(|s| s.as_str()).collect();
-    match sphdsl::show_loop(src, name, dim, &effects) {
+    let lanes = args.iter().any(|a| a == "--lanes");
+    let effects: Vec<&str> = args
+        .iter()
+        .skip(2)
+        .map(|s| s.as_str())
+        .filter(|s| *s != "--lanes")
+        .collect();
+    let show = if lanes {
+        sphdsl::show_loop_lanes
+    } else {
+        sphdsl::show_loop
+    };
+    match show(src, name, dim, &effects) {
         Ok(code) => println!("{code}"),
         Err(e) => {
             eprintln!("{e}");

@@ -393,7 +393,8 @@ fn sanitize(s: &str) -> String {
 }
 
 /// Emit the body of `eval_dN` for one dimension. With `lanes`, the pair terms are evaluated
-/// for `LANES` neighbours at once (the lane form, `::spmhd::rt::Lanes`): the same arithmetic
+/// for `LANES` neighbours at once (the lane form: generic over the lane set `V: LaneVec`, with a
+/// value `lz` of it at hand to make the others from): the same arithmetic
 /// per pair, straight-line, with masks where the scalar form branches.
 pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenStream, lanes: bool) -> TokenStream {
     let lanes = lanes && lp.kind == LoopKind::Gather;
@@ -452,9 +453,9 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             return t;
         }
         if is_bool(&g.nodes[id as usize]) {
-            quote!(Mask::splat(#t))
+            quote!(lz.mask_splat(#t))
         } else {
-            quote!(Lanes::splat(#t))
+            quote!(lz.splat(#t))
         }
     };
     for (i, node) in g.nodes.iter().enumerate() {
@@ -710,7 +711,7 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             if active.is_empty() {
                 accs.extend(quote!(let #acc = 0.0f64;));
             } else if lanes {
-                accs.extend(quote!(let mut #acc = Lanes::splat(0.0f64);));
+                accs.extend(quote!(let mut #acc = lz.splat(0.0f64);));
                 reduce.extend(if o.reduce == Reduce::Max {
                     quote!(let #acc = #acc.max_lane();)
                 } else {
@@ -732,7 +733,7 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
                 let v = if lanes {
                     // a lane outside the kernel's support, or past the list's end, adds 0
                     let v = w(&names, v, Level::Pair);
-                    quote!(Lanes::select(live, #v, Lanes::splat(0.0f64)))
+                    quote!(V::select(live, #v, lz.splat(0.0f64)))
                 } else {
                     e(&names, v)
                 };
@@ -811,7 +812,7 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
         for k in 0..d {
             let v = format_ident!("dx{}", k);
             dx.extend(quote! {
-                let #v = bnd.wrap_lanes(#k, Lanes::splat(ai.#xf[#k]) - Lanes::load(&bs, |b| #xf[b][#k]));
+                let #v = bnd.wrap_lanes(#k, lz.splat(ai.#xf[#k]) - lz.load(&bs, |b| #xf[b][#k]));
             });
             if k > 0 {
                 r2.extend(quote!(+));
@@ -819,12 +820,12 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             r2.extend(quote!(#v * #v));
         }
         let cut2 = if ir_uses_kernel_b(ir) {
-            quote!(Lanes::splat(cut2_a).max({ let t = Lanes::splat(K::RADIUS) * Lanes::load(&bs, |b| #hf[b]); t * t }))
+            quote!(lz.splat(cut2_a).max({ let t = lz.splat(K::RADIUS) * lz.load(&bs, |b| #hf[b]); t * t }))
         } else {
-            quote!(Lanes::splat(cut2_a))
+            quote!(lz.splat(cut2_a))
         };
         return quote! {
-            use #krate::rt::{Lanes, Mask, LANES};
+            use #krate::rt::{LaneMask, LaneVec, LANES};
             let n = inp.#xf.len();
             #reslice
             let cut2_a = { let t = K::RADIUS * ai.#hf; t * t };
@@ -841,12 +842,12 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
                 }
                 #dx
                 let r2 = #r2;
-                let live = Mask::first(group.len()).and(r2.lt(#cut2));
+                let live = lz.first(group.len()).and(r2.lt(#cut2));
                 if !live.any() {
                     continue;
                 }
                 let r = r2.sqrt();
-                let rinv = Lanes::select(r.gt(Lanes::splat(0.0)), Lanes::splat(1.0) / r, Lanes::splat(0.0));
+                let rinv = V::select(r.gt(lz.splat(0.0)), lz.splat(1.0) / r, lz.splat(0.0));
                 #pair
                 #adds
             }
@@ -911,10 +912,10 @@ fn emit_lane_node(
         Node::FieldB(f, c) => {
             let n = &m.fields[*f].name;
             if m.fields[*f].ty == Ty::Scalar {
-                quote!(Lanes::load(&bs, |b| #n[b]))
+                quote!(lz.load(&bs, |b| #n[b]))
             } else {
                 let c = *c as usize;
-                quote!(Lanes::load(&bs, |b| #n[b][#c]))
+                quote!(lz.load(&bs, |b| #n[b][#c]))
             }
         }
         Node::KCall(q) => {
@@ -924,7 +925,7 @@ fn emit_lane_node(
         Node::Gate(c, x) => {
             let c = cond_tokens(lp, &g.conds[*c]);
             let x = op(*x);
-            quote!(if #c { #x } else { Lanes::splat(-0.0f64) })
+            quote!(if #c { #x } else { lz.splat(-0.0f64) })
         }
         Node::Neg(a) => {
             let a = op(*a);
@@ -955,7 +956,7 @@ fn emit_lane_node(
             let (a, b) = (op(*a), op(*b));
             quote!(#a.max(#b))
         }
-        Node::Powi(a, k) => powi_tokens(op(*a), *k, quote!(Lanes::splat(1.0f64))),
+        Node::Powi(a, k) => powi_tokens(op(*a), *k, quote!(lz.splat(1.0f64))),
         Node::Cmp(o, a, b) => {
             let (a, b) = (op(*a), op(*b));
             match o {
@@ -979,7 +980,7 @@ fn emit_lane_node(
         }
         Node::Select(c, a, b) => {
             let (c, a, b) = (op(*c), op(*a), op(*b));
-            quote!(Lanes::select(#c, #a, #b))
+            quote!(V::select(#c, #a, #b))
         }
         n => unreachable!("not a pair-level node in lane form: {n:?}"),
     }

@@ -289,10 +289,7 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
     } else {
         quote!(par, ai)
     };
-    // the lane form pays where the pair body is long enough to hide its gathers: the force
-    // loop's, and in AVX2 the density loop's too (~60 flops in 3D, 0.90x the scalar time; its
-    // SSE2 lane form was not timed alone against its scalar form)
-    let lanes = gather && irs.iter().map(|ir| pair_cost(lp, ir).0).max().unwrap_or(0) >= LANE_FORM_MIN_FLOPS;
+    let lanes = has_lane_form(lp, irs);
     let mut lane_arms = TokenStream::new();
     for ir in irs {
         let d = ir.dim;
@@ -318,11 +315,11 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
                 #[doc = #fdoc]
                 #[inline(always)]
                 #[allow(non_snake_case, unused_variables, unused_mut, unused_parens, clippy::all)]
-                pub fn #fl<#kgen #(const #eff_consts: bool),*>(#args_decl) -> Out {
+                pub fn #fl<#kgen V: #kr::rt::LaneVec, #(const #eff_consts: bool),*>(lz: V, #args_decl) -> Out {
                     #body
                 }
             });
-            lane_arms.extend(quote!(#d => #fl::<#kuse #(#eff_consts),*>(#args_use),));
+            lane_arms.extend(quote!(#d => #fl::<#kuse V, #(#eff_consts),*>(lz, #args_use),));
         }
     }
     let dims = &lp.dims;
@@ -420,22 +417,34 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
     };
     let lane_eval = if lanes {
         quote! {
-            /// Evaluate one particle in dimension `D`, lane form.
+            /// Evaluate one particle in dimension `D`, lane form, in the lane set of `lz`.
             #[inline(always)]
             #[allow(unused_variables)]
-            pub fn eval_lanes<#kgen const D: usize, #(const #eff_consts: bool),*>(#args_decl) -> Out {
+            pub fn eval_lanes_in<#kgen V: #kr::rt::LaneVec, const D: usize, #(const #eff_consts: bool),*>(lz: V, #args_decl) -> Out {
                 match D {
                     #lane_arms
                     _ => panic!("loop `{}` is not generated for {}D (it has {:?})", NAME, D, DIMS),
                 }
             }
 
-            /// `eval_lanes` compiled for AVX2: the same operations, a lane group per register.
+            /// Evaluate one particle in dimension `D`, lane form, in the portable lane set.
+            #[inline]
+            #[allow(unused_variables)]
+            pub fn eval_lanes<#kgen const D: usize, #(const #eff_consts: bool),*>(#args_decl) -> Out {
+                eval_lanes_in::<#kuse #kr::rt::Lanes, D, #(#eff_consts),*>(#kr::rt::Lanes::splat(0.0), #args_use)
+            }
+
+            /// The lane form compiled for AVX2, on AVX2 registers (`Avx2Lanes`).
+            ///
+            /// # Safety
+            /// The CPU must have AVX2.
             #[cfg(target_arch = "x86_64")]
             #[target_feature(enable = "avx2")]
             #[allow(unused_variables)]
             unsafe fn eval_lanes_avx2<#kgen const D: usize, #(const #eff_consts: bool),*>(#args_decl) -> Out {
-                eval_lanes::<#kuse D, #(#eff_consts),*>(#args_use)
+                // SAFETY: the caller promises AVX2
+                let lz = unsafe { #kr::rt::Avx2Lanes::new() };
+                eval_lanes_in::<#kuse #kr::rt::Avx2Lanes, D, #(#eff_consts),*>(lz, #args_use)
             }
 
             /// The safe entry to `eval_lanes_avx2` that `select_lanes_in` hands out.
@@ -637,6 +646,16 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
 /// (as the monomorphised variant is after the compiler removes absent effects), formatted.
 /// `source` is the `SOURCE` constant of a generated loop module.
 pub fn show_loop(source: &str, loop_name: &str, dim: usize, effects: &[&str]) -> Result<String, String> {
+    show_form(source, loop_name, dim, effects, false)
+}
+
+/// `show_loop` in lane form (`LANES` neighbours at once), for a loop that has one
+/// (`select_lanes`); generic over the lane set `V`.
+pub fn show_loop_lanes(source: &str, loop_name: &str, dim: usize, effects: &[&str]) -> Result<String, String> {
+    show_form(source, loop_name, dim, effects, true)
+}
+
+fn show_form(source: &str, loop_name: &str, dim: usize, effects: &[&str], lanes: bool) -> Result<String, String> {
     let tokens: TokenStream = source
         .parse()
         .map_err(|e| format!("cannot tokenize the DSL source: {e}"))?;
@@ -669,7 +688,12 @@ pub fn show_loop(source: &str, loop_name: &str, dim: usize, effects: &[&str]) ->
         ));
     }
     let kr = krate(&c.module);
-    let body = emit_eval(&c.module, lp, ir, &Mode::Fixed(on.clone()), &kr, false);
+    if lanes && !has_lane_form(lp, &c.loops[li]) {
+        return Err(format!(
+            "loop `{loop_name}` has no lane form (its pair body is under {LANE_FORM_MIN_FLOPS} flops)"
+        ));
+    }
+    let body = emit_eval(&c.module, lp, ir, &Mode::Fixed(on.clone()), &kr, lanes);
     let mut doc = loop_doc(lp, &c.loops[li]);
     let enabled: Vec<String> = lp
         .effects
@@ -683,8 +707,10 @@ pub fn show_loop(source: &str, loop_name: &str, dim: usize, effects: &[&str]) ->
         let (f, k) = variant_cost(ir, &Mode::Fixed(on.clone()));
         doc.push_str(&format!("Its cost per pair: {f} flops, {k} kernel evaluations.\n"));
     }
-    let f = format_ident!("{}_d{}", lp.name, dim);
-    let args = if lp.kind == LoopKind::Gather {
+    let f = format_ident!("{}_d{}{}", lp.name, dim, if lanes { "_lanes" } else { "" });
+    let args = if lanes {
+        quote!(<K: Kernel, V: LaneVec>(lz: V, inp: &Inputs<'_>, par: &Params, bnd: &Boundary, ai: &A, nbrs: &[u32]))
+    } else if lp.kind == LoopKind::Gather {
         quote!(<K: Kernel>(inp: &Inputs<'_>, par: &Params, bnd: &Boundary, ai: &A, nbrs: &[u32]))
     } else {
         quote!((par: &Params, ai: &A))
@@ -694,6 +720,14 @@ pub fn show_loop(source: &str, loop_name: &str, dim: usize, effects: &[&str]) ->
         pub fn #f #args -> Out { #body }
     };
     Ok(pretty(tokens))
+}
+
+/// Whether the DSL generates a lane form of this loop: a neighbour loop whose costliest pair
+/// body is long enough to hide its gathers (the force loop's, and in AVX2 the density loop's
+/// too: ~60 flops in 3D, 0.90x the scalar time; its SSE2 lane form was not timed alone
+/// against its scalar form).
+fn has_lane_form(lp: &Loop, irs: &[LoopIr]) -> bool {
+    lp.kind == LoopKind::Gather && irs.iter().map(|ir| pair_cost(lp, ir).0).max().unwrap_or(0) >= LANE_FORM_MIN_FLOPS
 }
 
 /// Format generated tokens as Rust source.

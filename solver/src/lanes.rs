@@ -11,6 +11,11 @@
 //! density loops); the solver runs it for M4 in 2D and 3D and the scalar form elsewhere
 //! (`variants.rs`).
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
+
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+#[cfg(target_arch = "x86_64")]
+pub use avx2::{Avx2Lanes, Avx2Mask};
 use std::sync::atomic::{AtomicU8, Ordering};
 
 /// Neighbours per lane group.
@@ -70,135 +75,230 @@ macro_rules! lanewise {
     }};
 }
 
+/// The operations of the lane form, one implementation per instruction set (`Lanes`, the
+/// portable one; `Avx2Lanes` on x86-64). Each is the scalar form's IEEE operation lane by
+/// lane, never fused or reassociated, so every implementation gives the scalar form's bits.
+/// New values are made from one at hand (`like.splat(x)`): the first comes from the set's own
+/// constructor, which for a set the CPU may lack is unsafe, so safe code cannot reach an
+/// instruction the CPU does not have.
+pub trait LaneVec:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+    + SubAssign
+{
+    type Mask: LaneMask;
+    /// `v` in every lane.
+    fn splat(self, v: f64) -> Self;
+    /// `f(b)` for each neighbour index of the group.
+    fn load(self, bs: &[usize; LANES], f: impl Fn(usize) -> f64) -> Self;
+    fn from_array(self, a: [f64; LANES]) -> Self;
+    fn to_array(self) -> [f64; LANES];
+    /// The first `k` lanes hold.
+    fn first(self, k: usize) -> Self::Mask;
+    /// `v` in every lane of a mask.
+    fn mask_splat(self, v: bool) -> Self::Mask;
+    fn sqrt(self) -> Self;
+    fn abs(self) -> Self;
+    /// `f64::min` lane by lane.
+    fn min(self, o: Self) -> Self;
+    /// `f64::max` lane by lane: a NaN loses.
+    fn max(self, o: Self) -> Self;
+    fn lt(self, o: Self) -> Self::Mask;
+    fn le(self, o: Self) -> Self::Mask;
+    fn gt(self, o: Self) -> Self::Mask;
+    fn ge(self, o: Self) -> Self::Mask;
+    /// `a` where the mask holds, else `b`.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// `f64::powi` lane by lane (large powers only: the DSL writes small ones as products).
+    #[inline(always)]
+    fn powi(self, k: i32) -> Self {
+        self.from_array(self.to_array().map(|x| x.powi(k)))
+    }
+    /// The lanes' sum, in a fixed order: (l0 + l1) + (l2 + l3).
+    #[inline(always)]
+    fn sum(self) -> f64 {
+        let a = self.to_array();
+        (a[0] + a[1]) + (a[2] + a[3])
+    }
+    /// The largest lane (f64::max semantics).
+    #[inline(always)]
+    fn max_lane(self) -> f64 {
+        let a = self.to_array();
+        a[0].max(a[1]).max(a[2].max(a[3]))
+    }
+}
+
+/// One condition per neighbour of a lane group, in some instruction set.
+pub trait LaneMask: Copy {
+    fn and(self, o: Self) -> Self;
+    fn or(self, o: Self) -> Self;
+    fn not(self) -> Self;
+    /// Does any lane hold?
+    fn any(self) -> bool;
+}
+
 impl Lanes {
     #[inline(always)]
     pub fn splat(v: f64) -> Self {
         Lanes([v; LANES])
     }
-    /// `f(b)` for each neighbour index of the group.
+}
+
+impl LaneVec for Lanes {
+    type Mask = Mask;
     #[inline(always)]
-    pub fn load(bs: &[usize; LANES], f: impl Fn(usize) -> f64) -> Self {
+    fn splat(self, v: f64) -> Self {
+        Lanes([v; LANES])
+    }
+    #[inline(always)]
+    fn load(self, bs: &[usize; LANES], f: impl Fn(usize) -> f64) -> Self {
         Lanes([f(bs[0]), f(bs[1]), f(bs[2]), f(bs[3])])
     }
     #[inline(always)]
-    pub fn sqrt(self) -> Self {
-        lanewise!(self, |x| x.sqrt())
+    fn from_array(self, a: [f64; LANES]) -> Self {
+        Lanes(a)
     }
     #[inline(always)]
-    pub fn abs(self) -> Self {
-        lanewise!(self, |x| x.abs())
+    fn to_array(self) -> [f64; LANES] {
+        self.0
     }
     #[inline(always)]
-    pub fn min(self, o: Self) -> Self {
-        lanewise!(self, o, |x, y| x.min(y))
-    }
-    #[inline(always)]
-    pub fn max(self, o: Self) -> Self {
-        lanewise!(self, o, |x, y| x.max(y))
-    }
-    #[inline(always)]
-    pub fn powi(self, k: i32) -> Self {
-        lanewise!(self, |x| x.powi(k))
-    }
-    #[inline(always)]
-    pub fn lt(self, o: Self) -> Mask {
-        Mask(std::array::from_fn(|l| self.0[l] < o.0[l]))
-    }
-    #[inline(always)]
-    pub fn le(self, o: Self) -> Mask {
-        Mask(std::array::from_fn(|l| self.0[l] <= o.0[l]))
-    }
-    #[inline(always)]
-    pub fn gt(self, o: Self) -> Mask {
-        Mask(std::array::from_fn(|l| self.0[l] > o.0[l]))
-    }
-    #[inline(always)]
-    pub fn ge(self, o: Self) -> Mask {
-        Mask(std::array::from_fn(|l| self.0[l] >= o.0[l]))
-    }
-    /// `a` where the mask holds, else `b`.
-    #[inline(always)]
-    pub fn select(m: Mask, a: Self, b: Self) -> Self {
-        Lanes(std::array::from_fn(|l| if m.0[l] { a.0[l] } else { b.0[l] }))
-    }
-    /// The lanes' sum, in a fixed order: (l0 + l1) + (l2 + l3).
-    #[inline(always)]
-    pub fn sum(self) -> f64 {
-        (self.0[0] + self.0[1]) + (self.0[2] + self.0[3])
-    }
-    /// The largest lane (f64::max semantics).
-    #[inline(always)]
-    pub fn max_lane(self) -> f64 {
-        self.0[0].max(self.0[1]).max(self.0[2].max(self.0[3]))
-    }
-}
-
-impl Mask {
-    #[inline(always)]
-    pub fn splat(v: bool) -> Self {
-        Mask([v; LANES])
-    }
-    /// The first `k` lanes hold.
-    #[inline(always)]
-    pub fn first(k: usize) -> Self {
+    fn first(self, k: usize) -> Mask {
         Mask(std::array::from_fn(|l| l < k))
     }
     #[inline(always)]
-    pub fn and(self, o: Self) -> Self {
+    fn mask_splat(self, v: bool) -> Mask {
+        Mask([v; LANES])
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        lanewise!(self, |x| x.sqrt())
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        lanewise!(self, |x| x.abs())
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        lanewise!(self, o, |x, y| x.min(y))
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        lanewise!(self, o, |x, y| x.max(y))
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> Mask {
+        Mask(std::array::from_fn(|l| self.0[l] < o.0[l]))
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> Mask {
+        Mask(std::array::from_fn(|l| self.0[l] <= o.0[l]))
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> Mask {
+        Mask(std::array::from_fn(|l| self.0[l] > o.0[l]))
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> Mask {
+        Mask(std::array::from_fn(|l| self.0[l] >= o.0[l]))
+    }
+    #[inline(always)]
+    fn select(m: Mask, a: Self, b: Self) -> Self {
+        Lanes(std::array::from_fn(|l| if m.0[l] { a.0[l] } else { b.0[l] }))
+    }
+}
+
+impl LaneMask for Mask {
+    #[inline(always)]
+    fn and(self, o: Self) -> Self {
         Mask(std::array::from_fn(|l| self.0[l] & o.0[l]))
     }
     #[inline(always)]
-    pub fn or(self, o: Self) -> Self {
+    fn or(self, o: Self) -> Self {
         Mask(std::array::from_fn(|l| self.0[l] | o.0[l]))
     }
     #[inline(always)]
-    #[allow(clippy::should_implement_trait)]
-    pub fn not(self) -> Self {
+    fn not(self) -> Self {
         Mask(std::array::from_fn(|l| !self.0[l]))
     }
     #[inline(always)]
-    pub fn any(self) -> bool {
+    fn any(self) -> bool {
         (self.0[0] | self.0[1]) | (self.0[2] | self.0[3])
     }
 }
 
-macro_rules! binop {
-    ($tr:ident, $f:ident, $op:tt) => {
-        impl $tr for Lanes {
-            type Output = Lanes;
+/// The arithmetic operators of a lane set, from its lane-wise `$add` ... `$neg` forms.
+macro_rules! lane_arith {
+    ($t:ty, |$a:ident, $b:ident| $add:expr, $sub:expr, $mul:expr, $div:expr, |$x:ident| $neg:expr) => {
+        impl std::ops::Add for $t {
+            type Output = $t;
             #[inline(always)]
-            fn $f(self, o: Lanes) -> Lanes {
-                lanewise!(self, o, |x, y| x $op y)
+            fn add(self, $b: $t) -> $t {
+                let $a = self;
+                $add
+            }
+        }
+        impl std::ops::Sub for $t {
+            type Output = $t;
+            #[inline(always)]
+            fn sub(self, $b: $t) -> $t {
+                let $a = self;
+                $sub
+            }
+        }
+        impl std::ops::Mul for $t {
+            type Output = $t;
+            #[inline(always)]
+            fn mul(self, $b: $t) -> $t {
+                let $a = self;
+                $mul
+            }
+        }
+        impl std::ops::Div for $t {
+            type Output = $t;
+            #[inline(always)]
+            fn div(self, $b: $t) -> $t {
+                let $a = self;
+                $div
+            }
+        }
+        impl std::ops::Neg for $t {
+            type Output = $t;
+            #[inline(always)]
+            fn neg(self) -> $t {
+                let $x = self;
+                $neg
+            }
+        }
+        impl std::ops::AddAssign for $t {
+            #[inline(always)]
+            fn add_assign(&mut self, o: $t) {
+                *self = *self + o;
+            }
+        }
+        impl std::ops::SubAssign for $t {
+            #[inline(always)]
+            fn sub_assign(&mut self, o: $t) {
+                *self = *self - o;
             }
         }
     };
 }
-binop!(Add, add, +);
-binop!(Sub, sub, -);
-binop!(Mul, mul, *);
-binop!(Div, div, /);
+pub(crate) use lane_arith;
 
-impl Neg for Lanes {
-    type Output = Lanes;
-    #[inline(always)]
-    fn neg(self) -> Lanes {
-        lanewise!(self, |x| -x)
-    }
-}
-
-impl AddAssign for Lanes {
-    #[inline(always)]
-    fn add_assign(&mut self, o: Lanes) {
-        *self = *self + o;
-    }
-}
-
-impl SubAssign for Lanes {
-    #[inline(always)]
-    fn sub_assign(&mut self, o: Lanes) {
-        *self = *self - o;
-    }
-}
+lane_arith!(
+    Lanes,
+    |a, b| lanewise!(a, b, |x, y| x + y),
+    lanewise!(a, b, |x, y| x - y),
+    lanewise!(a, b, |x, y| x * y),
+    lanewise!(a, b, |x, y| x / y),
+    |a| lanewise!(a, |x| -x)
+);
 
 /// The instruction set a lane-form loop runs in. Both run the same IEEE operations in the same
 /// order (no fused multiply-add: Rust never contracts `a * b + c`), so they give the same
@@ -304,8 +404,96 @@ mod tests {
         let m = a.lt(b);
         assert_eq!(m, Mask([false, true, false, false]));
         assert_eq!(Lanes::select(m, a, b).0[..3], [0.5, -2.0, -1.0]);
-        assert_eq!(Mask::first(2), Mask([true, true, false, false]));
+        assert_eq!(a.first(2), Mask([true, true, false, false]));
         assert_eq!(Lanes([1.0, 2.0, 3.0, 4.0]).sum(), 10.0);
         assert_eq!(Lanes([1.0, 5.0, 3.0, 4.0]).max_lane(), 5.0);
+    }
+
+    /// Every operation of a lane set against the scalar operation, bit for bit, on values
+    /// that include NaN, infinities, both zeros and subnormals.
+    fn same_as_scalar<V: LaneVec>(lz: V) {
+        let vals = [
+            0.0,
+            -0.0,
+            1.0,
+            -2.5,
+            3.0e-310,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            7.0,
+            1.0e300,
+        ];
+        let bits = |x: f64| if x.is_nan() { u64::MAX } else { x.to_bits() };
+        let same = |what: &str, got: [f64; LANES], want: [f64; LANES]| {
+            assert_eq!(got.map(bits), want.map(bits), "{what}");
+        };
+        for w in vals.windows(LANES) {
+            for k in 0..vals.len() {
+                let xa: [f64; LANES] = w.try_into().unwrap();
+                let ya: [f64; LANES] = std::array::from_fn(|l| vals[(k + l) % vals.len()]);
+                let (x, y) = (lz.from_array(xa), lz.from_array(ya));
+                let map2 = |f: fn(f64, f64) -> f64| std::array::from_fn(|l| f(xa[l], ya[l]));
+                same("add", (x + y).to_array(), map2(|a, b| a + b));
+                same("sub", (x - y).to_array(), map2(|a, b| a - b));
+                same("mul", (x * y).to_array(), map2(|a, b| a * b));
+                same("div", (x / y).to_array(), map2(|a, b| a / b));
+                same("min", x.min(y).to_array(), map2(f64::min));
+                same("max", x.max(y).to_array(), map2(f64::max));
+                same("neg", (-x).to_array(), xa.map(|a| -a));
+                same("sqrt", x.sqrt().to_array(), xa.map(f64::sqrt));
+                same("abs", x.abs().to_array(), xa.map(f64::abs));
+                same("powi", x.powi(5).to_array(), xa.map(|a| a.powi(5)));
+                let one = lz.splat(1.0);
+                let pick = |m: V::Mask| V::select(m, one, -one).to_array().map(|v| v > 0.0);
+                let cmp = |f: fn(&f64, &f64) -> bool| std::array::from_fn(|l| f(&xa[l], &ya[l]));
+                assert_eq!(pick(x.lt(y)), cmp(f64::lt), "lt");
+                assert_eq!(pick(x.le(y)), cmp(f64::le), "le");
+                assert_eq!(pick(x.gt(y)), cmp(f64::gt), "gt");
+                assert_eq!(pick(x.ge(y)), cmp(f64::ge), "ge");
+                let (p, q) = (x.lt(y), x.ge(y));
+                assert_eq!(pick(p.and(q.not())), cmp(f64::lt), "and, not");
+                assert_eq!(pick(p.or(q)), cmp(|a, b| !(a.is_nan() || b.is_nan())), "or");
+                assert_eq!(p.any(), cmp(f64::lt).contains(&true), "any");
+                let s = x.sum();
+                let want = (xa[0] + xa[1]) + (xa[2] + xa[3]);
+                assert_eq!(bits(s), bits(want), "sum");
+                let want = xa[0].max(xa[1]).max(xa[2].max(xa[3]));
+                assert_eq!(bits(x.max_lane()), bits(want), "max_lane");
+            }
+        }
+        for k in 0..=LANES {
+            let first = |l| l < k;
+            assert_eq!(
+                V::select(lz.first(k), lz.splat(1.0), lz.splat(0.0)).to_array(),
+                std::array::from_fn(|l| if first(l) { 1.0 } else { 0.0 }),
+                "first({k})"
+            );
+        }
+        for v in [false, true] {
+            assert_eq!(lz.mask_splat(v).any(), v, "mask_splat({v})");
+        }
+        let bs = [3, 0, 2, 1];
+        assert_eq!(
+            lz.load(&bs, |b| b as f64 * 10.0).to_array(),
+            [30.0, 0.0, 20.0, 10.0],
+            "load"
+        );
+    }
+
+    #[test]
+    fn portable_lanes_give_the_scalar_bits() {
+        same_as_scalar(Lanes::splat(0.0));
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_lanes_give_the_scalar_bits() {
+        if !LaneIsa::Avx2.available() {
+            eprintln!("this CPU has no AVX2: nothing to compare");
+            return;
+        }
+        // SAFETY: checked just above
+        same_as_scalar(unsafe { Avx2Lanes::new() });
     }
 }

@@ -1,6 +1,8 @@
 //! Runtime support that generated loops refer to (`::spmhd::rt`): the kernel interface,
 //! boundaries, neighbour lists and error types. Nothing physical lives here.
-pub use crate::lanes::{LaneIsa, Lanes, Mask, LANES};
+#[cfg(target_arch = "x86_64")]
+pub use crate::lanes::{Avx2Lanes, Avx2Mask};
+pub use crate::lanes::{LaneIsa, LaneMask, LaneVec, Lanes, Mask, LANES};
 pub use rayon;
 
 /// A smoothing kernel W(r, h) = C_d h^-d w(r/h), with compact support of radius `RADIUS` (in h).
@@ -16,12 +18,12 @@ pub trait Kernel: Copy + Send + Sync + 'static {
     /// `w_dw` for a lane group (the lane form of the pair loops). Override it with a
     /// branch-free form that gives the same bits, so that the lanes vectorise.
     #[inline(always)]
-    fn w_dw_lanes(q: Lanes, dim: usize) -> (Lanes, Lanes) {
-        let (mut w, mut dw) = (Lanes::splat(0.0), Lanes::splat(0.0));
+    fn w_dw_lanes<V: LaneVec>(q: V, dim: usize) -> (V, V) {
+        let (qs, mut w, mut dw) = (q.to_array(), [0.0; LANES], [0.0; LANES]);
         for l in 0..LANES {
-            (w.0[l], dw.0[l]) = Self::w_dw(q.0[l], dim);
+            (w[l], dw[l]) = Self::w_dw(qs[l], dim);
         }
-        (w, dw)
+        (q.from_array(w), q.from_array(dw))
     }
 }
 
@@ -70,10 +72,10 @@ impl Boundary {
     }
     /// `wrap` for a lane group.
     #[inline(always)]
-    pub fn wrap_lanes(&self, k: usize, s: Lanes) -> Lanes {
+    pub fn wrap_lanes<V: LaneVec>(&self, k: usize, s: V) -> V {
         const ROUND: f64 = 6755399441055744.0; // 1.5 * 2^52
-        let (ip, p) = (Lanes::splat(self.inv_period[k]), Lanes::splat(self.period[k]));
-        let r = (s * ip + Lanes::splat(ROUND)) - Lanes::splat(ROUND);
+        let (ip, p) = (s.splat(self.inv_period[k]), s.splat(self.period[k]));
+        let r = (s * ip + s.splat(ROUND)) - s.splat(ROUND);
         s - p * r
     }
 }

@@ -1,6 +1,6 @@
 //! Smoothing kernels of SPEC.md 1.3 (forms from Phantom's kernel generator): M4, M6,
 //! Wendland C2 and C4 in 1D, 2D and 3D, with their normalisations.
-use crate::rt::{Kernel, Lanes};
+use crate::rt::{Kernel, LaneVec};
 use std::f64::consts::PI;
 
 /// M4 cubic spline, R = 2.
@@ -43,19 +43,19 @@ impl Kernel for M4 {
     }
     /// Both pieces for every lane, then a select: the same bits as `w_dw`, without a branch.
     #[inline(always)]
-    fn w_dw_lanes(q: Lanes, _dim: usize) -> (Lanes, Lanes) {
-        let (one, two) = (Lanes::splat(1.0), Lanes::splat(2.0));
+    fn w_dw_lanes<V: LaneVec>(q: V, _dim: usize) -> (V, V) {
+        let (one, two) = (q.splat(1.0), q.splat(2.0));
         let t = two - q;
         let s = one - q;
-        let w_out = Lanes::splat(0.25) * t * t * t;
-        let dw_out = Lanes::splat(-0.75) * t * t;
+        let w_out = q.splat(0.25) * t * t * t;
+        let dw_out = q.splat(-0.75) * t * t;
         let w_in = w_out - s * s * s;
-        let dw_in = dw_out + Lanes::splat(3.0) * s * s;
+        let dw_in = dw_out + q.splat(3.0) * s * s;
         let (inner, inside) = (q.lt(one), q.lt(two));
-        let zero = Lanes::splat(0.0);
+        let zero = q.splat(0.0);
         (
-            Lanes::select(inner, w_in, Lanes::select(inside, w_out, zero)),
-            Lanes::select(inner, dw_in, Lanes::select(inside, dw_out, zero)),
+            V::select(inner, w_in, V::select(inside, w_out, zero)),
+            V::select(inner, dw_in, V::select(inside, dw_out, zero)),
         )
     }
 }

@@ -2,6 +2,8 @@
 //! kept only as the oracle for tests.
 mod cells;
 mod naive;
+#[cfg(target_arch = "x86_64")]
+mod scan_avx2;
 
 pub use cells::CellGrid;
 pub use naive::naive_list;

@@ -17,10 +17,6 @@ use crate::particles::Particles;
 use crate::rt::{Boundary, Kernel, NeighbourList};
 use rayon::prelude::*;
 
-/// Cells per search reach of the step's list build: each particle scans the cells its own
-/// box R h_a overlaps, and cells half the reach wide cover a sphere more tightly than cells
-/// of the whole reach (bench_neighbours, 3D slab: 1227 against 1570 ns per particle).
-const LIST_CELLS_PER_REACH: f64 = 2.0;
 /// Particles per parallel work item of the copies into particle storage.
 const COPY_CHUNK: usize = 2048;
 /// Particles per parallel work item of the h iteration.
@@ -822,12 +818,7 @@ impl<const D: usize> LazyGrid<'_, D> {
 
 fn rebuild_verlet<K: Kernel, const D: usize>(ws: &mut Workspace, p: &Particles, dom: &Domain) {
     let hmean = p.h.iter().sum::<f64>() / p.len().max(1) as f64;
-    let grid = CellGrid::<D>::build(
-        &p.x,
-        &dom.bnd,
-        dom.lo,
-        K::RADIUS * hmean * H_MARGIN / LIST_CELLS_PER_REACH,
-    );
+    let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmean * H_MARGIN);
     ws.cand = grid.list(&p.x, &p.h, K::RADIUS * H_MARGIN, &dom.bnd, PairRule::MaxH);
     // into the buffers already held: the list is rebuilt at most steps
     ws.cand_x.clone_from(&p.x);

@@ -1,5 +1,3 @@
-#[cfg(target_arch = "x86_64")]
-use super::scan_avx2;
 use super::PairRule;
 use crate::rt::{Boundary, LaneIsa, NeighbourList};
 use rayon::prelude::*;
@@ -18,9 +16,8 @@ pub struct CellGrid<const D: usize> {
     period: [f64; 3],
     /// particle indices ordered by cell; cell c holds `order[start[c]..start[c + 1]]`
     order: Vec<u32>,
-    /// positions in the same order, by axis: a row of cells along x is one contiguous run of
-    /// candidates, whose distances vectorise
-    xk: [Vec<f64>; 3],
+    /// positions in the same order: a cell's candidates are read contiguously
+    xs: Vec<[f64; 3]>,
     start: Vec<usize>,
 }
 
@@ -62,7 +59,7 @@ impl<const D: usize> CellGrid<D> {
             periodic,
             period: bnd.period,
             order: Vec::new(),
-            xk: [Vec::new(), Vec::new(), Vec::new()],
+            xs: Vec::new(),
             start: vec![0; ncell + 1],
         };
         // in parallel: the serial parts of a build are what 2 threads cannot speed up
@@ -79,14 +76,12 @@ impl<const D: usize> CellGrid<D> {
             grid.order[fill[c]] = i as u32;
             fill[c] += 1;
         }
-        for k in 0..D {
-            grid.xk[k] = grid
-                .order
-                .par_iter()
-                .with_min_len(4096)
-                .map(|&i| x[i as usize][k])
-                .collect();
-        }
+        grid.xs = grid
+            .order
+            .par_iter()
+            .with_min_len(4096)
+            .map(|&i| x[i as usize])
+            .collect();
         grid
     }
 
@@ -136,19 +131,26 @@ impl<const D: usize> CellGrid<D> {
                 range[k] = ((c - span).max(0), (c + span).min(n - 1));
             }
         }
-        let wrap = |k: usize, c: i64| self.wrap_cell(k, c).0;
+        // ranges reach at most one box length outside: wrap by adding or subtracting (an integer
+        // remainder per cell visited costs more than the distance tests it guards)
+        let wrap = |k: usize, c: i64| -> usize {
+            let n = self.nc[k] as i64;
+            (if c < 0 {
+                c + n
+            } else if c >= n {
+                c - n
+            } else {
+                c
+            }) as usize
+        };
         let mut visit = |cell: usize, out: &mut Vec<u32>| {
             let (lo, hi) = (self.start[cell], self.start[cell + 1]);
-            for (i, &b) in self.order.iter().enumerate().take(hi).skip(lo) {
+            for (&b, xb) in self.order[lo..hi].iter().zip(&self.xs[lo..hi]) {
                 let b = b as usize;
                 if b == a {
                     continue;
                 }
-                let mut xb = [0.0; 3];
-                for (k, v) in xb.iter_mut().enumerate().take(D) {
-                    *v = self.xk[k][i];
-                }
-                let r2 = bnd.r2::<D>(p, &xb);
+                let r2 = bnd.r2::<D>(p, xb);
                 if keep(b, r2) {
                     out.push(b as u32);
                 }
@@ -172,71 +174,47 @@ impl<const D: usize> CellGrid<D> {
         }
     }
 
-    /// Cell coordinate `v` on axis k, at most one box length outside, wrapped into the box,
-    /// with the shift that puts the wrapped cell's positions at `v`'s periodic image (by one
-    /// add or subtract: an integer remainder per cell costs more than the tests it guards).
-    #[inline(always)]
-    fn wrap_cell(&self, k: usize, v: i64) -> (usize, f64) {
-        let n = self.nc[k] as i64;
-        if v < 0 {
-            ((v + n) as usize, -self.period_of(k))
-        } else if v >= n {
-            ((v - n) as usize, self.period_of(k))
-        } else {
-            (v as usize, 0.0)
-        }
-    }
-
-    /// The candidates of a particle at `p` whose search reaches `reach`: the cells its box
-    /// [p - reach, p + reach] overlaps, as runs of the grid order (a row of cells along x is
-    /// one run, split where it crosses a periodic edge), each with the shift to the periodic
-    /// image beside `p`. Returns false when the box spans a whole periodic axis: there a
-    /// shift cannot give the minimum image, and distances must be wrapped.
-    #[inline(always)]
-    fn runs(&self, p: &[f64; 3], reach: f64, out: &mut Vec<Run>) -> bool {
+    /// The cells within `span[k]` cells of cell coordinates `c` on axis k (wrapped on
+    /// periodic axes, clipped on open ones), each once, in a fixed order, with the shift that
+    /// puts a wrapped cell's positions beside cell `c` (its periodic image). Returns false when
+    /// an axis spans the whole box: there a shift cannot give the minimum image, and
+    /// distances must be wrapped.
+    fn cells_around(&self, c: [i64; 3], span: [i64; 3], out: &mut Vec<(usize, [f64; 3])>) -> bool {
         out.clear();
         let mut range = [(0i64, 0i64); 3];
         let mut shiftable = true;
         for k in 0..D {
             let n = self.nc[k] as i64;
-            let at = |s: f64| ((s - self.lo[k]) / self.cell[k]).floor() as i64;
-            let (c0, c1) = (at(p[k] - reach), at(p[k] + reach));
-            range[k] = if !self.periodic[k] {
-                (c0.max(0), c1.min(n - 1))
-            } else if c1 - c0 + 1 >= n {
-                shiftable = false;
-                (0, n - 1)
+            range[k] = if self.periodic[k] {
+                if 2 * span[k] + 1 >= n {
+                    shiftable = false;
+                    (0, n - 1)
+                } else {
+                    (c[k] - span[k], c[k] + span[k])
+                }
             } else {
-                (c0, c1)
+                ((c[k] - span[k]).max(0), (c[k] + span[k]).min(n - 1))
             };
         }
-        let (x0, x1) = range[0];
-        let n0 = self.nc[0] as i64;
+        // the ranges reach less than one box length outside (a wider span takes the whole
+        // axis): wrap by one add or subtract, as `gather` does (an integer remainder per axis
+        // and cell cost more than a small cell's distance tests)
+        let wrap = |k: usize, v: i64| -> (usize, f64) {
+            let n = self.nc[k] as i64;
+            if v < 0 {
+                // below the box: the image sits one period lower
+                ((v + n) as usize, -self.period_of(k))
+            } else if v >= n {
+                ((v - n) as usize, self.period_of(k))
+            } else {
+                (v as usize, 0.0)
+            }
+        };
         for cz in range[2].0..=range[2].1 {
-            let (iz, sz) = self.wrap_cell(2, cz);
             for cy in range[1].0..=range[1].1 {
-                let (iy, sy) = self.wrap_cell(1, cy);
-                let row = self.nc[0] * (iy + self.nc[1] * iz);
-                // the row's pieces below, inside and above the box along x
-                for (lo, hi, off) in [
-                    (x0, x1.min(-1), n0),
-                    (x0.max(0), x1.min(n0 - 1), 0),
-                    (x0.max(n0), x1, -n0),
-                ] {
-                    if lo > hi {
-                        continue;
-                    }
-                    let (_, sx) = self.wrap_cell(0, lo);
-                    let (a, b) = (
-                        self.start[row + (lo + off) as usize],
-                        self.start[row + (hi + off) as usize + 1],
-                    );
-                    if a < b {
-                        out.push(Run {
-                            at: a..b,
-                            shift: [sx, sy, sz],
-                        });
-                    }
+                for cx in range[0].0..=range[0].1 {
+                    let ((ix, sx), (iy, sy), (iz, sz)) = (wrap(0, cx), wrap(1, cy), wrap(2, cz));
+                    out.push((ix + self.nc[0] * (iy + self.nc[1] * iz), [sx, sy, sz]));
                 }
             }
         }
@@ -253,10 +231,10 @@ impl<const D: usize> CellGrid<D> {
     }
 
     /// Neighbour lists for every particle under the pair rule (parallel, deterministic order).
-    /// Work goes by runs of cells: each particle scans the cells its box R h_a overlaps,
-    /// straight from the grid's arrays (a row of cells is one contiguous run), and keeps only
-    /// pairs within its own reach, so one large h does not widen every search; under `MaxH`,
-    /// a pair that only b's larger h reaches (r_ab >= R h_a) is found by b and handed to a.
+    /// Work goes by cell: the candidates around a cell are copied once into a contiguous
+    /// buffer that each of its particles scans. Each particle keeps only pairs within its
+    /// own reach R h_a, so one large h does not widen every search; under `MaxH`, a pair that
+    /// only b's larger h reaches (r_ab >= R h_a) is found by b and handed to a.
     pub fn list(&self, x: &[[f64; 3]], h: &[f64], radius: f64, bnd: &Boundary, rule: PairRule) -> NeighbourList {
         self.list_in(x, h, radius, bnd, rule, LaneIsa::best())
     }
@@ -274,15 +252,6 @@ impl<const D: usize> CellGrid<D> {
     ) -> NeighbourList {
         let n = x.len();
         let wide = isa == LaneIsa::Avx2 && isa.available();
-        let hk: Vec<f64> = if wide {
-            self.order
-                .par_iter()
-                .with_min_len(4096)
-                .map(|&i| h[i as usize])
-                .collect()
-        } else {
-            Vec::new()
-        };
         let q = Query {
             x,
             h,
@@ -290,7 +259,6 @@ impl<const D: usize> CellGrid<D> {
             bnd,
             rule,
             wide,
-            hk: &hk,
         };
         let ncell = self.start.len() - 1;
         let chunks: Vec<Chunk> = (0..ncell)
@@ -374,30 +342,25 @@ impl<const D: usize> CellGrid<D> {
             // SAFETY: `list_in` sets `wide` only where the CPU has AVX2
             return unsafe { self.list_cells_avx2(cells, q) };
         }
-        self.list_cells_in::<false>(cells, q)
+        self.list_cells_in(cells, q)
     }
 
     /// `list_cells_in` compiled for AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn list_cells_avx2(&self, cells: std::ops::Range<usize>, q: &Query) -> Chunk {
-        self.list_cells_in::<true>(cells, q)
+        self.list_cells_in(cells, q)
     }
 
     /// The body of `list_cells`, always inlined so that each instruction set compiles it whole.
-    /// Each particle scans the cells its own box R h_a overlaps, straight from the grid's
-    /// arrays: a search sized per particle stays tight where h varies (cells sized per cell's
-    /// largest h searched five cells a side wherever it passed the mean by the margin).
     #[inline(always)]
-    /// WIDE (the AVX2 copy only) scans four candidates per instruction (`scan_avx2`).
-    fn list_cells_in<const WIDE: bool>(&self, cells: std::ops::Range<usize>, q: &Query) -> Chunk {
+    fn list_cells_in(&self, cells: std::ops::Range<usize>, q: &Query) -> Chunk {
         let Query {
             x,
             h,
             radius,
             bnd,
             rule,
-            hk,
             ..
         } = *q;
         let mut ch = Chunk {
@@ -405,62 +368,62 @@ impl<const D: usize> CellGrid<D> {
             who: Vec::new(),
             handed: Vec::new(),
         };
-        let mut runs: Vec<Run> = Vec::new();
+        let mut around = Vec::new();
+        let mut buf_b: Vec<u32> = Vec::new();
+        // candidate positions by axis, so that the distance pass vectorises
+        let mut buf_x: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
         let mut r2s: Vec<f64> = Vec::new();
         let (mut hits, mut hit_r2): (Vec<u32>, Vec<f64>) = (Vec::new(), Vec::new());
         for c in cells {
-            for &a in &self.order[self.start[c]..self.start[c + 1]] {
+            let (lo, hi) = (self.start[c], self.start[c + 1]);
+            if lo == hi {
+                continue;
+            }
+            let members = &self.order[lo..hi];
+            let mut cc = [0i64; 3];
+            let mut rest = c;
+            for (k, v) in cc.iter_mut().enumerate().take(D) {
+                *v = (rest % self.nc[k]) as i64;
+                rest /= self.nc[k];
+            }
+            let hmax = members.iter().map(|&a| h[a as usize]).fold(0.0, f64::max);
+            let mut span = [0i64; 3];
+            for k in 0..D {
+                span[k] = ((radius * hmax / self.cell[k]).ceil() as i64).max(1);
+            }
+            // candidates at their periodic image beside this cell: the distance pass then
+            // needs no minimum-image wrap
+            let shifted = self.cells_around(cc, span, &mut around);
+            buf_b.clear();
+            for b in buf_x.iter_mut() {
+                b.clear();
+            }
+            for &(o, shift) in &around {
+                let (l, r) = (self.start[o], self.start[o + 1]);
+                buf_b.extend_from_slice(&self.order[l..r]);
+                for k in 0..D {
+                    buf_x[k].extend(self.xs[l..r].iter().map(|p| p[k] + shift[k]));
+                }
+            }
+            let m = buf_b.len();
+            r2s.resize(m, 0.0);
+            hits.resize(m, 0);
+            hit_r2.resize(m, 0.0);
+            for &a in members {
                 let au = a as usize;
-                let reach = radius * h[au];
-                let r2max = reach * reach;
-                let shifted = self.runs(&x[au], reach, &mut runs);
-                // room for four more: a wide scan stores a whole group
-                let total: usize = runs.iter().map(|r| r.at.len()).sum::<usize>() + 4;
-                if hits.len() < total {
-                    hits.resize(total, 0);
-                    hit_r2.resize(total, 0.0);
+                let r2max = (radius * h[au]) * (radius * h[au]);
+                // pass 1: distances (branch-free, vectorised)
+                if shifted {
+                    distances::<D, false>(&x[au], &buf_x, bnd, &mut r2s);
+                } else {
+                    distances::<D, true>(&x[au], &buf_x, bnd, &mut r2s);
                 }
+                // pass 2: the hits, compacted without a branch per candidate
                 let mut k = 0;
-                #[cfg(target_arch = "x86_64")]
-                if WIDE && shifted {
-                    let me = scan_avx2::Searcher {
-                        pa: x[au],
-                        a,
-                        r2max,
-                        radius,
-                        max_h: rule == PairRule::MaxH,
-                    };
-                    let cands = scan_avx2::Candidates {
-                        xk: &self.xk,
-                        hk,
-                        order: &self.order,
-                    };
-                    for run in &runs {
-                        // SAFETY: WIDE is set only in the AVX2 copy, run where the CPU has AVX2
-                        k = unsafe {
-                            scan_avx2::scan::<D>(&me, &cands, run.at.clone(), run.shift, &mut hits, k, &mut ch.handed)
-                        };
-                    }
-                    self.keep(&mut ch, a, &mut hits[..k]);
-                    continue;
-                }
-                for run in &runs {
-                    let m = run.at.len();
-                    if r2s.len() < m {
-                        r2s.resize(m, 0.0);
-                    }
-                    // pass 1: distances (branch-free, vectorised)
-                    if shifted {
-                        distances::<D, false>(&x[au], &self.xk, run, bnd, &mut r2s[..m]);
-                    } else {
-                        distances::<D, true>(&x[au], &self.xk, run, bnd, &mut r2s[..m]);
-                    }
-                    // pass 2: the hits, compacted without a branch per candidate
-                    for (&b, &r2) in self.order[run.at.clone()].iter().zip(&r2s[..m]) {
-                        hits[k] = b;
-                        hit_r2[k] = r2;
-                        k += (r2 < r2max && b != a) as usize;
-                    }
+                for (&b, &r2) in buf_b.iter().zip(&r2s) {
+                    hits[k] = b;
+                    hit_r2[k] = r2;
+                    k += (r2 < r2max && b != a) as usize;
                 }
                 if rule == PairRule::MaxH {
                     for (&b, &r2) in hits[..k].iter().zip(&hit_r2[..k]) {
@@ -470,29 +433,17 @@ impl<const D: usize> CellGrid<D> {
                         }
                     }
                 }
-                self.keep(&mut ch, a, &mut hits[..k]);
+                // in order of index, so that sums do not depend on the grid a list was built on
+                // (a restarted run rebuilds at another step, and gives the same bits)
+                let mine = &mut hits[..k];
+                mine.sort_unstable();
+                let s = ch.idx.len() as u32;
+                ch.idx.extend_from_slice(mine);
+                ch.who.push((a, s, ch.idx.len() as u32));
             }
         }
         ch
     }
-
-    /// Particle a's hits into the work item's block, in order of index, so that sums do not
-    /// depend on the grid a list was built on (a restarted run rebuilds at another step, and
-    /// gives the same bits).
-    #[inline(always)]
-    fn keep(&self, ch: &mut Chunk, a: u32, mine: &mut [u32]) {
-        mine.sort_unstable();
-        let s = ch.idx.len() as u32;
-        ch.idx.extend_from_slice(mine);
-        ch.who.push((a, s, ch.idx.len() as u32));
-    }
-}
-
-/// A run of candidates: positions `at` of the grid order, and the shift that puts them at
-/// their periodic image beside the searching particle.
-struct Run {
-    at: std::ops::Range<usize>,
-    shift: [f64; 3],
 }
 
 /// What `list` searches for: every pair within `radius` h of the positions `x` under `rule`.
@@ -505,8 +456,6 @@ struct Query<'a> {
     rule: PairRule,
     /// search in AVX2 (checked available)
     wide: bool,
-    /// h in the grid's order (the wide scan's hand-over test reads it with the positions)
-    hk: &'a [f64],
 }
 
 /// One work item's lists: one block, where each particle's list is in it, and the pairs
@@ -517,47 +466,28 @@ struct Chunk {
     handed: Vec<(u32, u32)>,
 }
 
-/// Squared distances from `pa` to the candidates of a run (positions by axis), minimum-image
-/// wrapped if WRAP (else the run's shift puts them at their nearest image).
+/// Squared distances from `pa` to the candidates (positions by axis), minimum-image
+/// wrapped if WRAP (else the candidates already sit at their nearest image).
 #[inline(always)]
-fn distances<const D: usize, const WRAP: bool>(
-    pa: &[f64; 3],
-    xk: &[Vec<f64>; 3],
-    run: &Run,
-    bnd: &Boundary,
-    r2: &mut [f64],
-) {
+fn distances<const D: usize, const WRAP: bool>(pa: &[f64; 3], bx: &[Vec<f64>; 3], bnd: &Boundary, r2: &mut [f64]) {
     let m = r2.len();
-    let at = run.at.start..run.at.start + m;
-    let d = |k: usize, x: f64| {
-        let s = pa[k] - (x + run.shift[k]);
-        if WRAP {
-            bnd.wrap(k, s)
-        } else {
-            s
-        }
-    };
+    let d = |k: usize, s: f64| if WRAP { bnd.wrap(k, s) } else { s };
     match D {
         1 => {
-            for (r, &x) in r2.iter_mut().zip(&xk[0][at]) {
-                let s = d(0, x);
+            for (r, &x) in r2.iter_mut().zip(&bx[0][..m]) {
+                let s = d(0, pa[0] - x);
                 *r = s * s;
             }
         }
         2 => {
-            for ((r, &x), &y) in r2.iter_mut().zip(&xk[0][at.clone()]).zip(&xk[1][at]) {
-                let (sx, sy) = (d(0, x), d(1, y));
+            for ((r, &x), &y) in r2.iter_mut().zip(&bx[0][..m]).zip(&bx[1][..m]) {
+                let (sx, sy) = (d(0, pa[0] - x), d(1, pa[1] - y));
                 *r = sx * sx + sy * sy;
             }
         }
         _ => {
-            for (((r, &x), &y), &z) in r2
-                .iter_mut()
-                .zip(&xk[0][at.clone()])
-                .zip(&xk[1][at.clone()])
-                .zip(&xk[2][at])
-            {
-                let (sx, sy, sz) = (d(0, x), d(1, y), d(2, z));
+            for (((r, &x), &y), &z) in r2.iter_mut().zip(&bx[0][..m]).zip(&bx[1][..m]).zip(&bx[2][..m]) {
+                let (sx, sy, sz) = (d(0, pa[0] - x), d(1, pa[1] - y), d(2, pa[2] - z));
                 *r = sx * sx + sy * sy + sz * sz;
             }
         }

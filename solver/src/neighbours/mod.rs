@@ -2,8 +2,6 @@
 //! kept only as the oracle for tests.
 mod cells;
 mod naive;
-#[cfg(target_arch = "x86_64")]
-mod scan_avx2;
 
 pub use cells::CellGrid;
 pub use naive::naive_list;

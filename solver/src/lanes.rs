@@ -1,15 +1,17 @@
-//! Four neighbours at a time: the value type of the generated pair loops' lane form.
+//! Four neighbours at a time: the value types of the generated pair loops' lane form.
 //!
-//! A generated loop evaluates its pair terms for `LANES` neighbours at once, on `Lanes`
-//! (one f64 per neighbour) and `Mask` (one bool per neighbour). Every operation is
-//! element-wise IEEE arithmetic, written as plain loops over the lanes that the compiler
-//! turns into vector instructions (SSE2, the baseline x86-64 target, or AVX2 where the CPU has
-//! it: `LaneIsa`). No operation is fused or reassociated, so a lane computes exactly the bits
-//! the scalar form computes for the same pair; only the order of the final sum over neighbours
-//! differs (four partial sums, added pairwise at the end). The DSL generates this form for
-//! pair bodies of at least `sphdsl::LANE_FORM_MIN_FLOPS` (`select_lanes`: the force and
-//! density loops); the solver runs it for M4 in 2D and 3D and the scalar form elsewhere
-//! (`variants.rs`).
+//! A generated loop evaluates its pair terms for `LANES` neighbours at once, generic over a
+//! lane set (`LaneVec`, with its `LaneMask`: one f64 and one condition per neighbour). Two
+//! sets: the portable `Lanes`/`Mask`, element-wise loops that the compiler vectorises (SSE2,
+//! the baseline x86-64 target), and on x86-64 `Avx2Lanes`/`Avx2Mask`, one AVX2 register per
+//! group, written with the intrinsics (`lanes/avx2.rs`: the compiler had vectorised the
+//! portable set only in part inside the AVX2 copies). `LaneIsa` says which runs. Every
+//! operation is element-wise IEEE arithmetic, none fused or reassociated, so a lane computes
+//! exactly the bits the scalar form computes for the same pair; only the order of the final
+//! sum over neighbours differs (four partial sums, added pairwise at the end). The DSL
+//! generates this form for pair bodies of at least `sphdsl::LANE_FORM_MIN_FLOPS`
+//! (`select_lanes`: the force and density loops); the solver runs it for M4 in 2D and 3D and
+//! the scalar form elsewhere (`variants.rs`).
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 
 #[cfg(target_arch = "x86_64")]
@@ -302,10 +304,11 @@ lane_arith!(
 
 /// The instruction set a lane-form loop runs in. Both run the same IEEE operations in the same
 /// order (no fused multiply-add: Rust never contracts `a * b + c`), so they give the same
-/// bits (one caveat: IEEE leaves max(+0, -0) and min(+0, -0) free to return either zero, and
-/// `f64::max` compiles to the same operand order in both sets, which the twins test checks).
-/// AVX2 holds a whole lane group in one register where the x86-64 baseline (SSE2) needs two.
-/// The solver takes the widest the CPU has (`LaneIsa::best`), checked at run time, so one
+/// bits (one caveat: IEEE leaves max(+0, -0) and min(+0, -0) free to return either zero;
+/// `Avx2Lanes` spells `f64::max` and `f64::min` as x86-64 compiles them, and the tests below
+/// check both zeros against the scalar operation, as the twins test checks whole loops).
+/// AVX2 holds a whole lane group in one register (`Avx2Lanes`) where the x86-64 baseline
+/// (SSE2) needs two. The solver takes the widest the CPU has (`LaneIsa::best`), checked at run time, so one
 /// binary runs on any x86-64.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u8)]

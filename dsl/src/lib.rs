@@ -427,11 +427,12 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
                 }
             }
 
-            /// Evaluate one particle in dimension `D`, lane form, in the portable lane set.
+            /// Evaluate one particle in dimension `D`, lane form, in the baseline lane set
+            /// (`BaselineLanes`: SSE2 registers on x86-64).
             #[inline]
             #[allow(unused_variables)]
             pub fn eval_lanes<#kgen const D: usize, #(const #eff_consts: bool),*>(#args_decl) -> Out {
-                eval_lanes_in::<#kuse #kr::rt::Lanes, D, #(#eff_consts),*>(#kr::rt::Lanes::splat(0.0), #args_use)
+                eval_lanes_in::<#kuse #kr::rt::BaselineLanes, D, #(#eff_consts),*>(#kr::rt::baseline_lanes(), #args_use)
             }
 
             /// The lane form compiled for AVX2, on AVX2 registers (`Avx2Lanes`).

@@ -17,14 +17,30 @@ use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 #[cfg(target_arch = "x86_64")]
 mod avx2;
 #[cfg(target_arch = "x86_64")]
+mod sse2;
+#[cfg(target_arch = "x86_64")]
 pub use avx2::{Avx2Lanes, Avx2Mask};
+#[cfg(target_arch = "x86_64")]
+pub use sse2::{Sse2Lanes, Sse2Mask};
+
+/// The lane set of the baseline build: SSE2 registers on x86-64, the portable set elsewhere.
+#[cfg(target_arch = "x86_64")]
+pub type BaselineLanes = Sse2Lanes;
+#[cfg(not(target_arch = "x86_64"))]
+pub type BaselineLanes = Lanes;
+
+/// A value of the baseline lane set, to make the others from.
+#[inline(always)]
+pub fn baseline_lanes() -> BaselineLanes {
+    BaselineLanes::default()
+}
 use std::sync::atomic::{AtomicU8, Ordering};
 
 /// Neighbours per lane group.
 pub const LANES: usize = 4;
 
 /// One f64 per neighbour of a lane group.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(C, align(32))]
 pub struct Lanes(pub [f64; LANES]);
 
@@ -487,6 +503,12 @@ mod tests {
     #[test]
     fn portable_lanes_give_the_scalar_bits() {
         same_as_scalar(Lanes::splat(0.0));
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn sse2_lanes_give_the_scalar_bits() {
+        same_as_scalar(Sse2Lanes::new());
     }
 
     #[cfg(target_arch = "x86_64")]

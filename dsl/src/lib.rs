@@ -380,7 +380,7 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
             /// The variant in lane form (`LANES` neighbours at once; the same terms, summed in
             /// another order). A lane spent on a list entry beyond the support costs a whole
             /// pair, where the scalar form skips it cheaply, so it pays on lists with few such
-            /// entries: on exact lists it takes 0.8x the scalar time of the 3D force loop
+            /// entries: on exact lists, on AVX2 registers, it takes under half the scalar time of the force loop
             /// (`bench_kernels`). Instantiating it for every variant of every kernel in every
             /// dimension made the solver's build three times longer; the caller picks where (the
             /// solver: M4 in 2D and 3D).

@@ -470,10 +470,18 @@ mod tests {
                 assert_eq!(pick(x.le(y)), cmp(f64::le), "le");
                 assert_eq!(pick(x.gt(y)), cmp(f64::gt), "gt");
                 assert_eq!(pick(x.ge(y)), cmp(f64::ge), "ge");
-                let (p, q) = (x.lt(y), x.ge(y));
-                assert_eq!(pick(p.and(q.not())), cmp(f64::lt), "and, not");
-                assert_eq!(pick(p.or(q)), cmp(|a, b| !(a.is_nan() || b.is_nan())), "or");
-                assert_eq!(p.any(), cmp(f64::lt).contains(&true), "any");
+                // le and ge differ from their conjunction (equal values) and from their
+                // disjunction (NaN), so an `and` or `or` that ignores an operand fails
+                let (p, q) = (x.le(y), x.ge(y));
+                let (le, ge) = (cmp(f64::le), cmp(f64::ge));
+                assert_eq!(pick(p.and(q)), std::array::from_fn(|l| le[l] && ge[l]), "and");
+                assert_eq!(pick(p.or(q)), std::array::from_fn(|l| le[l] || ge[l]), "or");
+                assert_eq!(pick(p.not()), le.map(|v| !v), "not");
+                assert_eq!(p.any(), le.contains(&true), "any");
+                // the sign operations flip or clear the sign bit of a NaN too
+                let raw = |v: [f64; LANES]| v.map(f64::to_bits);
+                assert_eq!(raw((-x).to_array()), raw(xa.map(|a| -a)), "neg, raw bits");
+                assert_eq!(raw(x.abs().to_array()), raw(xa.map(f64::abs)), "abs, raw bits");
                 let s = x.sum();
                 let want = (xa[0] + xa[1]) + (xa[2] + xa[3]);
                 assert_eq!(bits(s), bits(want), "sum");
@@ -490,7 +498,8 @@ mod tests {
             );
         }
         for v in [false, true] {
-            assert_eq!(lz.mask_splat(v).any(), v, "mask_splat({v})");
+            let got = V::select(lz.mask_splat(v), lz.splat(1.0), lz.splat(0.0)).to_array();
+            assert_eq!(got, [if v { 1.0 } else { 0.0 }; LANES], "mask_splat({v})");
         }
         let bs = [3, 0, 2, 1];
         assert_eq!(

@@ -34,10 +34,10 @@ macro_rules! by_kernel_and_dim {
 }
 
 /// Where the solver runs a loop's lane form (four neighbours at a time, the same terms per
-/// pair): M4 in 2D and 3D. Measured on the EPYC host (bench_steps, alternated with the build
-/// before): the 3D density loop in AVX2 took 0.90x its scalar time and the 3D step 0.96x; the
-/// 2D force and density loops brought the 2D step from 1.51 to 1.34-1.35 us/particle-step in
-/// AVX2 and left it unchanged in SSE2 (1.50 against 1.51). Other kernels run the scalar form:
+/// pair): M4 in 2D and 3D. On the EPYC host, on AVX2 registers (`Avx2Lanes`), the force
+/// loop's lane form takes 0.50x (2D) and 0.46x (3D) its hand-written twin's time and the
+/// density loop's 0.56x and 0.42x (bench_kernels); the scalar forms take 0.98-1.07x. Other
+/// kernels run the scalar form:
 /// each (kernel, dimension) in lane form compiles about 600 more variants (two instruction
 /// sets), and generating them all made the solver's build three times longer.
 fn runs_lanes(kernel: &str, d: usize) -> bool {
@@ -94,8 +94,8 @@ pub fn force_eval(kernel: &str, d: usize, e: &force::Effects) -> Result<force::E
     force_scalar_eval(kernel, d, e)
 }
 
-/// The force loop's lane form in an instruction set (the same bits in each; AVX2 was 18%
-/// faster than SSE2 in 3D, bench_kernels).
+/// The force loop's lane form in an instruction set (the same bits in each; bench_kernels
+/// times both).
 pub fn force_lanes_eval(
     kernel: &str,
     d: usize,

@@ -1,9 +1,10 @@
 //! The SSE2 lane set: a lane group in two 128-bit registers, written with the intrinsics.
 //!
-//! SSE2 is the x86-64 baseline, so these run on any x86-64 CPU and need no check. The portable
-//! `Lanes` took 1.10x (2D) and 0.94x (3D) the hand-written force loop's time in the baseline
-//! build (`bench_kernels`), where the AVX2 set took 0.50x and 0.46x: the compiler vectorised
-//! the portable set only in part. SSE2 has no blend, so a select is and / and-not / or.
+//! SSE2 is the x86-64 baseline, so these run on any x86-64 CPU and need no check. With the
+//! portable `Lanes` the baseline force loop took 1.10x (2D) and 0.94x (3D) its hand-written
+//! twin's time, with these 0.88x and 0.77x (`bench_kernels`, EPYC host): the compiler had
+//! vectorised the portable set only in part. SSE2 has no blend, so a select is and / and-not
+//! / or.
 use super::{LaneMask, LaneVec, LANES};
 use std::arch::x86_64::*;
 

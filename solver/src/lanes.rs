@@ -160,13 +160,6 @@ pub trait LaneMask: Copy {
     fn any(self) -> bool;
 }
 
-impl Lanes {
-    #[inline(always)]
-    pub fn splat(v: f64) -> Self {
-        Lanes([v; LANES])
-    }
-}
-
 impl LaneVec for Lanes {
     type Mask = Mask;
     #[inline(always)]
@@ -414,7 +407,7 @@ mod tests {
     fn lanes_compute_what_scalars_compute_lane_by_lane() {
         let a = Lanes([1.5, -2.0, 0.0, 3.25]);
         let b = Lanes([0.5, 4.0, -1.0, f64::NAN]);
-        let s = (a * b + a) / (b - Lanes::splat(7.0));
+        let s = (a * b + a) / (b - a.splat(7.0));
         for l in 0..LANES {
             let want = (a.0[l] * b.0[l] + a.0[l]) / (b.0[l] - 7.0);
             assert!(s.0[l].to_bits() == want.to_bits() || (s.0[l].is_nan() && want.is_nan()));
@@ -482,6 +475,8 @@ mod tests {
                 let raw = |v: [f64; LANES]| v.map(f64::to_bits);
                 assert_eq!(raw((-x).to_array()), raw(xa.map(|a| -a)), "neg, raw bits");
                 assert_eq!(raw(x.abs().to_array()), raw(xa.map(f64::abs)), "abs, raw bits");
+                // sum, max_lane and powi: the default methods are these expressions, so these
+                // checks bite only on a set that overrides them
                 let s = x.sum();
                 let want = (xa[0] + xa[1]) + (xa[2] + xa[3]);
                 assert_eq!(bits(s), bits(want), "sum");
@@ -511,7 +506,7 @@ mod tests {
 
     #[test]
     fn portable_lanes_give_the_scalar_bits() {
-        same_as_scalar(Lanes::splat(0.0));
+        same_as_scalar(Lanes::default());
     }
 
     #[cfg(target_arch = "x86_64")]

@@ -27,6 +27,10 @@ pub trait Kernel: Copy + Send + Sync + 'static {
     }
 }
 
+/// 1.5 2^52: adding and subtracting it rounds a float of magnitude below 2^51 to an integer
+/// (`Boundary::wrap` and `wrap_lanes`, one constant for both forms).
+const WRAP_ROUND: f64 = 6755399441055744.0;
+
 /// Periodic wrap per axis: `period[k]` = box length, `inv_period[k]` its inverse; both 0 for an
 /// open axis, so that the minimum-image shift in the pair loop is branch-free.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -56,8 +60,7 @@ impl Boundary {
     /// which vectorises, where a saturating `as i32` does not.
     #[inline(always)]
     pub fn wrap(&self, k: usize, s: f64) -> f64 {
-        const ROUND: f64 = 6755399441055744.0; // 1.5 * 2^52
-        let r = (s * self.inv_period[k] + ROUND) - ROUND;
+        let r = (s * self.inv_period[k] + WRAP_ROUND) - WRAP_ROUND;
         s - self.period[k] * r
     }
     /// Squared minimum-image distance between two positions in D dimensions.
@@ -73,9 +76,8 @@ impl Boundary {
     /// `wrap` for a lane group.
     #[inline(always)]
     pub fn wrap_lanes<V: LaneVec>(&self, k: usize, s: V) -> V {
-        const ROUND: f64 = 6755399441055744.0; // 1.5 * 2^52
         let (ip, p) = (s.splat(self.inv_period[k]), s.splat(self.period[k]));
-        let r = (s * ip + s.splat(ROUND)) - s.splat(ROUND);
+        let r = (s * ip + s.splat(WRAP_ROUND)) - s.splat(WRAP_ROUND);
         s - p * r
     }
 }

@@ -612,13 +612,15 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
                     let a = e(&names, *a);
                     quote!(#a.abs())
                 }
+                // the runtime's fmin and fmax: one answer on equal values and NaN, the
+                // lane sets' answer (f64::min and max leave signed zeros to the compiler)
                 Node::Min(a, b) => {
                     let (a, b) = (e(&names, *a), e(&names, *b));
-                    quote!(#a.min(#b))
+                    quote!(#krate::rt::fmin(#a, #b))
                 }
                 Node::Max(a, b) => {
                     let (a, b) = (e(&names, *a), e(&names, *b));
-                    quote!(#a.max(#b))
+                    quote!(#krate::rt::fmax(#a, #b))
                 }
                 Node::Powi(a, k) => powi_tokens(e(&names, *a), *k, quote!(1.0f64)),
                 Node::Cmp(op, a, b) => {
@@ -738,7 +740,8 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
                     e(&names, v)
                 };
                 body.extend(match (o.reduce, minus) {
-                    (Reduce::Max, _) => quote!(#acc = #acc.max(#v);),
+                    (Reduce::Max, _) if lanes => quote!(#acc = #acc.max(#v);),
+                    (Reduce::Max, _) => quote!(#acc = #krate::rt::fmax(#acc, #v);),
                     (Reduce::Add, false) => quote!(#acc += #v;),
                     (Reduce::Add, true) => quote!(#acc -= #v;),
                 });

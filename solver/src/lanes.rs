@@ -39,6 +39,68 @@ use std::sync::atomic::{AtomicU8, Ordering};
 /// Neighbours per lane group.
 pub const LANES: usize = 4;
 
+/// The larger of `a` and `b`, with one answer where IEEE allows two: `b` where `a` is NaN,
+/// and `a` on equal values, so fmax(-0, +0) = -0 and fmax(+0, -0) = +0 (`f64::max` leaves
+/// both to the compiler, which may choose per call site). Every form of a generated loop
+/// (scalar and each lane set) computes max and min this way, so they agree bit for bit.
+/// x86-64 computes it as `maxsd(b, a)`, then `b` where `a` is NaN.
+#[inline(always)]
+pub fn fmax(a: f64, b: f64) -> f64 {
+    std::hint::select_unpredictable(a.is_nan() | (b > a), b, a)
+}
+
+/// The smaller of `a` and `b`, as `fmax` chooses: `b` where `a` is NaN, `a` on equal values.
+#[inline(always)]
+pub fn fmin(a: f64, b: f64) -> f64 {
+    std::hint::select_unpredictable(a.is_nan() | (b < a), b, a)
+}
+
+/// The arithmetic a kernel's polynomial is written in, so that one definition serves the
+/// scalar form (`f64`) and every lane set: a constant like `self`, a comparison and a
+/// branch-free select (a branch on q < 1 mispredicted 0.21 times per pair in the 3D
+/// scalar force loop, callgrind --branch-sim).
+pub trait Real: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> {
+    type Cond: Copy;
+    /// `v` in the form of `self` (every lane for a lane set).
+    fn of(self, v: f64) -> Self;
+    /// `self < o`.
+    fn below(self, o: Self) -> Self::Cond;
+    /// `a` where `c` holds, else `b`, without a branch.
+    fn pick(c: Self::Cond, a: Self, b: Self) -> Self;
+}
+
+impl Real for f64 {
+    type Cond = bool;
+    #[inline(always)]
+    fn of(self, v: f64) -> f64 {
+        v
+    }
+    #[inline(always)]
+    fn below(self, o: f64) -> bool {
+        self < o
+    }
+    #[inline(always)]
+    fn pick(c: bool, a: f64, b: f64) -> f64 {
+        std::hint::select_unpredictable(c, a, b)
+    }
+}
+
+impl<V: LaneVec> Real for V {
+    type Cond = V::Mask;
+    #[inline(always)]
+    fn of(self, v: f64) -> V {
+        self.splat(v)
+    }
+    #[inline(always)]
+    fn below(self, o: V) -> V::Mask {
+        self.lt(o)
+    }
+    #[inline(always)]
+    fn pick(c: V::Mask, a: V, b: V) -> V {
+        V::select(c, a, b)
+    }
+}
+
 /// One f64 per neighbour of a lane group.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(C, align(32))]
@@ -122,9 +184,9 @@ pub trait LaneVec:
     fn mask_splat(self, v: bool) -> Self::Mask;
     fn sqrt(self) -> Self;
     fn abs(self) -> Self;
-    /// `f64::min` lane by lane.
+    /// `fmin` lane by lane.
     fn min(self, o: Self) -> Self;
-    /// `f64::max` lane by lane: a NaN loses.
+    /// `fmax` lane by lane: a NaN loses, and on equal values `self` is kept.
     fn max(self, o: Self) -> Self;
     fn lt(self, o: Self) -> Self::Mask;
     fn le(self, o: Self) -> Self::Mask;
@@ -143,11 +205,11 @@ pub trait LaneVec:
         let a = self.to_array();
         (a[0] + a[1]) + (a[2] + a[3])
     }
-    /// The largest lane (f64::max semantics).
+    /// The largest lane (`fmax`, in a fixed order).
     #[inline(always)]
     fn max_lane(self) -> f64 {
         let a = self.to_array();
-        a[0].max(a[1]).max(a[2].max(a[3]))
+        fmax(fmax(a[0], a[1]), fmax(a[2], a[3]))
     }
 }
 
@@ -196,11 +258,11 @@ impl LaneVec for Lanes {
     }
     #[inline(always)]
     fn min(self, o: Self) -> Self {
-        lanewise!(self, o, |x, y| x.min(y))
+        lanewise!(self, o, |x, y| fmin(x, y))
     }
     #[inline(always)]
     fn max(self, o: Self) -> Self {
-        lanewise!(self, o, |x, y| x.max(y))
+        lanewise!(self, o, |x, y| fmax(x, y))
     }
     #[inline(always)]
     fn lt(self, o: Self) -> Mask {
@@ -313,9 +375,8 @@ lane_arith!(
 
 /// The instruction set a lane-form loop runs in. Both run the same IEEE operations in the same
 /// order (no fused multiply-add: Rust never contracts `a * b + c`), so they give the same
-/// bits (one caveat: IEEE leaves max(+0, -0) and min(+0, -0) free to return either zero;
-/// `Avx2Lanes` spells `f64::max` and `f64::min` as x86-64 compiles them, and the tests below
-/// check both zeros against the scalar operation, as the twins test checks whole loops).
+/// bits (max and min included: every set computes `fmax` and `fmin`, which fix the answers
+/// IEEE leaves open, and the tests below check both zeros and NaN against them).
 /// AVX2 holds a whole lane group in one register (`Avx2Lanes`) where the x86-64 baseline
 /// (SSE2) needs two. The solver takes the widest the CPU has (`LaneIsa::best`), checked at run time, so one
 /// binary runs on any x86-64.
@@ -412,13 +473,31 @@ mod tests {
             let want = (a.0[l] * b.0[l] + a.0[l]) / (b.0[l] - 7.0);
             assert!(s.0[l].to_bits() == want.to_bits() || (s.0[l].is_nan() && want.is_nan()));
         }
-        assert_eq!(a.max(b).0[3], 3.25, "max follows f64::max: NaN loses");
+        assert_eq!(a.max(b).0[3], 3.25, "max follows fmax: NaN loses");
         let m = a.lt(b);
         assert_eq!(m, Mask([false, true, false, false]));
         assert_eq!(Lanes::select(m, a, b).0[..3], [0.5, -2.0, -1.0]);
         assert_eq!(a.first(2), Mask([true, true, false, false]));
         assert_eq!(Lanes([1.0, 2.0, 3.0, 4.0]).sum(), 10.0);
         assert_eq!(Lanes([1.0, 5.0, 3.0, 4.0]).max_lane(), 5.0);
+    }
+
+    /// The answers IEEE leaves open, fixed: on equal values the first operand, and the
+    /// other operand where one is NaN.
+    #[test]
+    fn fmax_and_fmin_choose_one_answer() {
+        let (p, m, nan) = (0.0f64, -0.0f64, f64::NAN);
+        for (f, name) in [(fmax as fn(f64, f64) -> f64, "fmax"), (fmin, "fmin")] {
+            assert_eq!(f(m, p).to_bits(), m.to_bits(), "{name}(-0, +0)");
+            assert_eq!(f(p, m).to_bits(), p.to_bits(), "{name}(+0, -0)");
+            assert_eq!(f(nan, 2.0), 2.0, "{name}(NaN, 2)");
+            assert_eq!(f(2.0, nan), 2.0, "{name}(2, NaN)");
+            assert!(f(nan, nan).is_nan(), "{name}(NaN, NaN)");
+        }
+        assert_eq!((fmax(1.0, 3.0), fmax(3.0, 1.0)), (3.0, 3.0));
+        assert_eq!((fmin(1.0, 3.0), fmin(3.0, 1.0)), (1.0, 1.0));
+        assert_eq!(fmax(-1.0, f64::NEG_INFINITY), -1.0);
+        assert_eq!(fmin(-1.0, f64::NEG_INFINITY), f64::NEG_INFINITY);
     }
 
     /// Every operation of a lane set against the scalar operation, bit for bit, on values
@@ -450,8 +529,8 @@ mod tests {
                 same("sub", (x - y).to_array(), map2(|a, b| a - b));
                 same("mul", (x * y).to_array(), map2(|a, b| a * b));
                 same("div", (x / y).to_array(), map2(|a, b| a / b));
-                same("min", x.min(y).to_array(), map2(f64::min));
-                same("max", x.max(y).to_array(), map2(f64::max));
+                same("min", x.min(y).to_array(), map2(fmin));
+                same("max", x.max(y).to_array(), map2(fmax));
                 same("neg", (-x).to_array(), xa.map(|a| -a));
                 same("sqrt", x.sqrt().to_array(), xa.map(f64::sqrt));
                 same("abs", x.abs().to_array(), xa.map(f64::abs));
@@ -480,7 +559,7 @@ mod tests {
                 let s = x.sum();
                 let want = (xa[0] + xa[1]) + (xa[2] + xa[3]);
                 assert_eq!(bits(s), bits(want), "sum");
-                let want = xa[0].max(xa[1]).max(xa[2].max(xa[3]));
+                let want = fmax(fmax(xa[0], xa[1]), fmax(xa[2], xa[3]));
                 assert_eq!(bits(x.max_lane()), bits(want), "max_lane");
             }
         }

@@ -1,6 +1,6 @@
 //! Runtime support that generated loops refer to (`::spmhd::rt`): the kernel interface,
 //! boundaries, neighbour lists and error types. Nothing physical lives here.
-pub use crate::lanes::{baseline_lanes, BaselineLanes, LaneIsa, LaneMask, LaneVec, Lanes, Mask, LANES};
+pub use crate::lanes::{baseline_lanes, fmax, fmin, BaselineLanes, LaneIsa, LaneMask, LaneVec, Lanes, Mask, LANES};
 #[cfg(target_arch = "x86_64")]
 pub use crate::lanes::{Avx2Lanes, Avx2Mask, Sse2Lanes, Sse2Mask};
 pub use rayon;

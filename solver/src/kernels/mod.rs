@@ -1,5 +1,6 @@
 //! Smoothing kernels of SPEC.md 1.3 (forms from Phantom's kernel generator): M4, M6,
 //! Wendland C2 and C4 in 1D, 2D and 3D, with their normalisations.
+use crate::lanes::Real;
 use crate::rt::{Kernel, LaneVec};
 use std::f64::consts::PI;
 
@@ -30,34 +31,32 @@ impl Kernel for M4 {
     }
     #[inline(always)]
     fn w_dw(q: f64, _dim: usize) -> (f64, f64) {
-        if q < 1.0 {
-            let t = 2.0 - q;
-            let s = 1.0 - q;
-            (0.25 * t * t * t - s * s * s, -0.75 * t * t + 3.0 * s * s)
-        } else if q < 2.0 {
-            let t = 2.0 - q;
-            (0.25 * t * t * t, -0.75 * t * t)
-        } else {
-            (0.0, 0.0)
-        }
+        m4_w_dw(q)
     }
-    /// Both pieces for every lane, then a select: the same bits as `w_dw`, without a branch.
     #[inline(always)]
     fn w_dw_lanes<V: LaneVec>(q: V, _dim: usize) -> (V, V) {
-        let (one, two) = (q.splat(1.0), q.splat(2.0));
-        let t = two - q;
-        let s = one - q;
-        let w_out = q.splat(0.25) * t * t * t;
-        let dw_out = q.splat(-0.75) * t * t;
-        let w_in = w_out - s * s * s;
-        let dw_in = dw_out + q.splat(3.0) * s * s;
-        let (inner, inside) = (q.lt(one), q.lt(two));
-        let zero = q.splat(0.0);
-        (
-            V::select(inner, w_in, V::select(inside, w_out, zero)),
-            V::select(inner, dw_in, V::select(inside, dw_out, zero)),
-        )
+        m4_w_dw(q)
     }
+}
+
+/// M4's w and dw/dq, one definition for the scalar and lane forms: both pieces for every q,
+/// then a select, without a branch. (1/4)(2-q)^3 - (1-q)^3 for q < 1, (1/4)(2-q)^3 for
+/// q < 2, else 0.
+#[inline(always)]
+fn m4_w_dw<T: Real>(q: T) -> (T, T) {
+    let (one, two) = (q.of(1.0), q.of(2.0));
+    let t = two - q;
+    let s = one - q;
+    let w_out = q.of(0.25) * t * t * t;
+    let dw_out = q.of(-0.75) * t * t;
+    let w_in = w_out - s * s * s;
+    let dw_in = dw_out + q.of(3.0) * s * s;
+    let (inner, inside) = (q.below(one), q.below(two));
+    let zero = q.of(0.0);
+    (
+        T::pick(inner, w_in, T::pick(inside, w_out, zero)),
+        T::pick(inner, dw_in, T::pick(inside, dw_out, zero)),
+    )
 }
 
 impl Kernel for M6 {

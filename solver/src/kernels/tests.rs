@@ -62,3 +62,50 @@ fn kernels_vanish_at_and_beyond_their_radius() {
     assert_eq!(WendlandC4::w_dw(2.5, 1), (0.0, 0.0));
     assert!(M6::w_dw(2.999, 3).0 > 0.0);
 }
+
+/// M4 against its textbook form (Monaghan & Lattanzio 1985): w = 1 - (3/2)q^2 + (3/4)q^3
+/// for q < 1 and (1/4)(2 - q)^3 for q < 2, to 1e-14; and the lane form gives the scalar
+/// form's bits in every lane of every lane set (one definition, `m4_w_dw`, serves both).
+#[test]
+fn m4_is_the_cubic_spline_in_scalar_and_lane_forms() {
+    use crate::lanes::{LaneVec, Lanes, LANES};
+    let qs: Vec<f64> = (0..=104).map(|i| i as f64 * 0.025).chain([1.0, 2.0, 1e-300]).collect();
+    for &q in &qs {
+        let (w, dw) = if q < 1.0 {
+            (1.0 - 1.5 * q * q + 0.75 * q * q * q, -3.0 * q + 2.25 * q * q)
+        } else if q < 2.0 {
+            (0.25 * (2.0 - q).powi(3), -0.75 * (2.0 - q).powi(2))
+        } else {
+            (0.0, 0.0)
+        };
+        let got = M4::w_dw(q, 3);
+        assert!(
+            (got.0 - w).abs() < 1e-14 && (got.1 - dw).abs() < 1e-14,
+            "q = {q}: {got:?}, want ({w}, {dw})"
+        );
+    }
+    fn same_bits<V: LaneVec>(lz: V, qs: &[f64]) {
+        for c in qs.chunks(LANES).filter(|c| c.len() == LANES) {
+            let q = lz.from_array(c.try_into().unwrap());
+            let (w, dw) = M4::w_dw_lanes(q, 3);
+            for l in 0..LANES {
+                let s = M4::w_dw(c[l], 3);
+                assert_eq!(
+                    (w.to_array()[l].to_bits(), dw.to_array()[l].to_bits()),
+                    (s.0.to_bits(), s.1.to_bits()),
+                    "q = {}",
+                    c[l]
+                );
+            }
+        }
+    }
+    same_bits(Lanes::default(), &qs);
+    #[cfg(target_arch = "x86_64")]
+    {
+        same_bits(crate::lanes::Sse2Lanes::new(), &qs);
+        if crate::lanes::LaneIsa::Avx2.available() {
+            // SAFETY: checked just above
+            same_bits(unsafe { crate::lanes::Avx2Lanes::new() }, &qs);
+        }
+    }
+}

@@ -49,8 +49,8 @@ super::lane_arith!(
 );
 
 impl Avx2Lanes {
-    /// f64::max and f64::min as x86-64 compiles them: `m` = `op(b, a)`, which returns `a`
-    /// on equal values (so max(+0, -0) = +0), and `b` where `a` is NaN.
+    /// `fmax` and `fmin`: `m` = `op(b, a)`, which returns `a` on equal values (so
+    /// max(+0, -0) = +0), and `b` where `a` is NaN.
     #[inline(always)]
     fn nan_loses(self, o: Self, m: __m256d) -> Self {
         unsafe { Avx2Lanes(_mm256_blendv_pd(m, o.0, _mm256_cmp_pd::<_CMP_UNORD_Q>(self.0, self.0))) }

@@ -117,8 +117,7 @@ impl LaneVec for Sse2Lanes {
     fn abs(self) -> Self {
         halves!(Sse2Lanes, |i| _mm_andnot_pd(_mm_set1_pd(-0.0), self.0[i]))
     }
-    /// f64::min as x86-64 compiles it: `b` where `a` is NaN, else min(b, a), which returns
-    /// `a` on equal values.
+    /// `fmin`: `b` where `a` is NaN, else min(b, a), which returns `a` on equal values.
     #[inline(always)]
     fn min(self, o: Self) -> Self {
         halves!(Sse2Lanes, |i| blend(
@@ -127,7 +126,7 @@ impl LaneVec for Sse2Lanes {
             _mm_min_pd(o.0[i], self.0[i])
         ))
     }
-    /// f64::max as x86-64 compiles it (see `min`).
+    /// `fmax` (see `min`).
     #[inline(always)]
     fn max(self, o: Self) -> Self {
         halves!(Sse2Lanes, |i| blend(

@@ -334,7 +334,7 @@ impl<const D: usize> CellGrid<D> {
     }
 
     /// The lists of the particles in a run of cells (one work item of `list`), in the widest
-    /// instruction set this CPU has: the distance pass and the compaction take 4 candidates per
+    /// instruction set this CPU has: the distance pass and the hit test take 4 candidates per
     /// AVX2 instruction. Comparisons of the same IEEE distances, so the same lists in each.
     fn list_cells(&self, cells: std::ops::Range<usize>, q: &Query) -> Chunk {
         #[cfg(target_arch = "x86_64")]
@@ -418,12 +418,21 @@ impl<const D: usize> CellGrid<D> {
                 } else {
                     distances::<D, true>(&x[au], &buf_x, bnd, &mut r2s);
                 }
-                // pass 2: the hits, compacted without a branch per candidate
+                // pass 2: the hits, as one bit per candidate (compared four at a time where
+                // vectorised), then read off the set bits: work per hit, not per candidate (a
+                // box of cells holds 3-6 candidates per hit)
                 let mut k = 0;
-                for (&b, &r2) in buf_b.iter().zip(&r2s) {
-                    hits[k] = b;
-                    hit_r2[k] = r2;
-                    k += (r2 < r2max && b != a) as usize;
+                for (bs, rs) in buf_b.chunks(64).zip(r2s.chunks(64)) {
+                    let mut bits = within_bits(rs, r2max);
+                    while bits != 0 {
+                        let i = bits.trailing_zeros() as usize;
+                        bits &= bits - 1;
+                        if bs[i] != a {
+                            hits[k] = bs[i];
+                            hit_r2[k] = rs[i];
+                            k += 1;
+                        }
+                    }
                 }
                 if rule == PairRule::MaxH {
                     for (&b, &r2) in hits[..k].iter().zip(&hit_r2[..k]) {
@@ -492,6 +501,14 @@ fn distances<const D: usize, const WRAP: bool>(pa: &[f64; 3], bx: &[Vec<f64>; 3]
             }
         }
     }
+}
+
+/// Bit i set where `r2[i] < r2max` (at most 64 values), without a branch per value.
+#[inline(always)]
+fn within_bits(r2: &[f64], r2max: f64) -> u64 {
+    r2.iter()
+        .enumerate()
+        .fold(0u64, |bits, (i, &v)| bits | (((v < r2max) as u64) << i))
 }
 
 /// Merge the sorted list at `own` with the givers of handed pairs (recipient, giver),

@@ -42,8 +42,9 @@ pub const LANES: usize = 4;
 /// The larger of `a` and `b`, with one answer where IEEE allows two: `b` where `a` is NaN,
 /// and `a` on equal values, so fmax(-0, +0) = -0 and fmax(+0, -0) = +0 (`f64::max` leaves
 /// both to the compiler, which may choose per call site). Every form of a generated loop
-/// (scalar and each lane set) computes max and min this way, so they agree bit for bit.
-/// x86-64 computes it as `maxsd(b, a)`, then `b` where `a` is NaN.
+/// (scalar and each lane set) computes the DSL's max and min this way, so they make the
+/// same choice for the same operands (their sums over neighbours still differ in order).
+/// It is what x86-64's `maxsd(b, a)` computes, with `b` where `a` is NaN.
 #[inline(always)]
 pub fn fmax(a: f64, b: f64) -> f64 {
     std::hint::select_unpredictable(a.is_nan() | (b > a), b, a)
@@ -57,15 +58,17 @@ pub fn fmin(a: f64, b: f64) -> f64 {
 
 /// The arithmetic a kernel's polynomial is written in, so that one definition serves the
 /// scalar form (`f64`) and every lane set: a constant like `self`, a comparison and a
-/// branch-free select (a branch on q < 1 mispredicted 0.21 times per pair in the 3D
-/// scalar force loop, callgrind --branch-sim).
+/// select without a branch (a branch on q < 1 mispredicted 0.21 times per pair in the 3D
+/// scalar force loop, callgrind --branch-sim). The names differ from `LaneVec`'s (`splat`,
+/// `lt`, `select`) so that a lane set's methods stay unambiguous where both are in scope.
 pub trait Real: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> {
     type Cond: Copy;
     /// `v` in the form of `self` (every lane for a lane set).
     fn of(self, v: f64) -> Self;
     /// `self < o`.
     fn below(self, o: Self) -> Self::Cond;
-    /// `a` where `c` holds, else `b`, without a branch.
+    /// `a` where `c` holds, else `b`: for f64 with `select_unpredictable`, a hint that
+    /// LLVM follows for a select on its own (the M4 kernel's: no branch left at q < 1).
     fn pick(c: Self::Cond, a: Self, b: Self) -> Self;
 }
 

@@ -69,7 +69,11 @@ fn kernels_vanish_at_and_beyond_their_radius() {
 #[test]
 fn m4_is_the_cubic_spline_in_scalar_and_lane_forms() {
     use crate::lanes::{LaneVec, Lanes, LANES};
-    let qs: Vec<f64> = (0..=104).map(|i| i as f64 * 0.025).chain([1.0, 2.0, 1e-300]).collect();
+    // and the edges: both zeros, a subnormal, infinity and NaN (which fails both tests: 0);
+    // 112 values in all, so that every one lands in a whole lane group below
+    let edges = [1.0, 2.0, 1e-300, -0.0, 5e-324, f64::INFINITY, f64::NAN];
+    let qs: Vec<f64> = (0..=104).map(|i| i as f64 * 0.025).chain(edges).collect();
+    assert_eq!(qs.len() % LANES, 0);
     for &q in &qs {
         let (w, dw) = if q < 1.0 {
             (1.0 - 1.5 * q * q + 0.75 * q * q * q, -3.0 * q + 2.25 * q * q)
@@ -83,6 +87,13 @@ fn m4_is_the_cubic_spline_in_scalar_and_lane_forms() {
             (got.0 - w).abs() < 1e-14 && (got.1 - dw).abs() < 1e-14,
             "q = {q}: {got:?}, want ({w}, {dw})"
         );
+        if !(q < 2.0) {
+            assert_eq!(
+                (got.0.to_bits(), got.1.to_bits()),
+                (0, 0),
+                "q = {q}: +0 outside the support"
+            );
+        }
     }
     fn same_bits<V: LaneVec>(lz: V, qs: &[f64]) {
         for c in qs.chunks(LANES).filter(|c| c.len() == LANES) {
@@ -99,6 +110,7 @@ fn m4_is_the_cubic_spline_in_scalar_and_lane_forms() {
             }
         }
     }
+    // (for the portable set this holds by construction; the register sets compute it)
     same_bits(Lanes::default(), &qs);
     #[cfg(target_arch = "x86_64")]
     {

@@ -61,6 +61,18 @@ fn blend(m: __m128d, a: __m128d, b: __m128d) -> __m128d {
     unsafe { _mm_or_pd(_mm_and_pd(m, a), _mm_andnot_pd(m, b)) }
 }
 
+impl Sse2Lanes {
+    /// `m` (an `op(b, a)` of `fmax` or `fmin`), with `b` where `a` is NaN.
+    #[inline(always)]
+    fn nan_loses(self, o: Self, m: Self) -> Self {
+        halves!(Sse2Lanes, |i| blend(
+            _mm_cmpunord_pd(self.0[i], self.0[i]),
+            o.0[i],
+            m.0[i]
+        ))
+    }
+}
+
 super::lane_arith!(
     Sse2Lanes,
     |a, b| halves!(Sse2Lanes, |i| _mm_add_pd(a.0[i], b.0[i])),
@@ -120,20 +132,12 @@ impl LaneVec for Sse2Lanes {
     /// `fmin`: `b` where `a` is NaN, else min(b, a), which returns `a` on equal values.
     #[inline(always)]
     fn min(self, o: Self) -> Self {
-        halves!(Sse2Lanes, |i| blend(
-            _mm_cmpunord_pd(self.0[i], self.0[i]),
-            o.0[i],
-            _mm_min_pd(o.0[i], self.0[i])
-        ))
+        self.nan_loses(o, halves!(Sse2Lanes, |i| _mm_min_pd(o.0[i], self.0[i])))
     }
     /// `fmax` (see `min`).
     #[inline(always)]
     fn max(self, o: Self) -> Self {
-        halves!(Sse2Lanes, |i| blend(
-            _mm_cmpunord_pd(self.0[i], self.0[i]),
-            o.0[i],
-            _mm_max_pd(o.0[i], self.0[i])
-        ))
+        self.nan_loses(o, halves!(Sse2Lanes, |i| _mm_max_pd(o.0[i], self.0[i])))
     }
     #[inline(always)]
     fn lt(self, o: Self) -> Sse2Mask {

@@ -506,6 +506,7 @@ fn distances<const D: usize, const WRAP: bool>(pa: &[f64; 3], bx: &[Vec<f64>; 3]
 /// Bit i set where `r2[i] < r2max` (at most 64 values), without a branch per value.
 #[inline(always)]
 fn within_bits(r2: &[f64], r2max: f64) -> u64 {
+    debug_assert!(r2.len() <= 64, "one u64 holds 64 candidates, not {}", r2.len());
     r2.iter()
         .enumerate()
         .fold(0u64, |bits, (i, &v)| bits | (((v < r2max) as u64) << i))

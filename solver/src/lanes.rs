@@ -532,6 +532,8 @@ mod tests {
                 same("sub", (x - y).to_array(), map2(|a, b| a - b));
                 same("mul", (x * y).to_array(), map2(|a, b| a * b));
                 same("div", (x / y).to_array(), map2(|a, b| a / b));
+                // (the portable set's min and max are fmin and fmax lane by lane, so for it
+                // these two checks hold by construction; the register sets compute their own)
                 same("min", x.min(y).to_array(), map2(fmin));
                 same("max", x.max(y).to_array(), map2(fmax));
                 same("neg", (-x).to_array(), xa.map(|a| -a));

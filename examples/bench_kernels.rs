@@ -92,7 +92,7 @@ fn bench<K: Kernel, const D: usize>(
     // the density loop over a list within R h_a
     let hmax = p.h.iter().cloned().fold(0.0, f64::max);
     let grid = CellGrid::<D>::build(&p.x, bnd, sim.domain.lo, K::RADIUS * hmax);
-    let own: NeighbourList = grid.list(&p.x, &p.h, K::RADIUS, bnd, PairRule::OwnH);
+    let own: NeighbourList = grid.list(&p.h, K::RADIUS, bnd, PairRule::OwnH);
     let dinp = density::Inputs {
         x: &p.x,
         h: &p.h,
@@ -129,7 +129,7 @@ fn bench<K: Kernel, const D: usize>(
     // building a list: the cell grid, then every pair within R max(h_a, h_b)
     let build = best(reps, || {
         let g = CellGrid::<D>::build(&p.x, bnd, sim.domain.lo, K::RADIUS * hmax);
-        std::hint::black_box(g.list(&p.x, &p.h, K::RADIUS, bnd, PairRule::MaxH));
+        std::hint::black_box(g.list(&p.h, K::RADIUS, bnd, PairRule::MaxH));
     });
     rows.push(Row {
         name: format!("{label} neighbour list (cells + MaxH list)"),

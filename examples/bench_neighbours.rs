@@ -26,7 +26,7 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
             let t0 = Instant::now();
             let g = CellGrid::<D>::build(&p.x, bnd, sim.domain.lo, reach / s);
             let t1 = Instant::now();
-            let l = std::hint::black_box(g.list(&p.x, &p.h, K::RADIUS * margin, bnd, PairRule::MaxH));
+            let l = std::hint::black_box(g.list(&p.h, K::RADIUS * margin, bnd, PairRule::MaxH));
             let t2 = Instant::now();
             pairs = l.pairs();
             best[i].0 = best[i].0.min((t1 - t0).as_secs_f64());

@@ -34,6 +34,8 @@ struct Result {
     wall: f64,
     neighbours: f64,
     builds: usize,
+    /// density-loop evaluations of the h iteration, per particle and evaluation
+    h_iterations: f64,
     phases: PhaseTimes,
     /// pair interactions: force-loop pairs plus density-loop pairs of every h iteration
     pairs: f64,
@@ -120,6 +122,7 @@ fn run<K: Kernel, const D: usize>(s: &Setup, steps: u64, threads: usize, warm: f
             wall,
             neighbours,
             builds: sim.ws.list_builds - b0,
+            h_iterations: (sim.ws.h_iterations - it0) as f64 / (n as f64 * (sim.ws.evaluations - ev0).max(1) as f64),
             phases: sim.ws.times.clone(),
             pairs: dens_pairs + force_pairs,
             flops,
@@ -146,7 +149,10 @@ fn phases(ph: &PhaseTimes) -> String {
 }
 
 fn report(name: &str, peer: (&str, f64, Option<f64>), r1: &Result, r2: &Result) {
-    eprintln!("{name}: {} neighbour-list builds in {} steps", r1.builds, r1.steps);
+    eprintln!(
+        "{name}: {} neighbour-list builds in {} steps; {:.2} density evaluations per particle in each h iteration",
+        r1.builds, r1.steps, r1.h_iterations
+    );
     let eff = 100.0 * r1.us() / (r2.threads as f64 / r1.threads as f64 * r2.us());
     let (isa, isa_gflops) = isa_gflops_core();
     println!(

@@ -70,7 +70,7 @@ pub fn check_cleaning_pair<K: Kernel, const D: usize>(p: &Particles, dom: &Domai
     };
     let hmax = p.h.iter().cloned().fold(0.0, f64::max);
     let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmax);
-    let nl = grid.list(&p.x, &p.h, K::RADIUS, &dom.bnd, PairRule::MaxH);
+    let nl = grid.list(&p.h, K::RADIUS, &dom.bnd, PairRule::MaxH);
     let inp = force::Inputs {
         x: &p.x,
         h: &p.h,

@@ -215,16 +215,23 @@ impl Variants {
     }
 }
 
+/// The positions and smoothing lengths a neighbour list was built from
+/// (`Workspace::list_origin`).
+#[derive(Clone, Copy, Debug)]
+pub struct ListOrigin<'a> {
+    pub x: &'a [[f64; 3]],
+    pub h: &'a [f64],
+}
+
 /// Work space kept between evaluations (neighbour lists, output buffers, timers).
 #[derive(Default)]
 pub struct Workspace {
     /// Verlet list kept across steps: every pair within R H_MARGIN max(h_a, h_b) at its build
     pub cand: NeighbourList,
-    // the positions and h at the build; h in f32, whose relative rounding the checks allow
-    // for (`h_at_build`). Positions stay f64: an f32 copy's absolute rounding grows with the
-    // distance from the origin and could exceed the margin.
+    // the positions and h the list was built from: the margin checks measure from them, and
+    // a snapshot keeps them, so that a restart rebuilds this very list (`list_origin`)
     cand_x: Vec<[f64; 3]>,
-    cand_h: Vec<f32>,
+    cand_h: Vec<f64>,
     pub list_builds: usize,
     // the local loops' outputs, kept so that an evaluation allocates nothing
     switches_out: Vec<switches::Out>,
@@ -248,13 +255,31 @@ impl Workspace {
     pub fn forget_list(&mut self) {
         self.cand = NeighbourList::default();
         self.cand_x.clear();
+        self.cand_h.clear();
+    }
+
+    /// The positions and h the current neighbour list was built from (none if there is no
+    /// list). The list is a function of them and the domain. Its extra candidates (the
+    /// margin) decide how the lane forms group the pairs four by four, and so the bits of
+    /// their sums: a snapshot keeps the origin, and a restart that rebuilds from it continues
+    /// with the same bits, also where a straight run goes on with a list built steps before.
+    pub fn list_origin(&self) -> Option<ListOrigin<'_>> {
+        (!self.cand_x.is_empty() && self.cand.len() == self.cand_x.len()).then_some(ListOrigin {
+            x: &self.cand_x,
+            h: &self.cand_h,
+        })
+    }
+
+    /// Build the neighbour list from the positions and h of a `list_origin` (a restart).
+    pub fn rebuild_list_from<K: Kernel, const D: usize>(&mut self, origin: ListOrigin<'_>, dom: &Domain) {
+        rebuild_verlet::<K, D>(self, origin.x, origin.h, dom);
     }
 
     /// Bytes the workspace holds: the Verlet list, its positions and h, the local loops' outputs.
     pub fn bytes(&self) -> usize {
         self.cand.bytes()
             + self.cand_x.capacity() * std::mem::size_of::<[f64; 3]>()
-            + self.cand_h.capacity() * std::mem::size_of::<f32>()
+            + self.cand_h.capacity() * 8
             + self.switches_out.capacity() * std::mem::size_of::<switches::Out>()
             + self.cleaning_out.capacity() * std::mem::size_of::<cleaning_rate::Out>()
             + self.cleaning_div_v.capacity() * 8
@@ -288,11 +313,11 @@ pub fn evaluate<K: Kernel, const D: usize>(
             let worst =
                 p.h.iter()
                     .zip(&ws.cand_h)
-                    .map(|(h, &h0)| (K::RADIUS * h + 2.0 * dmax) / (K::RADIUS * H_MARGIN * h_at_build(h0)))
+                    .map(|(h, &h0)| (K::RADIUS * h + 2.0 * dmax) / (K::RADIUS * H_MARGIN * h0))
                     .fold(0.0, f64::max);
             eprintln!("verlet rebuild: dmax = {dmax:e}, worst ratio {worst}");
         }
-        rebuild_verlet::<K, D>(ws, p, dom);
+        rebuild_verlet::<K, D>(ws, &p.x, &p.h, dom);
         dmax = 0.0;
     }
     ws.times.neighbours += t0.elapsed().as_secs_f64();
@@ -341,7 +366,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
             for i in 0..hn.len() {
                 let a = c * DENSITY_CHUNK + i;
                 // the list holds every b within R (H_MARGIN h_a0) - 2 dmax of a
-                let reach = H_MARGIN * h_at_build(cand_h[a]) - 2.0 * dmax / K::RADIUS;
+                let reach = H_MARGIN * cand_h[a] - 2.0 * dmax / K::RADIUS;
                 let (ha, o, it) = solve_h::<K, D>(a, &inp, &dom.bnd, &grid, cand.of(a), reach, dens_eval, hfact, tol)?;
                 hn[i] = ha;
                 rho[i] = o.rho;
@@ -369,7 +394,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
     let t3 = Instant::now();
     if !verlet_covers(ws, &p.h, dmax, K::RADIUS) {
         // h grew beyond the list's margin
-        rebuild_verlet::<K, D>(ws, p, dom);
+        rebuild_verlet::<K, D>(ws, &p.x, &p.h, dom);
     }
     // the force loop runs on the Verlet list itself: its kernels skip pairs beyond
     // R max(h_a, h_b) (a distance test per extra candidate, cheaper than filtering a new list)
@@ -780,21 +805,13 @@ fn verlet_drift<const D: usize>(ws: &Workspace, x: &[[f64; 3]], bnd: &Boundary) 
         .sqrt()
 }
 
-/// A bound on the relative rounding of an f64 stored as f32, with a factor 2 to spare.
-const F32_ROUNDING: f64 = 1.0 / (1u64 << 23) as f64;
-
-/// A lower bound on a particle's h at the list's build, from its f32 copy.
-fn h_at_build(h0: f32) -> f64 {
-    h0 as f64 * (1.0 - F32_ROUNDING)
-}
-
 /// Does the list still hold every pair within R max(h_a, h_b)? It does if for every a,
 /// R h_a + 2 dmax <= R H_MARGIN h_a0.
 fn verlet_covers(ws: &Workspace, h: &[f64], dmax: f64, radius: f64) -> bool {
     dmax.is_finite()
         && h.iter()
             .zip(&ws.cand_h)
-            .all(|(h, &h0)| radius * h + 2.0 * dmax <= radius * H_MARGIN * h_at_build(h0))
+            .all(|(h, &h0)| radius * h + 2.0 * dmax <= radius * H_MARGIN * h0)
 }
 
 /// A cell grid built on first use, with cells R h_margin hmean wide.
@@ -816,14 +833,17 @@ impl<const D: usize> LazyGrid<'_, D> {
     }
 }
 
-fn rebuild_verlet<K: Kernel, const D: usize>(ws: &mut Workspace, p: &Particles, dom: &Domain) {
-    let hmean = p.h.iter().sum::<f64>() / p.len().max(1) as f64;
-    let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmean * H_MARGIN);
-    ws.cand = grid.list(&p.x, &p.h, K::RADIUS * H_MARGIN, &dom.bnd, PairRule::MaxH);
+/// The Verlet list of positions `x` and smoothing lengths `h` (the particles' own, or a
+/// snapshot's `list_origin`).
+fn rebuild_verlet<K: Kernel, const D: usize>(ws: &mut Workspace, x: &[[f64; 3]], h: &[f64], dom: &Domain) {
+    let hmean = h.iter().sum::<f64>() / h.len().max(1) as f64;
+    let grid = CellGrid::<D>::build(x, &dom.bnd, dom.lo, K::RADIUS * hmean * H_MARGIN);
+    ws.cand = grid.list(h, K::RADIUS * H_MARGIN, &dom.bnd, PairRule::MaxH);
     // into the buffers already held: the list is rebuilt at most steps
-    ws.cand_x.clone_from(&p.x);
+    ws.cand_x.clear();
+    ws.cand_x.extend_from_slice(x);
     ws.cand_h.clear();
-    ws.cand_h.extend(p.h.iter().map(|&h| h as f32));
+    ws.cand_h.extend_from_slice(h);
     ws.list_builds += 1;
 }
 

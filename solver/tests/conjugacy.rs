@@ -104,13 +104,8 @@ fn averaged_residual<K: Kernel>(p: &Particles, dom: &Domain) -> f64 {
     use spmhd::neighbours::{CellGrid, PairRule};
     let n = p.len();
     let hmax = p.h.iter().cloned().fold(0.0, f64::max);
-    let nl = CellGrid::<2>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmax).list(
-        &p.x,
-        &p.h,
-        K::RADIUS,
-        &dom.bnd,
-        PairRule::MaxH,
-    );
+    let nl =
+        CellGrid::<2>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmax).list(&p.h, K::RADIUS, &dom.bnd, PairRule::MaxH);
     let inp = averaged_div_b::Inputs {
         x: &p.x,
         h: &p.h,

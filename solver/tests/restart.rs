@@ -58,44 +58,102 @@ fn bits<T: Bits>(x: &T) -> Vec<u64> {
 
 /// Run `setup` for 20 steps straight, and for 10 + snapshot + restart + 10; compare.
 fn straight_vs_restarted(setup: Setup, name: &str) {
+    let (diff, _) = restart_difference(setup, name, true, 10);
+    if let Some(d) = diff {
+        panic!("{name}: restarted run differs from the straight one at {d}");
+    }
+}
+
+/// The first difference between 20 steps straight and `split` + snapshot + restart + the
+/// rest (the snapshot keeping the neighbour list's origin if `keep_list`), and the list
+/// builds of the straight run after each of its steps (entry 0: after the set-up).
+fn restart_difference(setup: Setup, name: &str, keep_list: bool, split: usize) -> (Option<String>, Vec<usize>) {
     let dir = tmpdir(name);
     let (physics, numerics) = (setup.physics.clone(), setup.numerics.clone());
     // straight through, recording the timesteps
     let mut a = setup.clone().start::<M4, 2>().unwrap();
     let mut dts = Vec::new();
+    let mut builds = vec![a.ws.list_builds];
     for _ in 0..20 {
         let dt = a.timestep();
         dts.push(dt);
         a.step(dt).unwrap();
+        builds.push(a.ws.list_builds);
     }
-    // 10 steps, a snapshot
+    // `split` steps, a snapshot
     let mut b = setup.start::<M4, 2>().unwrap();
-    for &dt in &dts[..10] {
+    for &dt in &dts[..split] {
         assert_eq!(b.timestep().to_bits(), dt.to_bits());
         b.step(dt).unwrap();
     }
     let path = dir.join("snap.h5");
-    write_snapshot(&path, &b.p, b.t, b.steps, 2, &b.domain, "test").unwrap();
+    let list = b.ws.list_origin().filter(|_| keep_list);
+    write_snapshot(&path, &b.p, b.t, b.steps, 2, &b.domain, "test", list).unwrap();
     let t_stop = b.t;
     drop(b);
     // a new simulation from the file, with the same physics, numerics and domain
     let snap = read_snapshot(&path).unwrap();
     assert!(snap.complete);
-    assert_eq!(snap.step, 10);
+    assert_eq!(snap.step, split as u64);
     let mut c = Simulation::<M4, 2>::new(snap.particles.clone(), physics, numerics, snap.domain.clone()).unwrap();
     io::restore(&mut c, &snap);
     assert_eq!(c.t.to_bits(), t_stop.to_bits());
-    for &dt in &dts[10..] {
-        // the restarted run chooses the same timesteps by itself
-        assert_eq!(c.timestep().to_bits(), dt.to_bits());
+    let mut diff = None;
+    for &dt in &dts[split..] {
+        // the restarted run chooses the same timesteps by itself (while its state is the same)
+        if diff.is_none() && c.timestep().to_bits() != dt.to_bits() {
+            diff = Some(format!("the timestep of step {}", c.steps + 1));
+        }
         c.step(dt).unwrap();
     }
     assert_eq!(c.steps, 20);
     assert_eq!(c.t.to_bits(), a.t.to_bits(), "time");
-    if let Some(d) = first_difference(&a.p, &c.p) {
-        panic!("{name}: restarted run differs from the straight one at {d}");
-    }
     std::fs::remove_dir_all(&dir).unwrap();
+    (diff.or_else(|| first_difference(&a.p, &c.p)), builds)
+}
+
+/// A slow shear (v_y = 0.01 sin 8 pi x, against a sound speed of about 1) on a static state:
+/// the lattice of the 2D Orszag-Tang set-up stretched smoothly along x (its spacing by
+/// 0.6-1.4 times), with the density that gives and a uniform pressure, B = 0. Particles move so little that the neighbour list
+/// of one step serves the next ones (the Verlet margin), and the straight run goes on at
+/// step 11 with a list built earlier. Its extra candidates (the margin) decide how the lane
+/// forms group the pairs, so the restart must rebuild that very list: from the positions
+/// and h the snapshot keeps. (The stretch spreads the ratios of pair distance to h, so that
+/// a list built later holds other candidates: on the lattice itself, or stretched by 0.8-1.2
+/// times, none lies near the list's radius, and a fresh list was the same list.)
+#[test]
+fn a_slow_flow_whose_lists_are_reused_restarts_bit_identically() {
+    use std::f64::consts::PI;
+    let slow = || {
+        let mut s = problems::orszag_tang_2d(24);
+        let (gamma, rho0, p0, eps) = (5.0 / 3.0, 25.0 / (36.0 * PI), 5.0 / (12.0 * PI), 0.4);
+        let p = &mut s.particles;
+        for a in 0..p.len() {
+            let x0 = p.x[a][0];
+            let x = x0 + eps * (2.0 * PI * x0).sin() / (2.0 * PI);
+            let rho = rho0 / (1.0 + eps * (2.0 * PI * x0).cos());
+            p.x[a][0] = x;
+            p.u[a] = p0 / ((gamma - 1.0) * rho);
+            p.v[a] = [0.0, 0.01 * (8.0 * PI * x).sin(), 0.0];
+            p.bevol[a] = [0.0; 3];
+            p.alpha_ep[a] = 0.0;
+        }
+        s
+    };
+    // the snapshot after a step k whose list was built at step k - 3 or before and serves
+    // step k + 1 too
+    let (_, builds) = restart_difference(slow(), "slow_probe", true, 10);
+    let split = (3..19)
+        .find(|&k| builds[k + 1] == builds[k - 3])
+        .unwrap_or_else(|| panic!("lists must be reused for this test: builds after each step {builds:?}"));
+    let (diff, _) = restart_difference(slow(), "slow", true, split);
+    if let Some(d) = diff {
+        panic!("slow flow: restarted run differs from the straight one at {d} (snapshot after step {split})");
+    }
+    // the control: a snapshot without the list's origin, so the restart builds a list of its
+    // own at step k + 1, restarts with other bits; the test above could fail
+    let (diff, _) = restart_difference(slow(), "slow_fresh", false, split);
+    assert!(diff.is_some(), "a fresh list at the restart gave the same bits");
 }
 
 #[test]

@@ -74,10 +74,17 @@ fn check_dimension(snap: &Snapshot, dim: usize, file: &str) -> Result<(), String
 /// state (every snapshot this crate writes does), every particle field, including the rates
 /// of the last evaluation, which the next kick uses. `Simulation::new` has evaluated the
 /// rates at the corrected state; a straight run carries the ones evaluated at the predicted
-/// state, so they are restored rather than recomputed.
+/// state, so they are restored rather than recomputed. The neighbour list is rebuilt from
+/// the state the writing run built its own from, so that it is the same list (its extra
+/// candidates decide how the lane forms group the pairs, and so the bits of every sum), or,
+/// if the snapshot names none, at the next evaluation.
 pub fn restore<K: Kernel, const D: usize>(sim: &mut Simulation<K, D>, snap: &Snapshot) {
     if snap.complete {
         sim.p = snap.particles.clone();
+        match snap.list_origin() {
+            Some(o) if o.x.len() == sim.p.len() => sim.ws.rebuild_list_from::<K, D>(o, &sim.domain),
+            _ => sim.ws.forget_list(),
+        }
     }
     sim.t = snap.t;
     sim.steps = snap.step;
@@ -204,7 +211,8 @@ impl SnapshotSeries {
             return Ok(());
         }
         let path = self.path(self.index);
-        write_snapshot(&path, &sim.p, sim.t, sim.steps, D, &sim.domain, &self.scene_text)?;
+        let list = sim.ws.list_origin();
+        write_snapshot(&path, &sim.p, sim.t, sim.steps, D, &sim.domain, &self.scene_text, list)?;
         self.index += 1;
         self.last_good = Some(path);
         self.written_at = Some(sim.steps);
@@ -215,26 +223,30 @@ impl SnapshotSeries {
     /// as `last_good.h5`, a snapshot to restart from. Returns the path of the
     /// last good snapshot: that one, or the last of the series if it cannot be written.
     pub fn write_last_good<K: Kernel, const D: usize>(&mut self, sim: &Simulation<K, D>) -> Option<PathBuf> {
-        let _ = self.write_outside_series(sim, "last_good.h5");
+        // the failed step may have rebuilt the list from its own state: none is kept, and a
+        // restart builds one from this state
+        let _ = self.write_outside_series(sim, "last_good.h5", false);
         self.last_good.clone()
     }
 
     /// A run stopped before its end (Ctrl-C, a step limit): write its state as `stopped.h5`,
     /// outside the numbered series so that a restart's outputs keep their numbers and times.
     pub fn write_stopped<K: Kernel, const D: usize>(&mut self, sim: &Simulation<K, D>) -> Result<(), String> {
-        self.write_outside_series(sim, "stopped.h5")
+        self.write_outside_series(sim, "stopped.h5", true)
     }
 
     fn write_outside_series<K: Kernel, const D: usize>(
         &mut self,
         sim: &Simulation<K, D>,
         name: &str,
+        keep_list: bool,
     ) -> Result<(), String> {
         if !self.enabled {
             return Ok(());
         }
         let path = self.dir.join(name);
-        write_snapshot(&path, &sim.p, sim.t, sim.steps, D, &sim.domain, &self.scene_text)?;
+        let list = sim.ws.list_origin().filter(|_| keep_list);
+        write_snapshot(&path, &sim.p, sim.t, sim.steps, D, &sim.domain, &self.scene_text, list)?;
         self.last_good = Some(path);
         self.written_at = Some(sim.steps);
         Ok(())

@@ -28,11 +28,13 @@
 //!                                      (rates of the last evaluation, B, grad B, ...), so that
 //!                                      a restart continues with the same bits (a field
 //!                                      the run does not use may be stored empty, (0,))
+//!              /list_x  (n, 3) f64     the positions and h the run's neighbour list was built
+//!              /list_h  (n)    f64     from, which decide its sums' bits (empty: no list)
 //! ```
 //!
 //! Every value is stored as f64 exactly (no conversion). A file is built in memory, written
 //! to `<path>.tmp` and renamed over `<path>`, so a crash never leaves a torn snapshot.
-use crate::derivs::Domain;
+use crate::derivs::{Domain, ListOrigin};
 use crate::diagnostics::div_b_error;
 use crate::particles::Particles;
 use crate::rt::Boundary;
@@ -56,6 +58,20 @@ pub struct Snapshot {
     pub scene_text: String,
     /// true if every particle field was read (a `RestartState` group): an exact restart
     pub complete: bool,
+    /// the positions and h the writing run's neighbour list was built from (empty if it had
+    /// none, or the file does not say): `io::restore` rebuilds that list
+    pub list_x: Vec<[f64; 3]>,
+    pub list_h: Vec<f64>,
+}
+
+impl Snapshot {
+    /// Where the writing run's neighbour list came from, if the file says.
+    pub fn list_origin(&self) -> Option<ListOrigin<'_>> {
+        (!self.list_x.is_empty()).then_some(ListOrigin {
+            x: &self.list_x,
+            h: &self.list_h,
+        })
+    }
 }
 
 fn flat3(v: &[[f64; 3]]) -> Vec<f64> {
@@ -80,6 +96,7 @@ pub fn snapshot_bytes(
     dim: usize,
     domain: &Domain,
     scene_text: &str,
+    list: Option<ListOrigin<'_>>,
 ) -> Result<Vec<u8>, String> {
     // Destructured without `..`: a field added to `Particles` must be added here too.
     let Particles {
@@ -303,6 +320,23 @@ pub fn snapshot_bytes(
     rs1(&mut r, "vsig_max", vsig_max);
     rs1(&mut r, "dpsi", dpsi);
     rs1(&mut r, "dalpha", dalpha);
+    match list {
+        Some(l) if l.x.len() == nn as usize && l.h.len() == nn as usize => {
+            rs3(&mut r, "list_x", l.x);
+            rs1(&mut r, "list_h", l.h);
+        }
+        Some(l) => {
+            return Err(format!(
+                "the neighbour list's origin has {} positions and {} h for {nn} particles",
+                l.x.len(),
+                l.h.len()
+            ))
+        }
+        None => {
+            rs3(&mut r, "list_x", &[]);
+            rs1(&mut r, "list_h", &[]);
+        }
+    }
     fb.add_group(r.finish());
 
     fb.finish()
@@ -310,7 +344,9 @@ pub fn snapshot_bytes(
 }
 
 /// Write a snapshot atomically: the file is built in memory, written to `<path>.tmp`, synced,
-/// and renamed to `path`.
+/// and renamed to `path`. `list`: where the run's neighbour list came from
+/// (`Workspace::list_origin`), for an exact restart.
+#[allow(clippy::too_many_arguments)]
 pub fn write_snapshot(
     path: &Path,
     p: &Particles,
@@ -319,9 +355,10 @@ pub fn write_snapshot(
     dim: usize,
     domain: &Domain,
     scene_text: &str,
+    list: Option<ListOrigin<'_>>,
 ) -> Result<(), String> {
-    let bytes =
-        snapshot_bytes(p, t, step, dim, domain, scene_text).map_err(|e| format!("snapshot {}: {e}", path.display()))?;
+    let bytes = snapshot_bytes(p, t, step, dim, domain, scene_text, list)
+        .map_err(|e| format!("snapshot {}: {e}", path.display()))?;
     let tmp = tmp_path(path);
     let res = (|| -> std::io::Result<()> {
         let mut f = std::fs::File::create(&tmp)?;
@@ -465,6 +502,7 @@ fn parse(bytes: Vec<u8>) -> Result<Snapshot, String> {
         p.id = read_ids(&pt, n)?;
     }
 
+    let (mut list_x, mut list_h) = (Vec::new(), Vec::new());
     let complete = match file.group("RestartState") {
         Err(_) => false,
         Ok(r) => {
@@ -500,6 +538,14 @@ fn parse(bytes: Vec<u8>) -> Result<Snapshot, String> {
             p.vsig_max = s1(&r, g, "vsig_max")?;
             p.dpsi = s1(&r, g, "dpsi")?;
             p.dalpha = s1(&r, g, "dalpha")?;
+            // files written before the list's origin was kept have none: a fresh list
+            if r.dataset("list_x").is_ok() {
+                list_x = s3(&r, g, "list_x")?;
+                list_h = s1(&r, g, "list_h")?;
+                if list_x.is_empty() != list_h.is_empty() {
+                    return Err("`RestartState/list_x` and `list_h` must both be empty or both full".into());
+                }
+            }
             true
         }
     };
@@ -511,6 +557,8 @@ fn parse(bytes: Vec<u8>) -> Result<Snapshot, String> {
         domain,
         scene_text,
         complete,
+        list_x,
+        list_h,
     })
 }
 

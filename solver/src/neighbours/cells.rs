@@ -230,41 +230,41 @@ impl<const D: usize> CellGrid<D> {
         }
     }
 
-    /// Neighbour lists for every particle under the pair rule (parallel, deterministic order).
+    /// Neighbour lists for every particle under the pair rule (parallel, deterministic order),
+    /// at the positions the grid was built from, with smoothing lengths `h`.
     /// Work goes by cell: the candidates around a cell are copied once into a contiguous
     /// buffer that each of its particles scans. Each particle keeps only pairs within its
     /// own reach R h_a, so one large h does not widen every search; under `MaxH`, a pair that
     /// only b's larger h reaches (r_ab >= R h_a) is found by b and handed to a.
-    pub fn list(&self, x: &[[f64; 3]], h: &[f64], radius: f64, bnd: &Boundary, rule: PairRule) -> NeighbourList {
-        self.list_in(x, h, radius, bnd, rule, LaneIsa::best())
+    pub fn list(&self, h: &[f64], radius: f64, bnd: &Boundary, rule: PairRule) -> NeighbourList {
+        self.list_in(h, radius, bnd, rule, LaneIsa::best())
     }
 
     /// `list`, searched in the instruction set `isa` (the same lists in each; `list` takes the
     /// widest the CPU has). An `isa` this CPU lacks runs the baseline.
-    pub fn list_in(
-        &self,
-        x: &[[f64; 3]],
-        h: &[f64],
-        radius: f64,
-        bnd: &Boundary,
-        rule: PairRule,
-        isa: LaneIsa,
-    ) -> NeighbourList {
-        let n = x.len();
+    pub fn list_in(&self, h: &[f64], radius: f64, bnd: &Boundary, rule: PairRule, isa: LaneIsa) -> NeighbourList {
+        let n = self.xs.len();
+        assert_eq!(h.len(), n, "one h per particle of the grid");
         let wide = isa == LaneIsa::Avx2 && isa.available();
         let q = Query {
-            x,
-            h,
             radius,
             bnd,
             rule,
             wide,
         };
+        // h in cell order, read contiguously as the positions are (a load from `h` per
+        // candidate and cell was a cache miss each)
+        let hs: Vec<f64> = self
+            .order
+            .par_iter()
+            .with_min_len(4096)
+            .map(|&i| h[i as usize])
+            .collect();
         let ncell = self.start.len() - 1;
         let chunks: Vec<Chunk> = (0..ncell)
             .into_par_iter()
             .step_by(CELL_CHUNK)
-            .map(|first| self.list_cells(first..(first + CELL_CHUNK).min(ncell), &q))
+            .map(|first| self.list_cells(first..(first + CELL_CHUNK).min(ncell), &q, &hs))
             .collect();
         // the handed pairs, by recipient then giver: distinct pairs, so the order is the same
         // whatever the thread count
@@ -336,33 +336,27 @@ impl<const D: usize> CellGrid<D> {
     /// The lists of the particles in a run of cells (one work item of `list`), in the widest
     /// instruction set this CPU has: the distance pass and the hit test take 4 candidates per
     /// AVX2 instruction. Comparisons of the same IEEE distances, so the same lists in each.
-    fn list_cells(&self, cells: std::ops::Range<usize>, q: &Query) -> Chunk {
+    fn list_cells(&self, cells: std::ops::Range<usize>, q: &Query, hs: &[f64]) -> Chunk {
         #[cfg(target_arch = "x86_64")]
         if q.wide {
             // SAFETY: `list_in` sets `wide` only where the CPU has AVX2
-            return unsafe { self.list_cells_avx2(cells, q) };
+            return unsafe { self.list_cells_avx2(cells, q, hs) };
         }
-        self.list_cells_in(cells, q)
+        self.list_cells_in(cells, q, hs)
     }
 
     /// `list_cells_in` compiled for AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn list_cells_avx2(&self, cells: std::ops::Range<usize>, q: &Query) -> Chunk {
-        self.list_cells_in(cells, q)
+    unsafe fn list_cells_avx2(&self, cells: std::ops::Range<usize>, q: &Query, hs: &[f64]) -> Chunk {
+        self.list_cells_in(cells, q, hs)
     }
 
     /// The body of `list_cells`, always inlined so that each instruction set compiles it whole.
+    /// `hs`: h in the grid's order (as `xs` holds the positions).
     #[inline(always)]
-    fn list_cells_in(&self, cells: std::ops::Range<usize>, q: &Query) -> Chunk {
-        let Query {
-            x,
-            h,
-            radius,
-            bnd,
-            rule,
-            ..
-        } = *q;
+    fn list_cells_in(&self, cells: std::ops::Range<usize>, q: &Query, hs: &[f64]) -> Chunk {
+        let Query { radius, bnd, rule, .. } = *q;
         let mut ch = Chunk {
             idx: Vec::new(),
             who: Vec::new(),
@@ -373,20 +367,22 @@ impl<const D: usize> CellGrid<D> {
         // candidate positions by axis, so that the distance pass vectorises
         let mut buf_x: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
         let mut r2s: Vec<f64> = Vec::new();
-        let (mut hits, mut hit_r2): (Vec<u32>, Vec<f64>) = (Vec::new(), Vec::new());
+        // the candidates' squared reaches (R h_b)^2, for the MaxH rule's handed pairs
+        let mut buf_rb2: Vec<f64> = Vec::new();
         for c in cells {
             let (lo, hi) = (self.start[c], self.start[c + 1]);
             if lo == hi {
                 continue;
             }
             let members = &self.order[lo..hi];
+            let (members_x, members_h) = (&self.xs[lo..hi], &hs[lo..hi]);
             let mut cc = [0i64; 3];
             let mut rest = c;
             for (k, v) in cc.iter_mut().enumerate().take(D) {
                 *v = (rest % self.nc[k]) as i64;
                 rest /= self.nc[k];
             }
-            let hmax = members.iter().map(|&a| h[a as usize]).fold(0.0, f64::max);
+            let hmax = members_h.iter().copied().fold(0.0, f64::max);
             let mut span = [0i64; 3];
             for k in 0..D {
                 span[k] = ((radius * hmax / self.cell[k]).ceil() as i64).max(1);
@@ -395,59 +391,63 @@ impl<const D: usize> CellGrid<D> {
             // needs no minimum-image wrap
             let shifted = self.cells_around(cc, span, &mut around);
             buf_b.clear();
+            buf_rb2.clear();
             for b in buf_x.iter_mut() {
                 b.clear();
             }
             for &(o, shift) in &around {
                 let (l, r) = (self.start[o], self.start[o + 1]);
-                buf_b.extend_from_slice(&self.order[l..r]);
+                let bs = &self.order[l..r];
+                buf_b.extend_from_slice(bs);
                 for k in 0..D {
                     buf_x[k].extend(self.xs[l..r].iter().map(|p| p[k] + shift[k]));
+                }
+                if rule == PairRule::MaxH {
+                    // each candidate's own reach, once per cell rather than once per hit
+                    buf_rb2.extend(hs[l..r].iter().map(|&hb| (radius * hb) * (radius * hb)));
                 }
             }
             let m = buf_b.len();
             r2s.resize(m, 0.0);
-            hits.resize(m, 0);
-            hit_r2.resize(m, 0.0);
-            for &a in members {
-                let au = a as usize;
-                let r2max = (radius * h[au]) * (radius * h[au]);
+            for ((&a, xa), &ha) in members.iter().zip(members_x).zip(members_h) {
+                let r2max = (radius * ha) * (radius * ha);
                 // pass 1: distances (branch-free, vectorised)
                 if shifted {
-                    distances::<D, false>(&x[au], &buf_x, bnd, &mut r2s);
+                    distances::<D, false>(xa, &buf_x, bnd, &mut r2s);
                 } else {
-                    distances::<D, true>(&x[au], &buf_x, bnd, &mut r2s);
+                    distances::<D, true>(xa, &buf_x, bnd, &mut r2s);
                 }
                 // pass 2: the hits, as one bit per candidate (compared four at a time where
                 // vectorised), then read off the set bits: work per hit, not per candidate (a
                 // box of cells holds 3-6 candidates per hit)
-                let mut k = 0;
-                for (bs, rs) in buf_b.chunks(64).zip(r2s.chunks(64)) {
+                let s = ch.idx.len() as u32;
+                ch.idx.reserve(m);
+                for (c0, (bs, rs)) in buf_b.chunks(64).zip(r2s.chunks(64)).enumerate() {
+                    // each candidate's own reach, under MaxH
+                    let rb2 = if rule == PairRule::MaxH {
+                        &buf_rb2[c0 * 64..c0 * 64 + rs.len()]
+                    } else {
+                        &[][..]
+                    };
                     let mut bits = within_bits(rs, r2max);
                     while bits != 0 {
                         let i = bits.trailing_zeros() as usize;
                         bits &= bits - 1;
                         if bs[i] != a {
-                            hits[k] = bs[i];
-                            hit_r2[k] = rs[i];
-                            k += 1;
+                            ch.idx.push(bs[i]);
+                            // a within R h_a of b but b beyond R h_b of a: b's own search
+                            // misses a, so a hands itself over
+                            if rule == PairRule::MaxH && rs[i] >= rb2[i] {
+                                ch.handed.push((bs[i], a));
+                            }
                         }
                     }
                 }
-                if rule == PairRule::MaxH {
-                    for (&b, &r2) in hits[..k].iter().zip(&hit_r2[..k]) {
-                        let rb = radius * h[b as usize];
-                        if r2 >= rb * rb {
-                            ch.handed.push((b, a));
-                        }
-                    }
-                }
-                // in order of index, so that sums do not depend on the grid a list was built on
-                // (a restarted run rebuilds at another step, and gives the same bits)
-                let mine = &mut hits[..k];
-                mine.sort_unstable();
-                let s = ch.idx.len() as u32;
-                ch.idx.extend_from_slice(mine);
+                // in order of index: the pair loops then read the neighbours' fields in
+                // ascending addresses, and a list reused across steps gives the scalar forms
+                // sums that do not depend on when it was built (callgrind, 2D: the box's own
+                // order cost the force loop 17% more L1 misses than the sort saved)
+                ch.idx[s as usize..].sort_unstable();
                 ch.who.push((a, s, ch.idx.len() as u32));
             }
         }
@@ -455,11 +455,9 @@ impl<const D: usize> CellGrid<D> {
     }
 }
 
-/// What `list` searches for: every pair within `radius` h of the positions `x` under `rule`.
+/// What `list` searches for: every pair within `radius` h under `rule`.
 #[derive(Clone, Copy)]
 struct Query<'a> {
-    x: &'a [[f64; 3]],
-    h: &'a [f64],
     radius: f64,
     bnd: &'a Boundary,
     rule: PairRule,
@@ -569,7 +567,7 @@ mod tests {
         let nv = naive_list::<D>(&x, &h, 2.0, &bnd, rule);
         // every instruction set the CPU has finds the same lists
         for isa in LaneIsa::ALL.into_iter().filter(|i| i.available()) {
-            let cl = grid.list_in(&x, &h, 2.0, &bnd, rule, isa);
+            let cl = grid.list_in(&h, 2.0, &bnd, rule, isa);
             assert_eq!(
                 cl,
                 nv,
@@ -577,7 +575,7 @@ mod tests {
                 isa.name()
             );
         }
-        let cl = grid.list(&x, &h, 2.0, &bnd, rule);
+        let cl = grid.list(&h, 2.0, &bnd, rule);
         // the blocks hold the entries and no spare room (4 bytes an entry, 12 a particle)
         assert_eq!(
             cl.bytes(),

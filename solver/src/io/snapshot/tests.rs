@@ -75,7 +75,7 @@ fn round_trip_is_bit_exact_for_every_field() {
     let path = dir.join("snap.h5");
     let p = awkward_particles(257);
     let dom = sample_domain();
-    write_snapshot(&path, &p, 0.123_456_789_012_345_68, 4242, 2, &dom, SCENE).unwrap();
+    write_snapshot(&path, &p, 0.123_456_789_012_345_68, 4242, 2, &dom, SCENE, None).unwrap();
     assert!(!tmp_path(&path).exists(), "the temporary file is renamed away");
     let s = read_snapshot(&path).unwrap();
     bits_equal(&p, &s.particles).unwrap();
@@ -85,13 +85,38 @@ fn round_trip_is_bit_exact_for_every_field() {
     assert_eq!(s.dim, 2);
     assert_eq!(s.domain, dom);
     assert_eq!(s.scene_text, SCENE);
-    // an open box too, in 3D
+    assert!(s.list_origin().is_none(), "written without a list, read without one");
+    // an open box too, in 3D, with the origin of a neighbour list (other positions and h
+    // than the particles' own, as after steps that reused the list)
     let dom3 = Domain::open([-1.0, -2.0, -3.0], [1.0, 2.0, 3.0]);
-    write_snapshot(&path, &p, 1.0, 1, 3, &dom3, "").unwrap();
+    let lx: Vec<[f64; 3]> = p.x.iter().map(|x| [x[0] - 1e-3, -x[1], x[2] * 0.5]).collect();
+    let lh: Vec<f64> = p.h.iter().map(|h| h * 0.99).collect();
+    let list = ListOrigin { x: &lx, h: &lh };
+    write_snapshot(&path, &p, 1.0, 1, 3, &dom3, "", Some(list)).unwrap();
     let s = read_snapshot(&path).unwrap();
     assert_eq!(s.domain, dom3);
     assert_eq!(s.dim, 3);
     assert_eq!(s.scene_text, "");
+    let o = s.list_origin().expect("the list's origin is kept");
+    let xbits = |v: &[[f64; 3]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(xbits(o.x), xbits(&lx));
+    assert_eq!(
+        o.h.iter().map(|h| h.to_bits()).collect::<Vec<_>>(),
+        lh.iter().map(|h| h.to_bits()).collect::<Vec<_>>()
+    );
+    // an origin for another number of particles is refused, not written
+    let e = write_snapshot(
+        &path,
+        &p,
+        1.0,
+        1,
+        3,
+        &dom3,
+        "",
+        Some(ListOrigin { x: &lx[1..], h: &lh }),
+    )
+    .unwrap_err();
+    assert!(e.contains("neighbour list") && e.contains("257 particles"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -100,7 +125,7 @@ fn empty_particle_set_round_trips() {
     let dir = tmpdir("empty");
     let path = dir.join("snap.h5");
     let p = Particles::new(vec![], vec![], vec![]);
-    write_snapshot(&path, &p, 0.0, 0, 1, &Domain::open([0.0; 3], [1.0, 0.0, 0.0]), "").unwrap();
+    write_snapshot(&path, &p, 0.0, 0, 1, &Domain::open([0.0; 3], [1.0, 0.0, 0.0]), "", None).unwrap();
     let s = read_snapshot(&path).unwrap();
     assert_eq!(s.particles.len(), 0);
     std::fs::remove_dir_all(&dir).unwrap();
@@ -109,7 +134,7 @@ fn empty_particle_set_round_trips() {
 #[test]
 fn derived_fields_are_what_the_header_says() {
     let p = awkward_particles(10);
-    let bytes = snapshot_bytes(&p, 0.5, 3, 2, &sample_domain(), SCENE).unwrap();
+    let bytes = snapshot_bytes(&p, 0.5, 3, 2, &sample_domain(), SCENE, None).unwrap();
     let f = File::from_bytes(bytes).unwrap();
     let b = f
         .dataset("PartType0/MagneticFluxDensities")
@@ -156,7 +181,7 @@ fn missing_truncated_and_foreign_files_are_errors_naming_the_file() {
     let e = read_snapshot(&other).unwrap_err();
     assert!(e.contains("other.h5") && e.contains("Header"), "{e}");
     // truncated at many lengths: always an error, never a panic or a wrong snapshot
-    let good = snapshot_bytes(&awkward_particles(50), 0.25, 7, 2, &sample_domain(), SCENE).unwrap();
+    let good = snapshot_bytes(&awkward_particles(50), 0.25, 7, 2, &sample_domain(), SCENE, None).unwrap();
     let cut = dir.join("cut.h5");
     let mut lengths: Vec<usize> = (1..64).map(|i| good.len() * i / 64).collect();
     lengths.extend([good.len() - 1, good.len() - 8, 8, 512, 2048]);
@@ -195,17 +220,27 @@ fn a_failed_write_leaves_the_old_snapshot() {
     let dir = tmpdir("atomic");
     let path = dir.join("snap.h5");
     let p = awkward_particles(20);
-    write_snapshot(&path, &p, 1.0, 1, 2, &sample_domain(), "").unwrap();
+    write_snapshot(&path, &p, 1.0, 1, 2, &sample_domain(), "", None).unwrap();
     // a particle set whose fields disagree in length cannot be written ...
     let mut bad = p.clone();
     bad.u.pop();
-    let e = write_snapshot(&path, &bad, 2.0, 2, 2, &sample_domain(), "").unwrap_err();
+    let e = write_snapshot(&path, &bad, 2.0, 2, 2, &sample_domain(), "", None).unwrap_err();
     assert!(e.contains("`u`"), "{e}");
     // ... and the file on disk is still the good one
     let s = read_snapshot(&path).unwrap();
     assert_eq!(s.step, 1);
     // a folder that does not exist
-    let e = write_snapshot(&dir.join("no/such/dir/snap.h5"), &p, 1.0, 1, 2, &sample_domain(), "").unwrap_err();
+    let e = write_snapshot(
+        &dir.join("no/such/dir/snap.h5"),
+        &p,
+        1.0,
+        1,
+        2,
+        &sample_domain(),
+        "",
+        None,
+    )
+    .unwrap_err();
     assert!(e.contains("cannot write snapshot"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -233,7 +268,7 @@ fn h5py_reads_a_snapshot() {
         p.rho[a] = 1.0 + a as f64;
         p.bevol[a] = [0.5, -0.25, a as f64];
     }
-    write_snapshot(&path, &p, 0.375, 12, 2, &sample_domain(), SCENE).unwrap();
+    write_snapshot(&path, &p, 0.375, 12, 2, &sample_domain(), SCENE, None).unwrap();
     let script = r#"
 import sys, h5py
 f = h5py.File(sys.argv[1], "r")
@@ -298,7 +333,7 @@ print("allh", " ".join(repr(float(c)) for c in g["SmoothingLengths"][()]))
     ] {
         assert!(line("names").contains(name), "{name} missing: {}", line("names"));
     }
-    assert_eq!(line("restart"), "restart 23");
+    assert_eq!(line("restart"), "restart 25");
     // every value exactly (Python's repr round-trips, Rust's parse rounds correctly)
     let vals = |k: &str| -> Vec<u64> {
         line(k)

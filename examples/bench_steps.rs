@@ -34,7 +34,7 @@ struct Result {
     wall: f64,
     neighbours: f64,
     builds: usize,
-    /// density-loop evaluations of the h iteration, per particle and evaluation
+    /// density-loop evaluations per particle in each h iteration (one iteration per step)
     h_iterations: f64,
     phases: PhaseTimes,
     /// pair interactions: force-loop pairs plus density-loop pairs of every h iteration
@@ -122,7 +122,8 @@ fn run<K: Kernel, const D: usize>(s: &Setup, steps: u64, threads: usize, warm: f
             wall,
             neighbours,
             builds: sim.ws.list_builds - b0,
-            h_iterations: (sim.ws.h_iterations - it0) as f64 / (n as f64 * (sim.ws.evaluations - ev0).max(1) as f64),
+            h_iterations: (sim.ws.h_iterations - it0) as f64
+                / (n.max(1) as f64 * (sim.ws.evaluations - ev0).max(1) as f64),
             phases: sim.ws.times.clone(),
             pairs: dens_pairs + force_pairs,
             flops,

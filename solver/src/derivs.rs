@@ -250,8 +250,9 @@ impl Workspace {
         &self.cand
     }
 
-    /// Drop the neighbour list (after the particles were re-sorted: it names them by place);
-    /// the next evaluation builds a new one.
+    /// Drop the neighbour list (after the particles were re-sorted: it names them by place;
+    /// or at a restart from a snapshot that keeps no list); the next evaluation builds a new
+    /// one.
     pub fn forget_list(&mut self) {
         self.cand = NeighbourList::default();
         self.cand_x.clear();

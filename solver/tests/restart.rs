@@ -142,7 +142,8 @@ fn a_slow_flow_whose_lists_are_reused_restarts_bit_identically() {
     };
     // the snapshot after a step k whose list was built at step k - 3 or before and serves
     // step k + 1 too
-    let (_, builds) = restart_difference(slow(), "slow_probe", true, 10);
+    let (diff, builds) = restart_difference(slow(), "slow_probe", true, 10);
+    assert!(diff.is_none(), "slow flow, snapshot after step 10: {diff:?}");
     let split = (3..19)
         .find(|&k| builds[k + 1] == builds[k - 3])
         .unwrap_or_else(|| panic!("lists must be reused for this test: builds after each step {builds:?}"));
@@ -318,6 +319,7 @@ fn a_failed_step_keeps_the_last_good_snapshot() {
     assert_eq!(last, dir.join("last_good.h5"));
     let snap = read_snapshot(&last).unwrap();
     assert_eq!(snap.step, 3);
+    assert!(snap.list_origin().is_none(), "a failed step's list is not kept");
     assert!(first_difference(&snap.particles, &before).is_none());
     assert_eq!(read_snapshot(&dir.join("snap_00000.h5")).unwrap().step, 0);
     std::fs::remove_dir_all(&dir).unwrap();

@@ -82,8 +82,8 @@ pub fn restore<K: Kernel, const D: usize>(sim: &mut Simulation<K, D>, snap: &Sna
     if snap.complete {
         sim.p = snap.particles.clone();
         match snap.list_origin() {
-            Some(o) if o.x.len() == sim.p.len() => sim.ws.rebuild_list_from::<K, D>(o, &sim.domain),
-            _ => sim.ws.forget_list(),
+            Some(o) => sim.ws.rebuild_list_from::<K, D>(o, &sim.domain),
+            None => sim.ws.forget_list(),
         }
     }
     sim.t = snap.t;
@@ -223,8 +223,9 @@ impl SnapshotSeries {
     /// as `last_good.h5`, a snapshot to restart from. Returns the path of the
     /// last good snapshot: that one, or the last of the series if it cannot be written.
     pub fn write_last_good<K: Kernel, const D: usize>(&mut self, sim: &Simulation<K, D>) -> Option<PathBuf> {
-        // the failed step may have rebuilt the list from its own state: none is kept, and a
-        // restart builds one from this state
+        // the failed step may have rebuilt the list from its own state, or re-sorted the
+        // particles, whose old order `sim.p` now has again: no list is kept, and a restart
+        // builds one from this state
         let _ = self.write_outside_series(sim, "last_good.h5", false);
         self.last_good.clone()
     }

@@ -65,9 +65,11 @@ pub struct Snapshot {
 }
 
 impl Snapshot {
-    /// Where the writing run's neighbour list came from, if the file says.
+    /// Where the writing run's neighbour list came from, if the file says (and says it for
+    /// every particle).
     pub fn list_origin(&self) -> Option<ListOrigin<'_>> {
-        (!self.list_x.is_empty()).then_some(ListOrigin {
+        let n = self.particles.len();
+        (n > 0 && self.list_x.len() == n && self.list_h.len() == n).then_some(ListOrigin {
             x: &self.list_x,
             h: &self.list_h,
         })
@@ -282,7 +284,8 @@ pub fn snapshot_bytes(
     r.set_attr(
         "Description",
         AttrValue::VarLenString(
-            "particle fields not in PartType0, by their names in spmhd's Particles; with PartType0 \
+            "particle fields not in PartType0, by their names in spmhd's Particles, and list_x, list_h: \
+             the positions and h the run's neighbour list was built from (empty: none); with PartType0 \
              they are the whole state, so a restart continues bit for bit"
                 .into(),
         ),

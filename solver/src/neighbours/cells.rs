@@ -445,8 +445,9 @@ impl<const D: usize> CellGrid<D> {
                 }
                 // in order of index: the pair loops then read the neighbours' fields in
                 // ascending addresses, and a list reused across steps gives the scalar forms
-                // sums that do not depend on when it was built (callgrind, 2D: the box's own
-                // order cost the force loop 17% more L1 misses than the sort saved)
+                // sums that do not depend on when it was built (callgrind, 2D: in the box's own
+                // order the list build ran 12% fewer instructions, but the force loop took 17%
+                // more L1 read misses, and the steps were slower)
                 ch.idx[s as usize..].sort_unstable();
                 ch.who.push((a, s, ch.idx.len() as u32));
             }

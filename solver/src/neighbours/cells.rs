@@ -369,6 +369,7 @@ impl<const D: usize> CellGrid<D> {
         let mut r2s: Vec<f64> = Vec::new();
         // the candidates' squared reaches (R h_b)^2, for the MaxH rule's handed pairs
         let mut buf_rb2: Vec<f64> = Vec::new();
+        let chunk_members = self.start[cells.end] - self.start[cells.start];
         for c in cells {
             let (lo, hi) = (self.start[c], self.start[c + 1]);
             if lo == hi {
@@ -450,6 +451,14 @@ impl<const D: usize> CellGrid<D> {
                 // more L1 read misses, and the steps were slower)
                 ch.idx[s as usize..].sort_unstable();
                 ch.who.push((a, s, ch.idx.len() as u32));
+                if ch.who.len() == 1 {
+                    // the block sized once, from the first list, for the whole work item and
+                    // the pairs handed to it: grown by doubling from empty, it was copied
+                    // about 10 times per item (1.3% of a 2D step's instructions, callgrind)
+                    let hits = ch.idx.len();
+                    ch.idx.reserve(chunk_members * (hits + hits / 4 + 8));
+                    ch.who.reserve(chunk_members);
+                }
             }
         }
         ch

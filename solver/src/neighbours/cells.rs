@@ -453,8 +453,8 @@ impl<const D: usize> CellGrid<D> {
                 ch.who.push((a, s, ch.idx.len() as u32));
                 if ch.who.len() == 1 {
                     // the block sized once, from the first list, for the whole work item and
-                    // the pairs handed to it: grown by doubling from empty, it was copied
-                    // about 10 times per item (1.3% of a 2D step's instructions, callgrind)
+                    // the pairs handed to it: grown by doubling from empty, its copies took
+                    // 1.3% of a 2D step's instructions (callgrind)
                     let hits = ch.idx.len();
                     ch.idx.reserve(chunk_members * (hits + hits / 4 + 8));
                     ch.who.reserve(chunk_members);

@@ -453,8 +453,9 @@ impl<const D: usize> CellGrid<D> {
                 ch.who.push((a, s, ch.idx.len() as u32));
                 if ch.who.len() == 1 {
                     // the block sized once, from the first list, for the whole work item and
-                    // the pairs handed to it: grown by doubling from empty, its copies took
-                    // 1.3% of a 2D step's instructions (callgrind)
+                    // the pairs handed to it: grown by doubling, the list build's reallocations
+                    // took 1.3% of a 2D run's instructions, and sizing it once saved 1.0% of an
+                    // evaluation's (callgrind)
                     let hits = ch.idx.len();
                     ch.idx.reserve(chunk_members * (hits + hits / 4 + 8));
                     ch.who.reserve(chunk_members);

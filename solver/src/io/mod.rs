@@ -211,11 +211,8 @@ impl SnapshotSeries {
             return Ok(());
         }
         let path = self.path(self.index);
-        let list = sim.ws.list_origin();
-        write_snapshot(&path, &sim.p, sim.t, sim.steps, D, &sim.domain, &self.scene_text, list)?;
+        self.write_state(sim, path, true)?;
         self.index += 1;
-        self.last_good = Some(path);
-        self.written_at = Some(sim.steps);
         Ok(())
     }
 
@@ -245,7 +242,17 @@ impl SnapshotSeries {
         if !self.enabled {
             return Ok(());
         }
-        let path = self.dir.join(name);
+        self.write_state(sim, self.dir.join(name), keep_list)
+    }
+
+    /// Write `sim`'s state to `path` (with the neighbour list's origin if `keep_list`), and
+    /// make it the last good snapshot.
+    fn write_state<K: Kernel, const D: usize>(
+        &mut self,
+        sim: &Simulation<K, D>,
+        path: PathBuf,
+        keep_list: bool,
+    ) -> Result<(), String> {
         let list = sim.ws.list_origin().filter(|_| keep_list);
         write_snapshot(&path, &sim.p, sim.t, sim.steps, D, &sim.domain, &self.scene_text, list)?;
         self.last_good = Some(path);

@@ -246,12 +246,6 @@ impl<const D: usize> CellGrid<D> {
         let n = self.xs.len();
         assert_eq!(h.len(), n, "one h per particle of the grid");
         let wide = isa == LaneIsa::Avx2 && isa.available();
-        let q = Query {
-            radius,
-            bnd,
-            rule,
-            wide,
-        };
         // h in cell order, read contiguously as the positions are (a load from `h` per
         // candidate and cell was a cache miss each)
         let hs: Vec<f64> = self
@@ -260,11 +254,18 @@ impl<const D: usize> CellGrid<D> {
             .with_min_len(4096)
             .map(|&i| h[i as usize])
             .collect();
+        let q = Query {
+            hs: &hs,
+            radius,
+            bnd,
+            rule,
+            wide,
+        };
         let ncell = self.start.len() - 1;
         let chunks: Vec<Chunk> = (0..ncell)
             .into_par_iter()
             .step_by(CELL_CHUNK)
-            .map(|first| self.list_cells(first..(first + CELL_CHUNK).min(ncell), &q, &hs))
+            .map(|first| self.list_cells(first..(first + CELL_CHUNK).min(ncell), &q))
             .collect();
         // the handed pairs, by recipient then giver: distinct pairs, so the order is the same
         // whatever the thread count
@@ -336,27 +337,28 @@ impl<const D: usize> CellGrid<D> {
     /// The lists of the particles in a run of cells (one work item of `list`), in the widest
     /// instruction set this CPU has: the distance pass and the hit test take 4 candidates per
     /// AVX2 instruction. Comparisons of the same IEEE distances, so the same lists in each.
-    fn list_cells(&self, cells: std::ops::Range<usize>, q: &Query, hs: &[f64]) -> Chunk {
+    fn list_cells(&self, cells: std::ops::Range<usize>, q: &Query) -> Chunk {
         #[cfg(target_arch = "x86_64")]
         if q.wide {
             // SAFETY: `list_in` sets `wide` only where the CPU has AVX2
-            return unsafe { self.list_cells_avx2(cells, q, hs) };
+            return unsafe { self.list_cells_avx2(cells, q) };
         }
-        self.list_cells_in(cells, q, hs)
+        self.list_cells_in(cells, q)
     }
 
     /// `list_cells_in` compiled for AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn list_cells_avx2(&self, cells: std::ops::Range<usize>, q: &Query, hs: &[f64]) -> Chunk {
-        self.list_cells_in(cells, q, hs)
+    unsafe fn list_cells_avx2(&self, cells: std::ops::Range<usize>, q: &Query) -> Chunk {
+        self.list_cells_in(cells, q)
     }
 
     /// The body of `list_cells`, always inlined so that each instruction set compiles it whole.
-    /// `hs`: h in the grid's order (as `xs` holds the positions).
     #[inline(always)]
-    fn list_cells_in(&self, cells: std::ops::Range<usize>, q: &Query, hs: &[f64]) -> Chunk {
-        let Query { radius, bnd, rule, .. } = *q;
+    fn list_cells_in(&self, cells: std::ops::Range<usize>, q: &Query) -> Chunk {
+        let Query {
+            hs, radius, bnd, rule, ..
+        } = *q;
         let mut ch = Chunk {
             idx: Vec::new(),
             who: Vec::new(),
@@ -469,6 +471,8 @@ impl<const D: usize> CellGrid<D> {
 /// What `list` searches for: every pair within `radius` h under `rule`.
 #[derive(Clone, Copy)]
 struct Query<'a> {
+    /// h in the grid's order (as `xs` holds the positions)
+    hs: &'a [f64],
     radius: f64,
     bnd: &'a Boundary,
     rule: PairRule,

@@ -118,6 +118,10 @@ impl Domain {
             let l = self.bnd.period[k];
             if l > 0.0 {
                 for p in x.iter_mut() {
+                    // most particles are inside: they keep their bits and skip the remainder
+                    if p[k] >= self.lo[k] && p[k] < self.hi[k] {
+                        continue;
+                    }
                     p[k] = self.lo[k] + (p[k] - self.lo[k]).rem_euclid(l);
                     if p[k] >= self.hi[k] {
                         p[k] = self.lo[k];
@@ -858,11 +862,23 @@ fn check_finite(p: &Particles) -> Result<(), SolverError> {
             ("d(psi)/dt", p.dpsi[a]),
         ]
     };
-    // the first bad particle, found in parallel (the lowest index: the report is deterministic)
-    let bad = (0..p.len())
+    // the first bad particle, found in parallel (the lowest index: the report is deterministic),
+    // a chunk at a time with one branch per particle (per particle in rayon's find_first, the
+    // check took about 100 instructions a particle)
+    let n = p.len();
+    let bad = (0..n.div_ceil(COPY_CHUNK))
         .into_par_iter()
-        .with_min_len(COPY_CHUNK)
-        .find_first(|&a| checks(a).iter().any(|(_, v)| !v.is_finite()));
+        .filter_map(|c| {
+            (c * COPY_CHUNK..((c + 1) * COPY_CHUNK).min(n)).find(|&a| {
+                let v = checks(a);
+                !(v[0].1.is_finite()
+                    & v[1].1.is_finite()
+                    & v[2].1.is_finite()
+                    & v[3].1.is_finite()
+                    & v[4].1.is_finite())
+            })
+        })
+        .find_first(|_| true);
     match bad.and_then(|a| checks(a).into_iter().find(|(_, v)| !v.is_finite()).map(|q| (a, q))) {
         Some((particle, (quantity, value))) => Err(SolverError::NonFinite {
             particle,

@@ -91,9 +91,11 @@ impl<const D: usize> CellGrid<D> {
     }
 
     fn coord(&self, p: &[f64; 3], k: usize) -> usize {
-        let c = ((p[k] - self.lo[k]) / self.cell[k]).floor();
+        let c = (p[k] - self.lo[k]) / self.cell[k];
         let n = self.nc[k] as i64;
-        // positions on periodic axes are kept inside the box by the integrator
+        // positions on periodic axes are kept inside the box by the integrator; truncation
+        // then the clamp give floor's cell (below 0 both give 0) without a call to libm's
+        // floor, which baseline x86-64 lacks as an instruction
         (c as i64).clamp(0, n - 1) as usize
     }
 
@@ -254,8 +256,16 @@ impl<const D: usize> CellGrid<D> {
             .with_min_len(4096)
             .map(|&i| h[i as usize])
             .collect();
+        // and each particle's squared reach (R h)^2, once per build rather than once per
+        // cell that has it among its candidates
+        let reach2: Vec<f64> = hs
+            .par_iter()
+            .with_min_len(4096)
+            .map(|&h| (radius * h) * (radius * h))
+            .collect();
         let q = Query {
             hs: &hs,
+            reach2: &reach2,
             radius,
             bnd,
             rule,
@@ -343,21 +353,28 @@ impl<const D: usize> CellGrid<D> {
             // SAFETY: `list_in` sets `wide` only where the CPU has AVX2
             return unsafe { self.list_cells_avx2(cells, q) };
         }
-        self.list_cells_in(cells, q)
+        self.list_cells_in::<false>(cells, q)
     }
 
     /// `list_cells_in` compiled for AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn list_cells_avx2(&self, cells: std::ops::Range<usize>, q: &Query) -> Chunk {
-        self.list_cells_in(cells, q)
+        self.list_cells_in::<true>(cells, q)
     }
 
     /// The body of `list_cells`, always inlined so that each instruction set compiles it whole.
+    /// `AVX2`: the hit masks are taken with AVX2 instructions; only `list_cells_avx2`, which
+    /// runs where the CPU has them, sets it.
     #[inline(always)]
-    fn list_cells_in(&self, cells: std::ops::Range<usize>, q: &Query) -> Chunk {
+    fn list_cells_in<const AVX2: bool>(&self, cells: std::ops::Range<usize>, q: &Query) -> Chunk {
         let Query {
-            hs, radius, bnd, rule, ..
+            hs,
+            reach2,
+            radius,
+            bnd,
+            rule,
+            ..
         } = *q;
         let mut ch = Chunk {
             idx: Vec::new(),
@@ -378,7 +395,7 @@ impl<const D: usize> CellGrid<D> {
                 continue;
             }
             let members = &self.order[lo..hi];
-            let (members_x, members_h) = (&self.xs[lo..hi], &hs[lo..hi]);
+            let (members_x, members_h, members_r2) = (&self.xs[lo..hi], &hs[lo..hi], &reach2[lo..hi]);
             let mut cc = [0i64; 3];
             let mut rest = c;
             for (k, v) in cc.iter_mut().enumerate().take(D) {
@@ -398,59 +415,75 @@ impl<const D: usize> CellGrid<D> {
             for b in buf_x.iter_mut() {
                 b.clear();
             }
+            // where this cell's own members start among the candidates: each particle finds
+            // itself there, so it drops one bit rather than testing every hit against itself
+            let mut own_at = usize::MAX;
             for &(o, shift) in &around {
                 let (l, r) = (self.start[o], self.start[o + 1]);
-                let bs = &self.order[l..r];
-                buf_b.extend_from_slice(bs);
+                if o == c {
+                    own_at = buf_b.len();
+                }
+                buf_b.extend_from_slice(&self.order[l..r]);
                 for k in 0..D {
                     buf_x[k].extend(self.xs[l..r].iter().map(|p| p[k] + shift[k]));
                 }
                 if rule == PairRule::MaxH {
                     // each candidate's own reach, once per cell rather than once per hit
-                    buf_rb2.extend(hs[l..r].iter().map(|&hb| (radius * hb) * (radius * hb)));
+                    buf_rb2.extend_from_slice(&reach2[l..r]);
                 }
             }
+            debug_assert!(own_at != usize::MAX, "a cell is among the cells around it");
             let m = buf_b.len();
-            r2s.resize(m, 0.0);
-            for ((&a, xa), &ha) in members.iter().zip(members_x).zip(members_h) {
-                let r2max = (radius * ha) * (radius * ha);
+            // the distances in whole groups of four, the padding at an infinite distance (never
+            // a hit), and the candidates in whole blocks of 64 (a block's index 0..64 then
+            // needs no bounds check)
+            let m4 = m.div_ceil(4) * 4;
+            buf_b.resize(m.div_ceil(BITS) * BITS, 0);
+            r2s.clear();
+            r2s.resize(m4, f64::INFINITY);
+            if rule == PairRule::MaxH {
+                buf_rb2.resize(m4, 0.0);
+            }
+            for (j, ((&a, xa), &r2max)) in members.iter().zip(members_x).zip(members_r2).enumerate() {
                 // pass 1: distances (branch-free, vectorised)
                 if shifted {
-                    distances::<D, false>(xa, &buf_x, bnd, &mut r2s);
+                    distances::<D, false>(xa, &buf_x, bnd, &mut r2s[..m]);
                 } else {
-                    distances::<D, true>(xa, &buf_x, bnd, &mut r2s);
+                    distances::<D, true>(xa, &buf_x, bnd, &mut r2s[..m]);
                 }
-                // pass 2: the hits, as one bit per candidate (compared four at a time where
-                // vectorised), then read off the set bits: work per hit, not per candidate (a
-                // box of cells holds 3-6 candidates per hit)
+                // pass 2: the hits, as one bit per candidate (four compares per instruction in
+                // AVX2), then read off the set bits: work per hit, not per candidate (a box of
+                // cells holds 3-6 candidates per hit)
                 let s = ch.idx.len() as u32;
-                ch.idx.reserve(m);
-                for (c0, (bs, rs)) in buf_b.chunks(64).zip(r2s.chunks(64)).enumerate() {
-                    // each candidate's own reach, under MaxH
-                    let rb2 = if rule == PairRule::MaxH {
-                        &buf_rb2[c0 * 64..c0 * 64 + rs.len()]
+                let me = own_at + j;
+                for (c0, (bs, rs)) in buf_b.chunks_exact(BITS).zip(r2s.chunks(BITS)).enumerate() {
+                    let bs: &[u32; BITS] = bs.try_into().unwrap();
+                    // a within R h_a of b, and under MaxH, b beyond R h_b of a: b's own
+                    // search misses a, so a hands itself over
+                    let (mut bits, mut give) = if rule == PairRule::MaxH {
+                        hit_bits::<AVX2, true>(rs, r2max, &buf_rb2[c0 * BITS..c0 * BITS + rs.len()])
                     } else {
-                        &[][..]
+                        hit_bits::<AVX2, false>(rs, r2max, &[])
                     };
-                    let mut bits = within_bits(rs, r2max);
-                    while bits != 0 {
-                        let i = bits.trailing_zeros() as usize;
-                        bits &= bits - 1;
-                        if bs[i] != a {
-                            ch.idx.push(bs[i]);
-                            // a within R h_a of b but b beyond R h_b of a: b's own search
-                            // misses a, so a hands itself over
-                            if rule == PairRule::MaxH && rs[i] >= rb2[i] {
-                                ch.handed.push((bs[i], a));
-                            }
-                        }
+                    if me / BITS == c0 {
+                        // a itself
+                        bits &= !(1u64 << (me % BITS));
                     }
+                    give &= bits;
+                    while give != 0 {
+                        let i = give.trailing_zeros() as usize % BITS;
+                        give &= give - 1;
+                        ch.handed.push((bs[i], a));
+                    }
+                    push_hits(&mut ch.idx, bits, bs);
                 }
                 // in order of index: the pair loops then read the neighbours' fields in
                 // ascending addresses, and a list reused across steps gives the scalar forms
                 // sums that do not depend on when it was built (callgrind, 2D: in the box's own
                 // order the list build ran 12% fewer instructions, but the force loop took 17%
-                // more L1 read misses, and the steps were slower)
+                // more L1 read misses, and the steps were slower). Sorting the candidates once
+                // per cell instead, so that the hits come out in order, cost as much in 3D
+                // (a cell's ~460 candidates for its ~17 members) and more in 2D.
                 ch.idx[s as usize..].sort_unstable();
                 ch.who.push((a, s, ch.idx.len() as u32));
                 if ch.who.len() == 1 {
@@ -473,6 +506,8 @@ impl<const D: usize> CellGrid<D> {
 struct Query<'a> {
     /// h in the grid's order (as `xs` holds the positions)
     hs: &'a [f64],
+    /// (radius h)^2 in the same order
+    reach2: &'a [f64],
     radius: f64,
     bnd: &'a Boundary,
     rule: PairRule,
@@ -516,13 +551,57 @@ fn distances<const D: usize, const WRAP: bool>(pa: &[f64; 3], bx: &[Vec<f64>; 3]
     }
 }
 
-/// Bit i set where `r2[i] < r2max` (at most 64 values), without a branch per value.
+/// Candidates per block of the hit test: one bit each in a u64.
+const BITS: usize = 64;
+
+/// For a group of at most 64 squared distances in whole fours: bit i of the first mask set
+/// where `r2[i] < t` (a hit), and if `GIVE`, of the second where `r2[i] >= rb2[i]` (b does not
+/// reach a). Without a branch per value.
 #[inline(always)]
-fn within_bits(r2: &[f64], r2max: f64) -> u64 {
-    debug_assert!(r2.len() <= 64, "one u64 holds 64 candidates, not {}", r2.len());
-    r2.iter()
-        .enumerate()
-        .fold(0u64, |bits, (i, &v)| bits | (((v < r2max) as u64) << i))
+fn hit_bits<const AVX2: bool, const GIVE: bool>(r2: &[f64], t: f64, rb2: &[f64]) -> (u64, u64) {
+    debug_assert!(r2.len() <= BITS && r2.len() % 4 == 0 && (!GIVE || rb2.len() == r2.len()));
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        use std::arch::x86_64::*;
+        let (mut hit, mut give) = (0u64, 0u64);
+        // SAFETY: AVX2 is set only by `list_cells_avx2`, which runs where the CPU has AVX2;
+        // each load reads four values of a whole group of four
+        unsafe {
+            let tv = _mm256_set1_pd(t);
+            for q in 0..r2.len() / 4 {
+                let v = _mm256_loadu_pd(r2[4 * q..4 * q + 4].as_ptr());
+                let lt = _mm256_cmp_pd::<_CMP_LT_OQ>(v, tv);
+                hit |= (_mm256_movemask_pd(lt) as u64) << (4 * q);
+                if GIVE {
+                    let ge = _mm256_cmp_pd::<_CMP_GE_OQ>(v, _mm256_loadu_pd(rb2[4 * q..4 * q + 4].as_ptr()));
+                    give |= (_mm256_movemask_pd(ge) as u64) << (4 * q);
+                }
+            }
+        }
+        return (hit, give);
+    }
+    let (mut hit, mut give) = (0u64, 0u64);
+    for (i, &v) in r2.iter().enumerate() {
+        hit |= ((v < t) as u64) << i;
+        if GIVE {
+            give |= ((v >= rb2[i]) as u64) << i;
+        }
+    }
+    (hit, give)
+}
+
+/// Append `block[i]` for each set bit i, lowest first. Gathered in a local buffer first: pushed
+/// one by one, the list's length went through memory at every hit (14 instructions a hit).
+#[inline(always)]
+fn push_hits(out: &mut Vec<u32>, bits: u64, block: &[u32; BITS]) {
+    let mut hits = [0u32; BITS];
+    let (mut k, mut b) = (0, bits);
+    while b != 0 {
+        hits[k % BITS] = block[b.trailing_zeros() as usize % BITS];
+        k += 1;
+        b &= b - 1;
+    }
+    out.extend_from_slice(&hits[..k]);
 }
 
 /// Merge the sorted list at `own` with the givers of handed pairs (recipient, giver),

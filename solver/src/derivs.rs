@@ -888,3 +888,25 @@ fn check_finite(p: &Particles) -> Result<(), SolverError> {
         None => Ok(()),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_finite_check_names_the_first_bad_particle_in_index_order() {
+        // three chunks of the scan; bad values in the last and the middle chunk
+        let n = 2 * COPY_CHUNK + 100;
+        let mut p = Particles::new(vec![[0.0; 3]; n], vec![1.0; n], vec![0.1; n]);
+        p.rho.iter_mut().for_each(|r| *r = 1.0);
+        assert!(check_finite(&p).is_ok(), "finite state refused");
+        p.dbevol[2 * COPY_CHUNK + 7][1] = f64::INFINITY;
+        p.dudt[COPY_CHUNK + 3] = f64::NAN;
+        match check_finite(&p) {
+            Err(SolverError::NonFinite { particle, quantity, .. }) => {
+                assert_eq!((particle, quantity), (COPY_CHUNK + 3, "du/dt"));
+            }
+            other => panic!("expected a non-finite du/dt, got {other:?}"),
+        }
+    }
+}

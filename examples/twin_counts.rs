@@ -1,0 +1,170 @@
+//! Instruction counts of the generated scalar kernels against their hand-written twins, for
+//! hosts whose timings are too noisy to rank two loops that differ by a few per cent. Each
+//! kernel runs once over the same particles and list, one particle at a time through a
+//! function pointer (as the solver calls it), inside `pass`; callgrind counts each call of
+//! `pass` in a dump of its own. Not part of the test command.
+//!
+//!     cargo build --release -p spmhd-examples --example twin_counts
+//!     valgrind --tool=callgrind --toggle-collect='*twin_counts*pass*' \
+//!         --dump-after='*twin_counts*pass*' --callgrind-out-file=tc.out \
+//!         target/release/examples/twin_counts
+//!
+//! The program prints the kernels in call order: dump `tc.out.N` (N from 1) is the N-th.
+//! `grep summary tc.out.N` gives its instructions. Without valgrind it only checks that each
+//! generated kernel and its twin agree to 1e-9 (relative), as the twin tests do.
+use spmhd::handwritten;
+use spmhd::kernels::M4;
+use spmhd::neighbours::{filter_max_h, CellGrid, PairRule};
+use spmhd::ops::{density, force};
+use spmhd::rt::{Boundary, Kernel, NeighbourList};
+use spmhd::setups::problems;
+
+/// The inputs one kernel pass needs.
+struct Case<'a> {
+    force_in: force::Inputs<'a>,
+    density_in: density::Inputs<'a>,
+    bnd: &'a Boundary,
+    /// every pair within R max(h_a, h_b): the force loop's pairs
+    force_list: NeighbourList,
+    /// every pair within R h_a: the density loop's pairs
+    own_list: NeighbourList,
+}
+
+/// One force kernel over every particle. Never inlined, so that callgrind sees each call.
+#[inline(never)]
+fn pass(f: force::EvalFn, c: &Case, par: &force::Params, out: &mut [force::Out]) {
+    for (a, o) in out.iter_mut().enumerate() {
+        *o = f(&c.force_in, par, c.bnd, &c.force_in.load_a(a), c.force_list.of(a));
+    }
+}
+
+/// One density kernel over every particle (its own `pass`, for the same reason).
+#[inline(never)]
+fn pass_density(f: density::EvalFn, c: &Case, out: &mut [density::Out]) {
+    for (a, o) in out.iter_mut().enumerate() {
+        *o = f(
+            &c.density_in,
+            &density::Params {},
+            c.bnd,
+            &c.density_in.load_a(a),
+            c.own_list.of(a),
+        );
+    }
+}
+
+/// The largest relative difference between two sets of outputs, field by field of their
+/// `Debug` forms (the outputs are plain structs of f64s and arrays of them).
+fn max_rel_diff<T: std::fmt::Debug>(a: &[T], b: &[T]) -> f64 {
+    let nums = |s: String| -> Vec<f64> {
+        s.split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == 'e' || c == 'E'))
+            .filter_map(|t| t.parse::<f64>().ok())
+            .collect()
+    };
+    let scale = a
+        .iter()
+        .flat_map(|x| nums(format!("{x:?}")))
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+        .max(f64::MIN_POSITIVE);
+    a.iter()
+        .zip(b)
+        .flat_map(|(x, y)| nums(format!("{x:?}")).into_iter().zip(nums(format!("{y:?}"))))
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs() / scale))
+}
+
+fn full_mhd() -> force::Effects {
+    force::Effects {
+        mhd: true,
+        borve: true,
+        cleaning: true,
+        viscosity: true,
+        resistivity: true,
+        resistivity_phantom_speed: true,
+        energy: true,
+        conductivity: true,
+        field_gradients: true,
+        ..Default::default()
+    }
+}
+
+fn hydro() -> force::Effects {
+    force::Effects {
+        viscosity: true,
+        energy: true,
+        conductivity: true,
+        ..Default::default()
+    }
+}
+
+fn run<const D: usize>(label: &str, sim: &spmhd::integrate::Simulation<M4, D>, order: &mut Vec<String>) {
+    let p = &sim.p;
+    let bnd = &sim.domain.bnd;
+    let n = p.len();
+    let hmax = p.h.iter().cloned().fold(0.0, f64::max);
+    let grid = CellGrid::<D>::build(&p.x, bnd, sim.domain.lo, M4::RADIUS * hmax);
+    let c = Case {
+        force_in: spmhd::derivs::force_inputs(p),
+        density_in: density::Inputs {
+            x: &p.x,
+            h: &p.h,
+            m: &p.m,
+            v: &p.v,
+        },
+        bnd,
+        force_list: filter_max_h::<D>(sim.ws.force_list(), &p.x, &p.h, M4::RADIUS, bnd),
+        own_list: grid.list(&p.h, M4::RADIUS, bnd, PairRule::OwnH),
+    };
+    let par = force::Params {
+        beta_av: 2.0,
+        alpha_u: 1.0,
+    };
+    let pairs: [(&str, force::Effects, force::EvalFn); 2] = [
+        (
+            "full MHD + cleaning",
+            full_mhd(),
+            handwritten::force::eval_full_mhd::<M4, D>,
+        ),
+        ("hydro only", hydro(), handwritten::force::eval_hydro::<M4, D>),
+    ];
+    for (name, eff, twin) in pairs {
+        let gen = spmhd::variants::force_scalar_eval(M4::NAME, D, &eff).unwrap();
+        let (mut o1, mut o2) = (vec![force::Out::default(); n], vec![force::Out::default(); n]);
+        pass(gen, &c, &par, &mut o1);
+        order.push(format!("{label} force, {name}, generated (scalar form)"));
+        pass(twin, &c, &par, &mut o2);
+        order.push(format!("{label} force, {name}, hand-written"));
+        let d = max_rel_diff(&o1, &o2);
+        assert!(
+            d < 1e-9,
+            "{label} force, {name}: generated and hand-written differ by {d:e}"
+        );
+    }
+    let deff = density::Effects {
+        velocity_gradients: true,
+    };
+    let gen = spmhd::variants::density_scalar_eval(M4::NAME, D, &deff).unwrap();
+    let twin: density::EvalFn = |inp, _, bnd, ai, nbrs| handwritten::density::eval::<M4, D>(inp, bnd, ai, nbrs);
+    let (mut d1, mut d2) = (vec![density::Out::default(); n], vec![density::Out::default(); n]);
+    pass_density(gen, &c, &mut d1);
+    order.push(format!("{label} density, generated (scalar form)"));
+    pass_density(twin, &c, &mut d2);
+    order.push(format!("{label} density, hand-written"));
+    let d = max_rel_diff(&d1, &d2);
+    assert!(d < 1e-9, "{label} density: generated and hand-written differ by {d:e}");
+    println!(
+        "{label}: {n} particles, {:.1} force pairs and {:.1} density pairs per particle",
+        c.force_list.pairs() as f64 / n as f64,
+        c.own_list.pairs() as f64 / n as f64
+    );
+}
+
+fn main() {
+    let mut order = Vec::new();
+    let s2 = problems::orszag_tang_2d(128).start::<M4, 2>().unwrap();
+    run("2D Orszag-Tang 128x148", &s2, &mut order);
+    let s3 = problems::orszag_tang_3d(32).start::<M4, 3>().unwrap();
+    run("3D Orszag-Tang slab 32x36x24", &s3, &mut order);
+    println!("\nthe kernels in call order (callgrind dump N is the N-th):");
+    for (i, k) in order.iter().enumerate() {
+        println!("{:2}: {k}", i + 1);
+    }
+}

@@ -1,17 +1,20 @@
 //! Instruction counts of the generated scalar kernels against their hand-written twins, for
 //! hosts whose timings are too noisy to rank two loops that differ by a few per cent. Each
 //! kernel runs once over the same particles and list, one particle at a time through a
-//! function pointer (as the solver calls it), inside `pass`; callgrind counts each call of
-//! `pass` in a dump of its own. Not part of the test command.
+//! function pointer (as the solver calls it), from `pass_full_mhd`, `pass_hydro` or
+//! `pass_density`, so that callgrind gives each kernel's instructions as a callee of one of
+//! those. Not part of the test command.
 //!
 //!     cargo build --release -p spmhd-examples --example twin_counts
-//!     valgrind --tool=callgrind --toggle-collect='*twin_counts*pass*' \
-//!         --dump-after='*twin_counts*pass*' --callgrind-out-file=tc.out \
+//!     valgrind --tool=callgrind --demangle=no --callgrind-out-file=tc.out \
 //!         target/release/examples/twin_counts
+//!     callgrind_annotate --inclusive=yes --tree=calling tc.out | grep -A8 '\*.*twin_counts.*pass'
 //!
-//! The program prints the kernels in call order: dump `tc.out.N` (N from 1) is the N-th.
-//! `grep summary tc.out.N` gives its instructions. Without valgrind it only checks that each
-//! generated kernel and its twin agree to 1e-9 (relative), as the twin tests do.
+//! `--demangle=no` keeps the kernels apart: demangled, every variant of the generated loop has
+//! the same name. Under each `pass_*`, the callees' call counts tell the dimension (18,944
+//! particles in 2D, 27,648 in 3D); the twins are named (`handwritten`; the density twin is
+//! the closure called through `FnOnce::call_once`). Without valgrind the program only checks that each generated
+//! kernel and its twin agree to 1e-9 (relative), as the twin tests do.
 use spmhd::handwritten;
 use spmhd::kernels::M4;
 use spmhd::neighbours::{filter_max_h, CellGrid, PairRule};
@@ -30,12 +33,28 @@ struct Case<'a> {
     own_list: NeighbourList,
 }
 
-/// One force kernel over every particle. Never inlined, so that callgrind sees each call.
-#[inline(never)]
+/// One force kernel over every particle.
+#[inline(always)]
 fn pass(f: force::EvalFn, c: &Case, par: &force::Params, out: &mut [force::Out]) {
     for (a, o) in out.iter_mut().enumerate() {
         *o = f(&c.force_in, par, c.bnd, &c.force_in.load_a(a), c.force_list.of(a));
     }
+}
+
+/// `pass` of the full-MHD pair, never inlined: callgrind shows its two kernels as callees.
+/// (The `black_box` makes its code differ from `pass_hydro`'s, which the compiler would
+/// otherwise merge into one function.)
+#[inline(never)]
+fn pass_full_mhd(f: force::EvalFn, c: &Case, par: &force::Params, out: &mut [force::Out]) {
+    std::hint::black_box(1u8);
+    pass(f, c, par, out)
+}
+
+/// `pass` of the hydro pair (its own function, for the same reason).
+#[inline(never)]
+fn pass_hydro(f: force::EvalFn, c: &Case, par: &force::Params, out: &mut [force::Out]) {
+    std::hint::black_box(2u8);
+    pass(f, c, par, out)
 }
 
 /// One density kernel over every particle (its own `pass`, for the same reason).
@@ -117,15 +136,22 @@ fn run<const D: usize>(label: &str, sim: &spmhd::integrate::Simulation<M4, D>, o
         beta_av: 2.0,
         alpha_u: 1.0,
     };
-    let pairs: [(&str, force::Effects, force::EvalFn); 2] = [
+    type Pass = fn(force::EvalFn, &Case, &force::Params, &mut [force::Out]);
+    let pairs: [(&str, force::Effects, force::EvalFn, Pass); 2] = [
         (
             "full MHD + cleaning",
             full_mhd(),
             handwritten::force::eval_full_mhd::<M4, D>,
+            pass_full_mhd,
         ),
-        ("hydro only", hydro(), handwritten::force::eval_hydro::<M4, D>),
+        (
+            "hydro only",
+            hydro(),
+            handwritten::force::eval_hydro::<M4, D>,
+            pass_hydro,
+        ),
     ];
-    for (name, eff, twin) in pairs {
+    for (name, eff, twin, pass) in pairs {
         let gen = spmhd::variants::force_scalar_eval(M4::NAME, D, &eff).unwrap();
         let (mut o1, mut o2) = (vec![force::Out::default(); n], vec![force::Out::default(); n]);
         pass(gen, &c, &par, &mut o1);
@@ -163,7 +189,7 @@ fn main() {
     run("2D Orszag-Tang 128x148", &s2, &mut order);
     let s3 = problems::orszag_tang_3d(32).start::<M4, 3>().unwrap();
     run("3D Orszag-Tang slab 32x36x24", &s3, &mut order);
-    println!("\nthe kernels in call order (callgrind dump N is the N-th):");
+    println!("\nthe kernels in call order:");
     for (i, k) in order.iter().enumerate() {
         println!("{:2}: {k}", i + 1);
     }

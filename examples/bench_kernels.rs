@@ -64,21 +64,6 @@ struct Row {
     paired: Option<[f64; 3]>,
 }
 
-fn full_mhd() -> force::Effects {
-    force::Effects {
-        mhd: true,
-        borve: true,
-        cleaning: true,
-        viscosity: true,
-        resistivity: true,
-        resistivity_phantom_speed: true,
-        energy: true,
-        conductivity: true,
-        field_gradients: true,
-        ..Default::default()
-    }
-}
-
 fn bench<K: Kernel, const D: usize>(
     label: &str,
     sim: &Simulation<K, D>,
@@ -144,15 +129,10 @@ fn bench<K: Kernel, const D: usize>(
         beta_av: 2.0,
         alpha_u: 1.0,
     };
-    let eff = full_mhd();
-    let mut no_clean = full_mhd();
+    let eff = handwritten::force::full_mhd_effects();
+    let mut no_clean = eff;
     no_clean.cleaning = false;
-    let hydro = force::Effects {
-        viscosity: true,
-        energy: true,
-        conductivity: true,
-        ..Default::default()
-    };
+    let hydro = handwritten::force::hydro_effects();
     let scalar = |e: &force::Effects| spmhd::variants::force_scalar_eval(K::NAME, D, e).unwrap();
     // the lane form in the baseline instruction set and in the widest this CPU has
     let wide = LaneIsa::best();

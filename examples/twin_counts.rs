@@ -90,30 +90,6 @@ fn max_rel_diff<T: std::fmt::Debug>(a: &[T], b: &[T]) -> f64 {
         .fold(0.0f64, |m, (x, y)| m.max((x - y).abs() / scale))
 }
 
-fn full_mhd() -> force::Effects {
-    force::Effects {
-        mhd: true,
-        borve: true,
-        cleaning: true,
-        viscosity: true,
-        resistivity: true,
-        resistivity_phantom_speed: true,
-        energy: true,
-        conductivity: true,
-        field_gradients: true,
-        ..Default::default()
-    }
-}
-
-fn hydro() -> force::Effects {
-    force::Effects {
-        viscosity: true,
-        energy: true,
-        conductivity: true,
-        ..Default::default()
-    }
-}
-
 fn run<const D: usize>(label: &str, sim: &spmhd::integrate::Simulation<M4, D>, order: &mut Vec<String>) {
     let p = &sim.p;
     let bnd = &sim.domain.bnd;
@@ -140,13 +116,13 @@ fn run<const D: usize>(label: &str, sim: &spmhd::integrate::Simulation<M4, D>, o
     let pairs: [(&str, force::Effects, force::EvalFn, Pass); 2] = [
         (
             "full MHD + cleaning",
-            full_mhd(),
+            handwritten::force::full_mhd_effects(),
             handwritten::force::eval_full_mhd::<M4, D>,
             pass_full_mhd,
         ),
         (
             "hydro only",
-            hydro(),
+            handwritten::force::hydro_effects(),
             handwritten::force::eval_hydro::<M4, D>,
             pass_hydro,
         ),

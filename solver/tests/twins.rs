@@ -352,24 +352,11 @@ enum Mode {
 }
 
 impl Mode {
+    /// The effects the twin of this mode computes.
     fn effects(self) -> force::Effects {
-        let mhd = self == Mode::FullMhd;
-        // FullMhd: mhd, borve (which switches on the symmetric div B), cleaning with the
-        // symmetric grad psi, viscosity, resistivity, energy, conductivity, field_gradients
-        // (grad B and curl B); every other
-        // effect (grad_psi_diff, and the alternative symmetric-div-B cleaning) stays off.
-        force::Effects {
-            mhd,
-            borve: mhd,
-            cleaning: mhd,
-            viscosity: true,
-            resistivity: mhd,
-            // the twin is Phantom's scheme: v_sig,B = |v_ab x rhat|
-            resistivity_phantom_speed: mhd,
-            energy: true,
-            conductivity: true,
-            field_gradients: mhd,
-            ..Default::default()
+        match self {
+            Mode::FullMhd => handwritten::force::full_mhd_effects(),
+            Mode::Hydro => handwritten::force::hydro_effects(),
         }
     }
 }

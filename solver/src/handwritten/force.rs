@@ -27,9 +27,38 @@
 //!   ¼ᾱ_B v_sig,B K_ab |B_ab|² − ½ α_u v_sig,u (u_a − u_b) m_b [F_a/(Ω_a ρ_a) + F_b/(Ω_b ρ_b)],
 //!   v_sig,u = √(|P_a − P_b|/(½(ρ_a + ρ_b)));
 //! - v_sig,max = max(0, max_b [max(v_wave,a, v_wave,b) − β v_r]).
-use crate::ops::force::{Inputs, Out, Params, A};
+use crate::ops::force::{Effects, Inputs, Out, Params, A};
 use crate::rt::{Boundary, EffectError, Kernel, NeighbourList};
 use rayon::prelude::*;
+
+/// The effects [`eval_full_mhd`] computes: `mhd`, `borve` (which brings the symmetric div B),
+/// `cleaning` with the symmetric grad psi, `viscosity`, `resistivity` with Phantom's
+/// v_sig,B = |v_ab x rhat|, `energy`, `conductivity` and `field_gradients` (grad B and curl B);
+/// every other effect off.
+pub fn full_mhd_effects() -> Effects {
+    Effects {
+        mhd: true,
+        borve: true,
+        cleaning: true,
+        viscosity: true,
+        resistivity: true,
+        resistivity_phantom_speed: true,
+        energy: true,
+        conductivity: true,
+        field_gradients: true,
+        ..Default::default()
+    }
+}
+
+/// The effects [`eval_hydro`] computes: `viscosity`, `energy` and `conductivity`.
+pub fn hydro_effects() -> Effects {
+    Effects {
+        viscosity: true,
+        energy: true,
+        conductivity: true,
+        ..Default::default()
+    }
+}
 
 /// One particle of the force loop with full MHD (see the module doc for the effects).
 pub fn eval_full_mhd<K: Kernel, const D: usize>(

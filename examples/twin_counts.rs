@@ -14,7 +14,8 @@
 //! the same name. Under each `pass_*`, the callees' call counts tell the dimension (18,944
 //! particles in 2D, 27,648 in 3D); the twins are named (`handwritten`; the density twin is
 //! the closure called through `FnOnce::call_once`). Without valgrind the program only checks that each generated
-//! kernel and its twin agree to 1e-9 (relative), as the twin tests do.
+//! kernel and its twin agree to 1e-9 of the largest output magnitude (a coarse check; the
+//! twin tests are the precise one), and that neither gives a NaN or infinity the other lacks.
 use spmhd::handwritten;
 use spmhd::kernels::M4;
 use spmhd::neighbours::{filter_max_h, CellGrid, PairRule};
@@ -71,23 +72,57 @@ fn pass_density(f: density::EvalFn, c: &Case, out: &mut [density::Out]) {
     }
 }
 
-/// The largest relative difference between two sets of outputs, field by field of their
-/// `Debug` forms (the outputs are plain structs of f64s and arrays of them).
-fn max_rel_diff<T: std::fmt::Debug>(a: &[T], b: &[T]) -> f64 {
-    let nums = |s: String| -> Vec<f64> {
-        s.split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == 'e' || c == 'E'))
-            .filter_map(|t| t.parse::<f64>().ok())
-            .collect()
-    };
+/// The largest difference between two runs' outputs (a row of values per particle), over the
+/// largest finite magnitude among them all. A coarse check: an output that is zero but for
+/// rounding (dρ/dt in the divergence-free Orszag-Tang start) cannot be measured against its
+/// own size; the twin tests, which scale each value by its own error bound, are the precise
+/// one. A non-finite value in either, unless both have the same bits, counts as infinitely far.
+fn max_rel_diff(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
     let scale = a
         .iter()
-        .flat_map(|x| nums(format!("{x:?}")))
-        .fold(0.0f64, |m, v| m.max(v.abs()))
-        .max(f64::MIN_POSITIVE);
-    a.iter()
-        .zip(b)
-        .flat_map(|(x, y)| nums(format!("{x:?}")).into_iter().zip(nums(format!("{y:?}"))))
-        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs() / scale))
+        .flatten()
+        .map(|v| v.abs())
+        .filter(|v| v.is_finite())
+        .fold(f64::MIN_POSITIVE, f64::max);
+    let mut worst = 0.0f64;
+    for (x, y) in a.iter().zip(b) {
+        assert_eq!(x.len(), y.len(), "rows of different lengths");
+        for (&x, &y) in x.iter().zip(y) {
+            let d = if x.to_bits() == y.to_bits() {
+                0.0
+            } else if !(x.is_finite() && y.is_finite()) {
+                f64::INFINITY
+            } else {
+                (x - y).abs() / scale
+            };
+            worst = worst.max(d);
+        }
+    }
+    worst
+}
+
+/// Every output of the force loop, one value per component: dvdt, dbevol, grad_b, curl_b,
+/// then div_b_sym, div_b, drhodt, dudt, vsig_max.
+fn force_values(o: &force::Out) -> Vec<f64> {
+    let scalars = [o.div_b_sym, o.div_b, o.drhodt, o.dudt, o.vsig_max];
+    (o.dvdt
+        .iter()
+        .chain(&o.dbevol)
+        .chain(&o.grad_b)
+        .chain(&o.curl_b)
+        .chain(&scalars))
+    .copied()
+    .collect()
+}
+
+/// Every output of the density loop, one value per component: rho, drhodh, omega, div_v,
+/// curl_v.
+fn density_values(o: &density::Out) -> Vec<f64> {
+    [o.rho, o.drhodh, o.omega, o.div_v]
+        .iter()
+        .chain(&o.curl_v)
+        .copied()
+        .collect()
 }
 
 fn run<const D: usize>(label: &str, sim: &spmhd::integrate::Simulation<M4, D>, order: &mut Vec<String>) {
@@ -134,7 +169,10 @@ fn run<const D: usize>(label: &str, sim: &spmhd::integrate::Simulation<M4, D>, o
         order.push(format!("{label} force, {name}, generated (scalar form)"));
         pass(twin, &c, &par, &mut o2);
         order.push(format!("{label} force, {name}, hand-written"));
-        let d = max_rel_diff(&o1, &o2);
+        let d = max_rel_diff(
+            &o1.iter().map(force_values).collect::<Vec<_>>(),
+            &o2.iter().map(force_values).collect::<Vec<_>>(),
+        );
         assert!(
             d < 1e-9,
             "{label} force, {name}: generated and hand-written differ by {d:e}"
@@ -150,7 +188,10 @@ fn run<const D: usize>(label: &str, sim: &spmhd::integrate::Simulation<M4, D>, o
     order.push(format!("{label} density, generated (scalar form)"));
     pass_density(twin, &c, &mut d2);
     order.push(format!("{label} density, hand-written"));
-    let d = max_rel_diff(&d1, &d2);
+    let d = max_rel_diff(
+        &d1.iter().map(density_values).collect::<Vec<_>>(),
+        &d2.iter().map(density_values).collect::<Vec<_>>(),
+    );
     assert!(d < 1e-9, "{label} density: generated and hand-written differ by {d:e}");
     println!(
         "{label}: {n} particles, {:.1} force pairs and {:.1} density pairs per particle",

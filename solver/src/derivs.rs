@@ -869,14 +869,10 @@ fn check_finite(p: &Particles) -> Result<(), SolverError> {
     let bad = (0..n.div_ceil(COPY_CHUNK))
         .into_par_iter()
         .filter_map(|c| {
-            (c * COPY_CHUNK..((c + 1) * COPY_CHUNK).min(n)).find(|&a| {
-                let v = checks(a);
-                !(v[0].1.is_finite()
-                    & v[1].1.is_finite()
-                    & v[2].1.is_finite()
-                    & v[3].1.is_finite()
-                    & v[4].1.is_finite())
-            })
+            // `&`, not `&&`: every check of a particle without a branch between them, and
+            // a check added to `checks` is in the scan without a change here
+            (c * COPY_CHUNK..((c + 1) * COPY_CHUNK).min(n))
+                .find(|&a| !checks(a).iter().fold(true, |ok, (_, v)| ok & v.is_finite()))
         })
         .find_first(|_| true);
     match bad.and_then(|a| checks(a).into_iter().find(|(_, v)| !v.is_finite()).map(|q| (a, q))) {

@@ -84,9 +84,7 @@ fn bench<K: Kernel, const D: usize>(
         m: &p.m,
         v: &p.v,
     };
-    let deff = density::Effects {
-        velocity_gradients: true,
-    };
+    let deff = handwritten::density::effects();
     // the variants compiled in the solver crate (spmhd::variants), as the solver runs them
     let dens = spmhd::variants::density_of::<K, D>(&deff).unwrap();
     let (mut d1, mut d2) = (vec![density::Out::default(); n], vec![density::Out::default(); n]);

@@ -5,7 +5,7 @@
 //! about 10^4, 10^5 and 10^6 particles, with the exponent of time per step against N.
 //! Not part of the test command: timings belong in benchmarks.
 //!
-//!     cargo run --release -p spmhd-examples --example bench_steps [-- --steps N --nx3 64 --nx2 128 --only 2d|3d --threads T --scaling --shuffle --reorder N --warm T --isa baseline|avx2]
+//!     cargo run --release -p spmhd-examples --example bench_steps [-- --steps N --nx3 64 --nx2 128 --only 2d|3d --threads T --switch mm|constant --scaling --shuffle --reorder N --warm T --isa baseline|avx2]
 use spmhd::config::*;
 use spmhd::derivs::PhaseTimes;
 use spmhd::kernels::M4;
@@ -234,6 +234,32 @@ fn main() {
         .iter()
         .position(|a| a == "--reorder")
         .and_then(|i| args.get(i + 1)?.parse().ok());
+    // --switch mm|constant: the viscosity switch. The peers run one (NDSPMHD Morris-Monaghan
+    // with alpha in [0.1, 1]; Phantom Cullen-Dehnen in [0, 1], which we do not have: Morris-
+    // Monaghan in [0, 1] stands in, at the same cost per step), so the default is mm
+    let switch: String = arg(&args, "--switch", "mm".to_string());
+    if switch != "mm" && switch != "constant" {
+        eprintln!("--switch takes `mm` (the default, as the peers run) or `constant` (alpha = 1 fixed)");
+        std::process::exit(2);
+    }
+    println!(
+        "viscosity switch (--switch): {}",
+        if switch == "mm" {
+            "Morris-Monaghan, alpha in [0.1, 1] in 2D (NDSPMHD's) and [0, 1] in 3D (Phantom's range; Phantom's switch is Cullen-Dehnen)"
+        } else {
+            "none, alpha = 1 fixed"
+        }
+    );
+    let with_switch = |s: &mut Setup, alpha_min: f64| {
+        if switch == "mm" {
+            if let Some(v) = s.physics.viscosity.as_mut() {
+                v.switch = ViscositySwitch::MorrisMonaghan {
+                    alpha_min,
+                    alpha_max: v.alpha,
+                };
+            }
+        }
+    };
     let prepare = |s: &mut Setup| {
         if shuffled {
             shuffle(s);
@@ -252,8 +278,10 @@ fn main() {
     );
     header();
     if only != "3d" && only != "scaling" {
-        // NDSPMHD's scheme: M4, hfact 1.2, MM viscosity switch; here with constrained cleaning
+        // NDSPMHD's scheme: M4, hfact 1.2, MM viscosity switch (--switch); here with
+        // constrained cleaning
         let mut s = problems::orszag_tang_2d(nx2);
+        with_switch(&mut s, 0.1);
         prepare(&mut s);
         s.physics.cleaning = Some(Cleaning {
             sigma: 0.2,
@@ -265,6 +293,7 @@ fn main() {
     if only != "2d" && only != "scaling" {
         // Phantom's scheme (PEERS.md): sigma = 1, alpha_B = 1 with |v x rhat|, conductivity, Borve ramp
         let mut s = problems::orszag_tang_3d(nx3);
+        with_switch(&mut s, 0.0);
         prepare(&mut s);
         let (a, b) = (run::<M4, 3>(&s, steps, t1, warm), run::<M4, 3>(&s, steps, t2, warm));
         report("3D Orszag-Tang slab", ("Phantom", 13.8, Some(7.4)), &a, &b);

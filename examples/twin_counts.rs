@@ -178,9 +178,7 @@ fn run<const D: usize>(label: &str, sim: &spmhd::integrate::Simulation<M4, D>, o
             "{label} force, {name}: generated and hand-written differ by {d:e}"
         );
     }
-    let deff = density::Effects {
-        velocity_gradients: true,
-    };
+    let deff = handwritten::density::effects();
     let gen = spmhd::variants::density_scalar_eval(M4::NAME, D, &deff).unwrap();
     let twin: density::EvalFn = |inp, _, bnd, ai, nbrs| handwritten::density::eval::<M4, D>(inp, bnd, ai, nbrs);
     let (mut d1, mut d2) = (vec![density::Out::default(); n], vec![density::Out::default(); n]);

@@ -161,8 +161,10 @@ impl Variants {
         );
         let energy = matches!(ph.eos, Eos::Adiabatic { .. });
         Variants {
+            // the switch needs div v only; curl v is for the diagnostics output
             density: density::Effects {
-                velocity_gradients: mm || ph.gradients,
+                velocity_divergence: mm || ph.gradients,
+                velocity_curl: ph.gradients,
             },
             primitives: primitives::Effects {
                 isothermal: !energy,
@@ -330,7 +332,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
     let dens_eval = crate::variants::density_of::<K, D>(&var.density)?;
     let hfact = num.hfact;
     let tol = num.h_tol;
-    let vel_grad = var.density.velocity_gradients;
+    let (with_div_v, with_curl_v) = (var.density.velocity_divergence, var.density.velocity_curl);
     // the density outputs go straight into the particle storage, chunk by chunk; only the new
     // h waits in a buffer, since every particle's search reads the old h of the others
     let Particles {
@@ -376,8 +378,10 @@ pub fn evaluate<K: Kernel, const D: usize>(
                 hn[i] = ha;
                 rho[i] = o.rho;
                 omega[i] = o.omega;
-                if vel_grad {
+                if with_div_v {
                     div_v[i] = o.div_v;
+                }
+                if with_curl_v {
                     curl_v[i] = o.curl_v;
                 }
                 its += it;

@@ -501,7 +501,7 @@ impl Stats {
     }
 }
 
-/// Compare the generated density loop (velocity_gradients on) with the twin on every particle.
+/// Compare the generated density loop (div v and curl v on) with the twin on every particle.
 fn compare_density<K: Kernel, const D: usize>(s: &Set, gen: &[density::Out], what: &str) -> Stats {
     let inp = s.density_inputs();
     let mut st = Stats::default();
@@ -519,9 +519,7 @@ fn compare_density<K: Kernel, const D: usize>(s: &Set, gen: &[density::Out], wha
 
 /// The density loop in the form the solver runs (`variants::density_of`).
 fn gen_density<K: Kernel, const D: usize>(s: &Set) -> Vec<density::Out> {
-    let eff = density::Effects {
-        velocity_gradients: true,
-    };
+    let eff = handwritten::density::effects();
     gen_density_with(s, variants::density_of::<K, D>(&eff).expect("density variant"))
 }
 
@@ -696,9 +694,7 @@ fn density_m4_3d() {
 /// For M4 in 2D and 3D the solver runs the lane form (`variants::density_eval`, which
 /// `density_case` checks); the scalar form against the twin too.
 fn density_scalar_form<const D: usize>() {
-    let eff = density::Effects {
-        velocity_gradients: true,
-    };
+    let eff = handwritten::density::effects();
     let scalar = variants::density_scalar_eval(M4::NAME, D, &eff).expect("density variant");
     for (periodic, seed) in [(false, 7), (true, 8)] {
         let s = make_set::<M4, D>(n_for(D), periodic, seed);
@@ -780,9 +776,7 @@ fn run_helpers_match() {
     let mut hand = vec![density::Out::default(); n];
     handwritten::density::run::<M4, 3>(&inp, &s.bnd, &s.nl, &mut hand).unwrap();
     let mut gen = vec![density::Out::default(); n];
-    let eff = density::Effects {
-        velocity_gradients: true,
-    };
+    let eff = handwritten::density::effects();
     let dens = variants::density_of::<M4, 3>(&eff).unwrap();
     density::run_with(dens, &inp, &density::Params {}, &s.bnd, &s.nl, &mut gen).unwrap();
     for a in 0..n {
@@ -973,8 +967,11 @@ fn same_bits_across_isas<const D: usize>(seed: u64) -> usize {
         }
         assert!(variants_seen > 100, "only {variants_seen} force variants found");
         let inp = s.density_inputs();
-        for velocity_gradients in [false, true] {
-            let eff = density::Effects { velocity_gradients };
+        for (velocity_divergence, velocity_curl) in [(false, false), (true, false), (false, true), (true, true)] {
+            let eff = density::Effects {
+                velocity_divergence,
+                velocity_curl,
+            };
             let eval = |isa| variants::density_lanes_eval(M4::NAME, D, &eff, isa).expect("lane form");
             let base = eval(LaneIsa::Baseline);
             for isa in wider() {
@@ -982,7 +979,8 @@ fn same_bits_across_isas<const D: usize>(seed: u64) -> usize {
                 for a in 0..s.n() {
                     let (ai, nl, par) = (inp.load_a(a), s.nl.of(a), density::Params {});
                     let (w, b) = (f(&inp, &par, &s.bnd, &ai, nl), base(&inp, &par, &s.bnd, &ai, nl));
-                    let what = format!("density velocity_gradients={velocity_gradients} periodic={periodic}");
+                    let what =
+                        format!("density div_v={velocity_divergence} curl_v={velocity_curl} periodic={periodic}");
                     compared += assert_same(&what, a, &DENSITY_NAMES, &density_flat(&w), &density_flat(&b), isa);
                 }
             }

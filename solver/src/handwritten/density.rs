@@ -1,5 +1,5 @@
-//! Hand-written twin of the generated `density` loop with `velocity_gradients` on
-//! (SPEC.md 1.2). Exists only to check and benchmark the generated kernel; the solver never
+//! Hand-written twin of the generated `density` loop with both velocity gradients on
+//! ([`effects`]; SPEC.md 1.2). Exists only to check and benchmark the generated kernel; the solver never
 //! calls it.
 //!
 //! Per particle a, at its own h_a (gather):
@@ -11,9 +11,17 @@
 //! - (∇×v)_a = 1/(Ω_a ρ_a) Σ_b m_b v_ab × ∇_a W_ab(h_a)
 //!
 //! with ∇_a W_ab(h) = r̂_ab C_d h^{−(d+1)} w′(q), r̂_ab = (x_a − x_b)/r.
-use crate::ops::density::{Inputs, Out, A};
+use crate::ops::density::{Effects, Inputs, Out, A};
 use crate::rt::{Boundary, EffectError, Kernel, NeighbourList};
 use rayon::prelude::*;
+
+/// The effects [`eval`] computes: div v and curl v.
+pub fn effects() -> Effects {
+    Effects {
+        velocity_divergence: true,
+        velocity_curl: true,
+    }
+}
 
 /// One particle of the density loop (velocity gradients on), written by hand.
 pub fn eval<K: Kernel, const D: usize>(inp: &Inputs, bnd: &Boundary, ai: &A, nbrs: &[u32]) -> Out {

@@ -11,7 +11,7 @@
 //! test can feed both the same data and compare component by component
 //! (`solver/tests/twins.rs`), and a benchmark can time both on the same neighbour lists.
 //!
-//! - [`density`]: the density loop with `velocity_gradients` on;
+//! - [`density`]: the density loop with div v and curl v on;
 //! - [`force`]: the force loop in two configurations, full MHD and pure hydro.
 pub mod density;
 pub mod force;

@@ -8,8 +8,10 @@ sph_ops! {
 
     /// Summation density and grad-h terms (SPEC.md 1.2), evaluated at particle a's own h.
     loop density {
-        /// div v and curl v for the viscosity switch and diagnostics
-        effect velocity_gradients;
+        /// div v, for the Morris-Monaghan viscosity switch and diagnostics
+        effect velocity_divergence;
+        /// curl v, for diagnostics only (no switch reads it)
+        effect velocity_curl;
 
         /// \rho_a = \sum_b m_b W_{ab}(h_a) + m_a W(0, h_a)
         op density {
@@ -29,13 +31,13 @@ sph_ops! {
             post omega = 1 + h[a] * drhodh / (dim * rho);
         }
         /// (\nabla\cdot v)_a = -\frac{1}{\Omega_a\rho_a}\sum_b m_b (v_a - v_b)\cdot\nabla_a W_{ab}(h_a)
-        op div_v if velocity_gradients {
+        op div_v if velocity_divergence {
             out div_v: scalar;
             sum div_v += m[b] * dot(v[a] - v[b], gradW(h[a]));
             post div_v = -div_v / (omega * rho);
         }
         /// (\nabla\times v)_a = \frac{1}{\Omega_a\rho_a}\sum_b m_b (v_a - v_b)\times\nabla_a W_{ab}(h_a)
-        op curl_v if velocity_gradients {
+        op curl_v if velocity_curl {
             out curl_v: vec3;
             sum curl_v += m[b] * cross(v[a] - v[b], gradW(h[a]));
             post curl_v = curl_v / (omega * rho);

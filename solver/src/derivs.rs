@@ -894,6 +894,34 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_density_loop_computes_only_the_velocity_gradients_a_run_reads() {
+        let with_switch = |gradients: bool| {
+            let mut ph = Physics::mhd_default();
+            ph.gradients = gradients;
+            if let Some(v) = ph.viscosity.as_mut() {
+                v.switch = ViscositySwitch::MorrisMonaghan {
+                    alpha_min: 0.1,
+                    alpha_max: 1.0,
+                };
+            }
+            ph
+        };
+        let dens = |ph: &Physics| {
+            let d = Variants::of(ph).density;
+            (d.velocity_divergence, d.velocity_curl)
+        };
+        // fixed alpha, no gradients output: neither
+        assert_eq!(dens(&Physics::mhd_default()), (false, false));
+        // the Morris-Monaghan switch reads div v, and nothing reads curl v
+        assert_eq!(dens(&with_switch(false)), (true, false));
+        // the gradients output has both, with or without the switch
+        assert_eq!(dens(&with_switch(true)), (true, true));
+        let mut ph = Physics::mhd_default();
+        ph.gradients = true;
+        assert_eq!(dens(&ph), (true, true));
+    }
+
+    #[test]
     fn the_finite_check_names_the_first_bad_particle_in_index_order() {
         // three chunks of the scan; bad values in the last and the middle chunk
         let n = 2 * COPY_CHUNK + 100;

@@ -1,6 +1,6 @@
 //! Hand-written twin of the generated `density` loop with both velocity gradients on
-//! ([`effects`]; SPEC.md 1.2). Exists only to check and benchmark the generated kernel; the solver never
-//! calls it.
+//! ([`effects`]; SPEC.md 1.2). Exists only to check and benchmark the generated kernel;
+//! the solver never calls it.
 //!
 //! Per particle a, at its own h_a (gather):
 //! - ρ_a = Σ_b m_b W_ab(h_a) + m_a W(0, h_a)

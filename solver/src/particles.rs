@@ -51,6 +51,9 @@ pub struct Particles {
     // local rates
     pub dpsi: Vec<f64>,
     pub dalpha: Vec<f64>,
+    /// d^2h/dt^2 from the last step's two rates of h (continuity): the second-order term of
+    /// the next step's h prediction (`integrate.rs`)
+    pub d2hdt2: Vec<f64>,
 }
 
 /// Calls `$m!(fields...)` with every per-particle field but `id` (one list for resizing,
@@ -63,7 +66,7 @@ macro_rules! with_fields {
         $m!(
             x, v, u, bevol, psi_ev, alpha, alpha_ep, beta_ep, m, h, rho, omega, div_v, curl_v, p, cs, b, vwave, c_h,
             psi, f_borve, alpha_b, dvdt, dudt, dbevol, div_b, div_b_sym, grad_b, curl_b, drhodt, vsig_max, dpsi,
-            dalpha
+            dalpha, d2hdt2
         )
     };
 }

@@ -136,6 +136,7 @@ pub fn snapshot_bytes(
         vsig_max,
         dpsi,
         dalpha,
+        d2hdt2,
     } = p;
     let n = p.len();
     let nn = n as u64;
@@ -180,6 +181,7 @@ pub fn snapshot_bytes(
             ("vsig_max", vsig_max.len()),
             ("dpsi", dpsi.len()),
             ("dalpha", dalpha.len()),
+            ("d2hdt2", d2hdt2.len()),
         ];
         if let Some((f, l)) = rest.iter().find(|(_, l)| *l != n && *l != 0) {
             return Err(format!("particle field `{f}` has {l} entries, not {n} (or none)"));
@@ -323,6 +325,7 @@ pub fn snapshot_bytes(
     rs1(&mut r, "vsig_max", vsig_max);
     rs1(&mut r, "dpsi", dpsi);
     rs1(&mut r, "dalpha", dalpha);
+    rs1(&mut r, "d2hdt2", d2hdt2);
     match list {
         Some(l) if l.x.len() == nn as usize && l.h.len() == nn as usize => {
             rs3(&mut r, "list_x", l.x);
@@ -541,6 +544,11 @@ fn parse(bytes: Vec<u8>) -> Result<Snapshot, String> {
             p.vsig_max = s1(&r, g, "vsig_max")?;
             p.dpsi = s1(&r, g, "dpsi")?;
             p.dalpha = s1(&r, g, "dalpha")?;
+            // files written before the h predictor had a second-order term have none: the
+            // first step after the restart predicts h to first order
+            if r.dataset("d2hdt2").is_ok() {
+                p.d2hdt2 = s1(&r, g, "d2hdt2")?;
+            }
             // files written before the list's origin was kept have none: a fresh list
             if r.dataset("list_x").is_ok() {
                 list_x = s3(&r, g, "list_x")?;

@@ -216,7 +216,7 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
                     // predicted h from the continuity equation, as the iteration's first guess:
                     // to second order with the last step's d^2h/dt^2 (2D Orszag-Tang, 20 steps:
                     // 1.29 -> 1.00 density evaluations per particle), else to first order
-                    let dhdt = -h[i] / (D as f64 * rho[a]) * drhodt[a];
+                    let dhdt = rate_of_h::<D>(h[i], rho[a], drhodt[a]);
                     hs.hdot = dhdt;
                     let first = h[i] + dt * dhdt;
                     let second = first + 0.5 * dt * dt * d2hdt2[a];
@@ -251,8 +251,7 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
             .for_each(|(c, (half, v, u, bevol, psi_ev, alpha, d2hdt2))| {
                 for (i, hs) in half.iter().enumerate() {
                     let a = c * CHUNK + i;
-                    let dhdt = -h[a] / (D as f64 * rho[a]) * drhodt[a];
-                    d2hdt2[i] = (dhdt - hs.hdot) / dt;
+                    d2hdt2[i] = (rate_of_h::<D>(h[a], rho[a], drhodt[a]) - hs.hdot) / dt;
                     for k in 0..3 {
                         v[i][k] = hs.v[k] + hdt * dvdt[a][k];
                     }
@@ -306,6 +305,13 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
         self.steps += 1;
         Ok(())
     }
+}
+
+/// dh/dt from the continuity equation, h ~ rho^(-1/d): the h predictor's rate at either
+/// end of a step (one expression for both, so the same bits).
+#[inline(always)]
+fn rate_of_h<const D: usize>(h: f64, rho: f64, drhodt: f64) -> f64 {
+    -h / (D as f64 * rho) * drhodt
 }
 
 /// The half-kicked evolved values of one particle, kept for the corrector.

@@ -1,7 +1,7 @@
 //! The neighbour-list build at several cell sizes, measured in alternation on the peers'
 //! problems (best of R, so that a burst of load on this shared machine hits them alike):
 //! nanoseconds per particle for the cell grid and for the Verlet list the solver builds
-//! (every pair within R H_MARGIN max(h_a, h_b)). Not part of the test command.
+//! (every pair within R h_margin max(h_a, h_b)). Not part of the test command.
 //!
 //!     cargo run --release -p spmhd-examples --example bench_neighbours [-- --reps R --threads N]
 use spmhd::integrate::Simulation;
@@ -16,7 +16,7 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
     let bnd = &sim.domain.bnd;
     let n = p.len() as f64;
     let hmean = p.h.iter().sum::<f64>() / n;
-    let margin = spmhd::derivs::H_MARGIN;
+    let margin = spmhd::derivs::h_margin::<D>();
     let reach = K::RADIUS * margin * hmean;
     let splits = [1.0, 2.0];
     let mut best = vec![(f64::INFINITY, f64::INFINITY); splits.len()];
@@ -35,7 +35,7 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
     }
     for (s, (g, l)) in splits.iter().zip(best) {
         println!(
-            "| {label} | {} | {:.1} | R H_MARGIN hmean / {s} | {:.0} | {:.0} |",
+            "| {label} | {} | {:.1} | R h_margin hmean / {s} | {:.0} | {:.0} |",
             p.len(),
             pairs as f64 / n,
             g * 1e9 / n,

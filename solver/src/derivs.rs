@@ -4,14 +4,23 @@
 use crate::config::*;
 use crate::neighbours::{filter_max_h, CellGrid, PairRule};
 
-/// Margin on h of the step's neighbour list (its radius is R H_MARGIN max(h_a, h_b)). The
-/// list is built at each step's start with the predicted h (in the Orszag-Tang runs particles
-/// move more than the margin allows in one step, so it is rebuilt every step anyway): the
-/// margin only has to cover how far the h iteration moves h from its prediction. A particle
-/// whose h outgrows it is searched on the grid, and the list is rebuilt after the iteration.
-/// 1.02 against 1.05: 3D list entries per particle fall and whole steps are ~5% faster, with
-/// no extra rebuilds (bench_steps).
-pub const H_MARGIN: f64 = 1.02;
+/// Margin on h of the neighbour list (its radius is R h_margin max(h_a, h_b)), kept across
+/// steps while `relative_drift` shows that it still holds every pair. A particle whose h
+/// outgrows it in the h iteration is searched on the grid, and the list is rebuilt after the
+/// iteration.
+/// - 3D: 1.02. In the Orszag-Tang slab the list is rebuilt every step at any margin up to 1.1,
+///   so the margin only covers how far the h iteration moves h from its prediction; 1.02
+///   against 1.05: list entries per particle fall and whole steps are ~5% faster.
+/// - 1D and 2D: 1.08. The list then lasts two steps in the 2D Orszag-Tang run: 2D steps run
+///   7.9% fewer instructions than at 1.02, rebuilt every step (callgrind, 40 steps; 1.06:
+///   -1.0%, 1.10: -7.0%, 1.15: -7.1%, 1.2: +3%).
+pub const fn h_margin<const D: usize>() -> f64 {
+    if D == 3 {
+        1.02
+    } else {
+        1.08
+    }
+}
 use crate::ops::{cleaning_rate, density, euler_potentials, force, primitives, switches};
 use crate::particles::Particles;
 use crate::rt::{Boundary, Kernel, NeighbourList};
@@ -232,12 +241,15 @@ pub struct ListOrigin<'a> {
 /// Work space kept between evaluations (neighbour lists, output buffers, timers).
 #[derive(Default)]
 pub struct Workspace {
-    /// Verlet list kept across steps: every pair within R H_MARGIN max(h_a, h_b) at its build
+    /// Verlet list kept across steps: every pair within R h_margin max(h_a, h_b) at its build
     pub cand: NeighbourList,
     // the positions and h the list was built from: the margin checks measure from them, and
     // a snapshot keeps them, so that a restart rebuilds this very list (`list_origin`)
     cand_x: Vec<[f64; 3]>,
     cand_h: Vec<f64>,
+    /// per particle: a bound on how far any particle that may be its neighbour has moved
+    /// relative to it since the list was built (`relative_drift`)
+    drift: Vec<f64>,
     pub list_builds: usize,
     // the local loops' outputs, kept so that an evaluation allocates nothing
     switches_out: Vec<switches::Out>,
@@ -263,6 +275,7 @@ impl Workspace {
         self.cand = NeighbourList::default();
         self.cand_x.clear();
         self.cand_h.clear();
+        self.drift.clear();
     }
 
     /// The positions and h the current neighbour list was built from (none if there is no
@@ -287,6 +300,7 @@ impl Workspace {
         self.cand.bytes()
             + self.cand_x.capacity() * std::mem::size_of::<[f64; 3]>()
             + self.cand_h.capacity() * 8
+            + self.drift.capacity() * 8
             + self.switches_out.capacity() * std::mem::size_of::<switches::Out>()
             + self.cleaning_out.capacity() * std::mem::size_of::<cleaning_rate::Out>()
             + self.cleaning_div_v.capacity() * 8
@@ -314,18 +328,19 @@ pub fn evaluate<K: Kernel, const D: usize>(
     let t0 = Instant::now();
     // a Verlet list with a margin on h, rebuilt only when particles have moved or h has grown
     // too much for it: it seeds the h iteration and, filtered to the new h, serves the force loop
-    let mut dmax = verlet_drift::<D>(ws, &p.x, &dom.bnd);
-    if !verlet_covers(ws, &p.h, dmax, K::RADIUS) {
+    let dmax = relative_drift::<K, D>(ws, &p.x, dom);
+    if !verlet_covers::<D>(ws, &p.h, K::RADIUS) {
         if std::env::var("SPMHD_DEBUG_VERLET").is_ok() && dmax.is_finite() {
             let worst =
                 p.h.iter()
                     .zip(&ws.cand_h)
-                    .map(|(h, &h0)| (K::RADIUS * h + 2.0 * dmax) / (K::RADIUS * H_MARGIN * h0))
+                    .zip(&ws.drift)
+                    .map(|((h, &h0), &d)| (K::RADIUS * h + d) / (K::RADIUS * h_margin::<D>() * h0))
                     .fold(0.0, f64::max);
-            eprintln!("verlet rebuild: dmax = {dmax:e}, worst ratio {worst}");
+            let dworst = ws.drift.iter().copied().fold(0.0, f64::max);
+            eprintln!("verlet rebuild: dmax = {dmax:e}, largest relative drift {dworst:e}, worst ratio {worst}");
         }
         rebuild_verlet::<K, D>(ws, &p.x, &p.h, dom);
-        dmax = 0.0;
     }
     ws.times.neighbours += t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
@@ -353,11 +368,11 @@ pub fn evaluate<K: Kernel, const D: usize>(
         x,
         h,
         dom,
-        min_cell: K::RADIUS * H_MARGIN,
+        min_cell: K::RADIUS * h_margin::<D>(),
     };
     let mut h_new = std::mem::take(&mut ws.h_new);
     h_new.resize(n, 0.0);
-    let (cand, cand_h) = (&ws.cand, &ws.cand_h);
+    let (cand, cand_h, drift) = (&ws.cand, &ws.cand_h, &ws.drift);
     // per chunk: its h iterations, or the first particle that failed
     let chunks: Vec<Result<usize, SolverError>> = (
         h_new.par_chunks_mut(DENSITY_CHUNK),
@@ -372,8 +387,8 @@ pub fn evaluate<K: Kernel, const D: usize>(
             let mut its = 0;
             for i in 0..hn.len() {
                 let a = c * DENSITY_CHUNK + i;
-                // the list holds every b within R (H_MARGIN h_a0) - 2 dmax of a
-                let reach = H_MARGIN * cand_h[a] - 2.0 * dmax / K::RADIUS;
+                // the list holds every b within R h_margin h_a0 - drift_a of a
+                let reach = h_margin::<D>() * cand_h[a] - drift[a] / K::RADIUS;
                 let (ha, o, it) = solve_h::<K, D>(a, &inp, &dom.bnd, &grid, cand.of(a), reach, dens_eval, hfact, tol)?;
                 hn[i] = ha;
                 rho[i] = o.rho;
@@ -401,7 +416,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
     ws.h_new = h_new;
     ws.times.density += t1.elapsed().as_secs_f64();
     let t3 = Instant::now();
-    if !verlet_covers(ws, &p.h, dmax, K::RADIUS) {
+    if !verlet_covers::<D>(ws, &p.h, K::RADIUS) {
         // h grew beyond the list's margin
         rebuild_verlet::<K, D>(ws, &p.x, &p.h, dom);
     }
@@ -717,7 +732,7 @@ fn solve_h<K: Kernel, const D: usize>(
     let mut ai = inp.load_a(a);
     let m = inp.m[a];
     let h0 = ai.h;
-    // the step's list holds every particle within R H_MARGIN h0
+    // the step's list holds every particle within R h_margin h0
     // the step's list is used in place; a copy is made only when h outgrows it
     let mut cand: Vec<u32> = Vec::new();
     let mut owned = false;
@@ -814,13 +829,57 @@ fn verlet_drift<const D: usize>(ws: &Workspace, x: &[[f64; 3]], bnd: &Boundary) 
         .sqrt()
 }
 
+/// Fill `ws.drift`: for each particle a, a bound on |d_a - d_b| (d the displacement since the
+/// list was built) over every b that can be within R max(h_a, h_b) of a while the list covers
+/// a. Returns the largest displacement dmax (infinite if there is no list).
+///
+/// Why it is enough: take a pair within R h_a now, with h_a >= h_b, and a list that covers a
+/// (R h_a + drift_a <= R M h_a0, M = h_margin). At the build the pair was within
+/// r_ab + |d_a - d_b| < R h_a + 2 dmax <= R M h_a0 + 2 dmax, so b is among the particles the
+/// bound ranges over; then r_ab0 <= r_ab + |d_a - d_b| < R h_a + drift_a <= R M h_a0, and the
+/// list holds the pair. The plain Verlet test takes 2 dmax for every particle: in the 2D
+/// Orszag-Tang run, where neighbours move together, the bound here is 3 to 6 times smaller,
+/// and a list with a margin of 1.08 lasts two steps where it lasted one.
+/// In 3D the plain test is kept: in the Orszag-Tang slab the bound (over 3 x 3 x 3 cells at
+/// least R M h wide) saves no rebuild at any margin up to 1.1, and would cost a pass a step.
+fn relative_drift<K: Kernel, const D: usize>(ws: &mut Workspace, x: &[[f64; 3]], dom: &Domain) -> f64 {
+    let dmax = verlet_drift::<D>(ws, x, &dom.bnd);
+    ws.drift.clear();
+    if !dmax.is_finite() || dmax == 0.0 || D == 3 {
+        ws.drift.resize(x.len(), 2.0 * dmax);
+        return dmax;
+    }
+    let (x0, h0, bnd) = (&ws.cand_x, &ws.cand_h, &dom.bnd);
+    let far = |i: usize| K::RADIUS * h_margin::<D>() * h0[i] + 2.0 * dmax;
+    // cells as wide as the farthest reach, so that each cell's 3^D block holds every
+    // particle within reach of its members (and the grid is a function of the list's origin
+    // and the positions: a restart gets the same bounds)
+    let far_max = K::RADIUS * h_margin::<D>() * h0.iter().copied().fold(0.0, f64::max) + 2.0 * dmax;
+    let grid = CellGrid::<D>::build(x0, bnd, dom.lo, far_max);
+    let moved = |i: usize| {
+        let mut d = [0.0; 3];
+        for k in 0..D {
+            d[k] = bnd.wrap(k, x[i][k] - x0[i][k]);
+        }
+        d
+    };
+    grid.spread_bounds(moved, far, &mut ws.drift);
+    // each bound is also at most 2 dmax (a box's corner can lie further)
+    for d in ws.drift.iter_mut() {
+        *d = d.min(2.0 * dmax);
+    }
+    dmax
+}
+
 /// Does the list still hold every pair within R max(h_a, h_b)? It does if for every a,
-/// R h_a + 2 dmax <= R H_MARGIN h_a0.
-fn verlet_covers(ws: &Workspace, h: &[f64], dmax: f64, radius: f64) -> bool {
-    dmax.is_finite()
+/// R h_a + drift_a <= R h_margin h_a0 (`relative_drift`).
+fn verlet_covers<const D: usize>(ws: &Workspace, h: &[f64], radius: f64) -> bool {
+    ws.drift.len() == h.len()
+        && ws.cand_h.len() == h.len()
         && h.iter()
             .zip(&ws.cand_h)
-            .all(|(h, &h0)| radius * h + 2.0 * dmax <= radius * H_MARGIN * h0)
+            .zip(&ws.drift)
+            .all(|((h, &h0), &d)| radius * h + d <= radius * h_margin::<D>() * h0)
 }
 
 /// A cell grid built on first use, with cells R h_margin hmean wide.
@@ -846,13 +905,16 @@ impl<const D: usize> LazyGrid<'_, D> {
 /// snapshot's `list_origin`).
 fn rebuild_verlet<K: Kernel, const D: usize>(ws: &mut Workspace, x: &[[f64; 3]], h: &[f64], dom: &Domain) {
     let hmean = h.iter().sum::<f64>() / h.len().max(1) as f64;
-    let grid = CellGrid::<D>::build(x, &dom.bnd, dom.lo, K::RADIUS * hmean * H_MARGIN);
-    ws.cand = grid.list(h, K::RADIUS * H_MARGIN, &dom.bnd, PairRule::MaxH);
+    let grid = CellGrid::<D>::build(x, &dom.bnd, dom.lo, K::RADIUS * hmean * h_margin::<D>());
+    ws.cand = grid.list(h, K::RADIUS * h_margin::<D>(), &dom.bnd, PairRule::MaxH);
     // into the buffers already held: the list is rebuilt at most steps
     ws.cand_x.clear();
     ws.cand_x.extend_from_slice(x);
     ws.cand_h.clear();
     ws.cand_h.extend_from_slice(h);
+    // nothing has moved since
+    ws.drift.clear();
+    ws.drift.resize(x.len(), 0.0);
     ws.list_builds += 1;
 }
 

@@ -501,6 +501,86 @@ impl<const D: usize> CellGrid<D> {
     }
 }
 
+impl<const D: usize> CellGrid<D> {
+    /// For every particle a (by index): a bound on |v_a - v_b| over every particle b within
+    /// `reach(a)` of a at the grid's positions, from the box that holds the values of the
+    /// cells around a's cell. With v the displacement since a neighbour list was built, it
+    /// bounds how far any candidate neighbour has moved relative to a: in a flow that
+    /// carries neighbours along together that is far less than twice the largest
+    /// displacement, the bound a plain Verlet test uses. Deterministic: maxima and minima.
+    pub fn spread_bounds(
+        &self,
+        value: impl Fn(usize) -> [f64; 3] + Sync,
+        reach: impl Fn(usize) -> f64 + Sync,
+        out: &mut Vec<f64>,
+    ) {
+        let ncell = self.start.len() - 1;
+        // each cell's box of values (an empty cell's is inverted: it widens no union)
+        let boxes: Vec<([f64; 3], [f64; 3])> = (0..ncell)
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|c| {
+                let mut b = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+                for &i in &self.order[self.start[c]..self.start[c + 1]] {
+                    let v = value(i as usize);
+                    for k in 0..D {
+                        b.0[k] = b.0[k].min(v[k]);
+                        b.1[k] = b.1[k].max(v[k]);
+                    }
+                }
+                b
+            })
+            .collect();
+        // the bounds in the grid's order, a run of cells per work item
+        let in_order: Vec<Vec<f64>> = (0..ncell)
+            .into_par_iter()
+            .step_by(CELL_CHUNK)
+            .map(|first| {
+                let mut around = Vec::new();
+                let mut bounds = Vec::new();
+                for c in first..(first + CELL_CHUNK).min(ncell) {
+                    let members = &self.order[self.start[c]..self.start[c + 1]];
+                    if members.is_empty() {
+                        continue;
+                    }
+                    let far = members.iter().map(|&i| reach(i as usize)).fold(0.0, f64::max);
+                    let (mut cc, mut rest, mut span) = ([0i64; 3], c, [0i64; 3]);
+                    for k in 0..D {
+                        cc[k] = (rest % self.nc[k]) as i64;
+                        rest /= self.nc[k];
+                        // a particle anywhere in cell c: every point within `far` of it lies
+                        // in the cells within `span` of c
+                        span[k] = ((far / self.cell[k]).ceil() as i64).max(1);
+                    }
+                    self.cells_around(cc, span, &mut around);
+                    let mut u = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+                    for &(o, _) in &around {
+                        for k in 0..D {
+                            u.0[k] = u.0[k].min(boxes[o].0[k]);
+                            u.1[k] = u.1[k].max(boxes[o].1[k]);
+                        }
+                    }
+                    for &i in members {
+                        let v = value(i as usize);
+                        let mut s = 0.0;
+                        for k in 0..D {
+                            let d = (v[k] - u.0[k]).max(u.1[k] - v[k]);
+                            s += d * d;
+                        }
+                        bounds.push(s.sqrt());
+                    }
+                }
+                bounds
+            })
+            .collect();
+        out.clear();
+        out.resize(self.order.len(), 0.0);
+        for (&i, b) in self.order.iter().zip(in_order.into_iter().flatten()) {
+            out[i as usize] = b;
+        }
+    }
+}
+
 /// What `list` searches for: every pair within `radius` h under `rule`.
 #[derive(Clone, Copy)]
 struct Query<'a> {
@@ -679,9 +759,88 @@ mod tests {
         assert!(nv.pairs() > n, "the test must contain pairs");
     }
 
+    /// `spread_bounds` against brute force: the bound holds for every pair within reach, and
+    /// it is zero for a uniform value (a translation moves no particle relative to another).
+    fn spread_bound_check<const D: usize>(periodic: bool) {
+        let mut s = 0x0bad_cafe_1234_5678u64;
+        let n = 300;
+        let x: Vec<[f64; 3]> = (0..n)
+            .map(|_| {
+                let mut p = [0.0; 3];
+                for k in 0..D {
+                    p[k] = rng(&mut s);
+                }
+                p
+            })
+            .collect();
+        let v: Vec<[f64; 3]> = (0..n).map(|_| [rng(&mut s), rng(&mut s), rng(&mut s)]).collect();
+        let reach: Vec<f64> = (0..n).map(|_| 0.05 + 0.1 * rng(&mut s)).collect();
+        let bnd = if periodic {
+            Boundary::new([Some(1.0), Some(1.0), Some(1.0)])
+        } else {
+            Boundary::open()
+        };
+        let far = reach.iter().copied().fold(0.0, f64::max);
+        let mut bound = Vec::new();
+        // cells as wide as the farthest reach (each cell's 3^D block), and narrower (blocks of
+        // 5^D and 7^D cells)
+        for cell in [far, 0.4 * far] {
+            let grid = CellGrid::<D>::build(&x, &bnd, [0.0; 3], cell);
+            grid.spread_bounds(|i| v[i], |i| reach[i], &mut bound);
+            for a in 0..n {
+                let mut worst: f64 = 0.0;
+                for b in 0..n {
+                    if bnd.r2::<D>(&x[a], &x[b]) < reach[a] * reach[a] {
+                        let d2: f64 = (0..D).map(|k| (v[a][k] - v[b][k]).powi(2)).sum();
+                        worst = worst.max(d2.sqrt());
+                    }
+                }
+                assert!(
+                    bound[a] >= worst,
+                    "{D}D periodic={periodic} cells >= {cell}: particle {a}: bound {} < {worst}",
+                    bound[a]
+                );
+            }
+        }
+        let grid = CellGrid::<D>::build(&x, &bnd, [0.0; 3], far);
+        // local, not global: for a linear field g x (open box) the bound stays within the
+        // field's change across a 3^D block of cells, a fraction of its change across the box
+        if !periodic {
+            let g = [1.0, -2.0, 0.5];
+            grid.spread_bounds(
+                |i| [g[0] * x[i][0], g[1] * x[i][1], g[2] * x[i][2]],
+                |i| reach[i],
+                &mut bound,
+            );
+            let cell = (0..D).map(|k| grid.cell_size(k)).fold(0.0, f64::max);
+            let gn = (0..D).map(|k| g[k] * g[k]).sum::<f64>().sqrt();
+            let most = bound.iter().copied().fold(0.0, f64::max);
+            assert!(
+                most <= 2.0 * cell * gn * 1.000001,
+                "{D}D: bound {most} for a linear field, cells {cell}"
+            );
+            assert!(most < 0.5 * gn, "{D}D: bound {most} is not local");
+        }
+        let shift = [0.25, -0.5, 0.125];
+        grid.spread_bounds(|_| shift, |i| reach[i], &mut bound);
+        assert!(
+            bound.iter().all(|&b| b == 0.0),
+            "{D}D: a translation gave a nonzero bound"
+        );
+    }
+
+    #[test]
+    fn spread_bounds_hold_for_every_pair_within_reach_and_vanish_for_a_translation() {
+        for periodic in [false, true] {
+            spread_bound_check::<1>(periodic);
+            spread_bound_check::<2>(periodic);
+            spread_bound_check::<3>(periodic);
+        }
+    }
+
     #[test]
     fn each_periodic_axis_gets_its_own_cell_size() {
-        // the 3D slab's box: 1 x 1 x 0.306 with cells of at least 0.0341 (R H_MARGIN h)
+        // the 3D slab's box: 1 x 1 x 0.306 with cells of at least 0.0341 (R h_margin h in 3D)
         let bnd = Boundary::new([Some(1.0), Some(1.0), Some(0.306)]);
         let grid = CellGrid::<3>::build(&[[0.5, 0.5, 0.1]], &bnd, [0.0; 3], 0.0341);
         // x and y: 29 cells of 1/29; z: 8 cells of 0.306/8 (one common size would be 0.306/8)

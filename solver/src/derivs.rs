@@ -838,7 +838,7 @@ fn verlet_drift<const D: usize>(ws: &Workspace, x: &[[f64; 3]], bnd: &Boundary) 
 /// r_ab + |d_a - d_b| < R h_a + 2 dmax <= R M h_a0 + 2 dmax, so b is among the particles the
 /// bound ranges over; then r_ab0 <= r_ab + |d_a - d_b| < R h_a + drift_a <= R M h_a0, and the
 /// list holds the pair. The plain Verlet test takes 2 dmax for every particle: in the 2D
-/// Orszag-Tang run, where neighbours move together, the bound here is 3 to 6 times smaller,
+/// Orszag-Tang run, where neighbours move together, the bound here is 4 to 6 times smaller,
 /// and a list with a margin of 1.08 lasts two steps where it lasted one.
 /// In 3D the plain test is kept: in the Orszag-Tang slab the bound (over 3 x 3 x 3 cells at
 /// least R M h wide) saves no rebuild at any margin up to 1.1, and would cost a pass a step.

@@ -719,24 +719,34 @@ mod tests {
         (*seed >> 11) as f64 / (1u64 << 53) as f64
     }
 
-    fn compare<const D: usize>(periodic: bool, rule: PairRule, min_cell: f64) {
-        let mut s = 0x1234_5678_9abc_def1u64;
-        let n = 400;
-        let x: Vec<[f64; 3]> = (0..n)
+    /// n points uniform in the unit box of D dimensions.
+    fn random_points<const D: usize>(n: usize, seed: &mut u64) -> Vec<[f64; 3]> {
+        (0..n)
             .map(|_| {
                 let mut p = [0.0; 3];
                 for k in 0..D {
-                    p[k] = rng(&mut s);
+                    p[k] = rng(seed);
                 }
                 p
             })
-            .collect();
-        let h: Vec<f64> = (0..n).map(|_| 0.03 + 0.05 * rng(&mut s)).collect();
-        let bnd = if periodic {
+            .collect()
+    }
+
+    /// The unit box, periodic on every axis or open.
+    fn unit_box(periodic: bool) -> Boundary {
+        if periodic {
             Boundary::new([Some(1.0), Some(1.0), Some(1.0)])
         } else {
             Boundary::open()
-        };
+        }
+    }
+
+    fn compare<const D: usize>(periodic: bool, rule: PairRule, min_cell: f64) {
+        let mut s = 0x1234_5678_9abc_def1u64;
+        let n = 400;
+        let x = random_points::<D>(n, &mut s);
+        let h: Vec<f64> = (0..n).map(|_| 0.03 + 0.05 * rng(&mut s)).collect();
+        let bnd = unit_box(periodic);
         let grid = CellGrid::<D>::build(&x, &bnd, [0.0; 3], min_cell);
         let nv = naive_list::<D>(&x, &h, 2.0, &bnd, rule);
         // every instruction set the CPU has finds the same lists
@@ -764,22 +774,10 @@ mod tests {
     fn spread_bound_check<const D: usize>(periodic: bool) {
         let mut s = 0x0bad_cafe_1234_5678u64;
         let n = 300;
-        let x: Vec<[f64; 3]> = (0..n)
-            .map(|_| {
-                let mut p = [0.0; 3];
-                for k in 0..D {
-                    p[k] = rng(&mut s);
-                }
-                p
-            })
-            .collect();
+        let x = random_points::<D>(n, &mut s);
         let v: Vec<[f64; 3]> = (0..n).map(|_| [rng(&mut s), rng(&mut s), rng(&mut s)]).collect();
         let reach: Vec<f64> = (0..n).map(|_| 0.05 + 0.1 * rng(&mut s)).collect();
-        let bnd = if periodic {
-            Boundary::new([Some(1.0), Some(1.0), Some(1.0)])
-        } else {
-            Boundary::open()
-        };
+        let bnd = unit_box(periodic);
         let far = reach.iter().copied().fold(0.0, f64::max);
         let mut bound = Vec::new();
         // cells as wide as the farthest reach (each cell's 3^D block), and narrower (blocks of

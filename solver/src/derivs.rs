@@ -11,9 +11,12 @@ use crate::neighbours::{filter_max_h, CellGrid, PairRule};
 /// - 3D: 1.02. In the Orszag-Tang slab the list is rebuilt every step at any margin up to 1.1,
 ///   so the margin only covers how far the h iteration moves h from its prediction; 1.02
 ///   against 1.05: list entries per particle fall and whole steps are ~5% faster.
-/// - 1D and 2D: 1.08. The list then lasts two steps in the 2D Orszag-Tang run: 2D steps run
-///   7.9% fewer instructions than at 1.02, rebuilt every step (callgrind, 40 steps; 1.06:
-///   -1.0%, 1.10: -7.0%, 1.15: -7.1%, 1.2: +3%).
+/// - 1D and 2D: 1.08. The list then lasts two steps in the 2D Orszag-Tang run at 128 x 148:
+///   2D steps run 7.9% fewer instructions than at 1.02, rebuilt every step (callgrind, 40
+///   steps; 1.06: -1.0%, 1.10: -7.0%, 1.15: -7.1%, 1.2: +3%). At 64 x 74 (the README's
+///   default scene) it is still rebuilt every step, and the bound's pass is wasted work:
+///   about 3% of a step's instructions, roughly +2% against the plain test at 1.02.
+///   A margin or a test chosen by resolution would avoid that.
 pub const fn h_margin<const D: usize>() -> f64 {
     if D == 3 {
         1.02

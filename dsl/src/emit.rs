@@ -740,8 +740,10 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
                     e(&names, v)
                 };
                 body.extend(match (o.reduce, minus) {
-                    (Reduce::Max, _) if lanes => quote!(#acc = #acc.max(#v);),
+                    (Reduce::Max, _) if lanes => quote!(#acc = #acc.acc_max(#v);),
                     (Reduce::Max, _) => quote!(#acc = #krate::rt::fmax(#acc, #v);),
+                    (Reduce::Add, false) if lanes => quote!(#acc = #acc.acc_add(#v);),
+                    (Reduce::Add, true) if lanes => quote!(#acc = #acc.acc_sub(#v);),
                     (Reduce::Add, false) => quote!(#acc += #v;),
                     (Reduce::Add, true) => quote!(#acc -= #v;),
                 });
@@ -828,19 +830,22 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             quote!(lz.splat(cut2_a))
         };
         return quote! {
-            use #krate::rt::{LaneMask, LaneVec, LANES};
+            use #krate::rt::{LaneMask, LaneVec};
             let n = inp.#xf.len();
             #reslice
             let cut2_a = { let t = K::RADIUS * ai.#hf; t * t };
             #pre
             #accs
-            for group in nbrs.chunks(LANES) {
+            for group in nbrs.chunks(V::WIDTH) {
                 // a short last group repeats its first neighbour in the lanes past the end
-                let mut bs = [group[0] as usize; LANES];
-                for (l, &j) in group.iter().enumerate() {
-                    bs[l] = j as usize;
+                let mut bs = V::Idx::default();
+                for b in bs.as_mut() {
+                    *b = group[0] as usize;
                 }
-                for &b in &bs {
+                for (l, &j) in group.iter().enumerate() {
+                    bs.as_mut()[l] = j as usize;
+                }
+                for &b in bs.as_ref() {
                     assert!(b < n, "neighbour index out of range");
                 }
                 #dx

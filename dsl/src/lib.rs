@@ -370,6 +370,10 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
         .iter()
         .map(|on| quote!([#(#on),*] => Ok(eval_lanes_avx2_entry::<#kuse D, #(#on),*>),))
         .collect();
+    let lane_arms_avx512: Vec<TokenStream> = sets
+        .iter()
+        .map(|on| quote!([#(#on),*] => Ok(eval_lanes_avx512_entry::<#kuse D, #(#on),*>),))
+        .collect();
     let select_generics = if gather {
         quote!(K: #kr::rt::Kernel, const D: usize)
     } else {
@@ -403,6 +407,11 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
                     #[cfg(target_arch = "x86_64")]
                     #kr::rt::LaneIsa::Avx2 => match eff.key() {
                         #(#lane_arms_avx2)*
+                        _ => Err(invalid_combination(eff)),
+                    },
+                    #[cfg(target_arch = "x86_64")]
+                    #kr::rt::LaneIsa::Avx512 => match eff.key() {
+                        #(#lane_arms_avx512)*
                         _ => Err(invalid_combination(eff)),
                     },
                     _ => match eff.key() {
@@ -454,6 +463,28 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
             fn eval_lanes_avx2_entry<#kgen const D: usize, #(const #eff_consts: bool),*>(#args_decl) -> Out {
                 // SAFETY: `select_lanes_in` returns this only where `LaneIsa::Avx2.available()`.
                 unsafe { eval_lanes_avx2::<#kuse D, #(#eff_consts),*>(#args_use) }
+            }
+
+            /// The lane form compiled for AVX-512F, eight neighbours per register
+            /// (`Avx512Lanes`).
+            ///
+            /// # Safety
+            /// The CPU must have AVX-512F.
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx512f")]
+            #[allow(unused_variables)]
+            unsafe fn eval_lanes_avx512<#kgen const D: usize, #(const #eff_consts: bool),*>(#args_decl) -> Out {
+                // SAFETY: the caller promises AVX-512F
+                let lz = unsafe { #kr::rt::Avx512Lanes::new() };
+                eval_lanes_in::<#kuse #kr::rt::Avx512Lanes, D, #(#eff_consts),*>(lz, #args_use)
+            }
+
+            /// The safe entry to `eval_lanes_avx512` that `select_lanes_in` hands out.
+            #[cfg(target_arch = "x86_64")]
+            #[allow(unused_variables)]
+            fn eval_lanes_avx512_entry<#kgen const D: usize, #(const #eff_consts: bool),*>(#args_decl) -> Out {
+                // SAFETY: `select_lanes_in` returns this only where `LaneIsa::Avx512.available()`.
+                unsafe { eval_lanes_avx512::<#kuse D, #(#eff_consts),*>(#args_use) }
             }
         }
     } else {

@@ -17,9 +17,13 @@ use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 #[cfg(target_arch = "x86_64")]
 mod avx2;
 #[cfg(target_arch = "x86_64")]
+mod avx512;
+#[cfg(target_arch = "x86_64")]
 mod sse2;
 #[cfg(target_arch = "x86_64")]
 pub use avx2::{Avx2Lanes, Avx2Mask};
+#[cfg(target_arch = "x86_64")]
+pub use avx512::{Avx512Lanes, Avx512Mask};
 #[cfg(target_arch = "x86_64")]
 pub use sse2::{Sse2Lanes, Sse2Mask};
 
@@ -175,12 +179,21 @@ pub trait LaneVec:
     + SubAssign
 {
     type Mask: LaneMask;
+    /// Neighbours one pair body takes at once: `LANES`, or a multiple of it for a set whose
+    /// registers hold several lane groups (`Avx512Lanes`, two). The partial sums stay
+    /// `LANES` wide in every set, and the groups of one body are added to them one after
+    /// another (`acc_add`), so every set adds the same terms in the same order.
+    const WIDTH: usize = LANES;
+    /// One neighbour index per lane (`[usize; WIDTH]`).
+    type Idx: Copy + Default + AsRef<[usize]> + AsMut<[usize]>;
+    /// One f64 per lane (`[f64; WIDTH]`).
+    type Arr: Copy + Default + AsRef<[f64]> + AsMut<[f64]>;
     /// `v` in every lane.
     fn splat(self, v: f64) -> Self;
     /// `f(b)` for each neighbour index of the group.
-    fn load(self, bs: &[usize; LANES], f: impl Fn(usize) -> f64) -> Self;
-    fn from_array(self, a: [f64; LANES]) -> Self;
-    fn to_array(self) -> [f64; LANES];
+    fn load(self, bs: &Self::Idx, f: impl Fn(usize) -> f64) -> Self;
+    fn from_array(self, a: Self::Arr) -> Self;
+    fn to_array(self) -> Self::Arr;
     /// The first `k` lanes hold.
     fn first(self, k: usize) -> Self::Mask;
     /// `v` in every lane of a mask.
@@ -200,21 +213,52 @@ pub trait LaneVec:
     /// `f64::powi` lane by lane (large powers only: the DSL writes small ones as products).
     #[inline(always)]
     fn powi(self, k: i32) -> Self {
-        self.from_array(self.to_array().map(|x| x.powi(k)))
+        let mut a = self.to_array();
+        for x in a.as_mut() {
+            *x = x.powi(k);
+        }
+        self.from_array(a)
     }
-    /// The lanes' sum, in a fixed order: (l0 + l1) + (l2 + l3).
+    /// A partial sum `self` (`LANES` wide) plus a pair body's terms `v`: for a set of
+    /// `WIDTH` = `LANES`, `self + v`; for a wider one, each lane group of `v` in turn.
+    #[inline(always)]
+    fn acc_add(self, v: Self) -> Self {
+        self + v
+    }
+    /// `acc_add` of `-v`, as `self - v` group by group.
+    #[inline(always)]
+    fn acc_sub(self, v: Self) -> Self {
+        self - v
+    }
+    /// `acc_add` for a largest value: `self.max(v)` group by group.
+    #[inline(always)]
+    fn acc_max(self, v: Self) -> Self {
+        self.max(v)
+    }
+    /// The sum of a partial sum's `LANES` lanes, in a fixed order: (l0 + l1) + (l2 + l3).
     #[inline(always)]
     fn sum(self) -> f64 {
         let a = self.to_array();
+        let a = a.as_ref();
         (a[0] + a[1]) + (a[2] + a[3])
     }
-    /// The largest lane (`fmax`, in a fixed order).
+    /// The largest of a partial maximum's `LANES` lanes (`fmax`, in a fixed order).
     #[inline(always)]
     fn max_lane(self) -> f64 {
         let a = self.to_array();
+        let a = a.as_ref();
         fmax(fmax(a[0], a[1]), fmax(a[2], a[3]))
     }
 }
+
+/// The lane-count types of a set of `LANES` lanes.
+macro_rules! four_lanes {
+    () => {
+        type Idx = [usize; $crate::lanes::LANES];
+        type Arr = [f64; $crate::lanes::LANES];
+    };
+}
+pub(crate) use four_lanes;
 
 /// One condition per neighbour of a lane group, in some instruction set.
 pub trait LaneMask: Copy {
@@ -227,6 +271,7 @@ pub trait LaneMask: Copy {
 
 impl LaneVec for Lanes {
     type Mask = Mask;
+    four_lanes!();
     #[inline(always)]
     fn splat(self, v: f64) -> Self {
         Lanes([v; LANES])
@@ -390,6 +435,8 @@ pub enum LaneIsa {
     Baseline,
     /// 256-bit AVX2 (x86-64 only).
     Avx2,
+    /// 512-bit AVX-512F (x86-64 only): two lane groups per register (`Avx512Lanes`).
+    Avx512,
 }
 
 /// The widest `LaneIsa` (as u8) that `LaneIsa::best` may pick.
@@ -397,7 +444,7 @@ static WIDEST_ALLOWED: AtomicU8 = AtomicU8::new(u8::MAX);
 
 impl LaneIsa {
     /// Every instruction set, narrowest first.
-    pub const ALL: [LaneIsa; 2] = [LaneIsa::Baseline, LaneIsa::Avx2];
+    pub const ALL: [LaneIsa; 3] = [LaneIsa::Baseline, LaneIsa::Avx2, LaneIsa::Avx512];
 
     /// Whether this CPU can run it.
     pub fn available(self) -> bool {
@@ -405,8 +452,10 @@ impl LaneIsa {
             LaneIsa::Baseline => true,
             #[cfg(target_arch = "x86_64")]
             LaneIsa::Avx2 => std::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            LaneIsa::Avx512 => std::is_x86_feature_detected!("avx512f"),
             #[cfg(not(target_arch = "x86_64"))]
-            LaneIsa::Avx2 => false,
+            LaneIsa::Avx2 | LaneIsa::Avx512 => false,
         }
     }
 
@@ -430,13 +479,14 @@ impl LaneIsa {
         Ok(())
     }
 
-    /// The instruction set named `s` (`baseline` or `avx2`), or an error listing them.
+    /// The instruction set named `s` (`baseline`, `avx2` or `avx512`), or an error listing them.
     pub fn parse(s: &str) -> Result<Self, String> {
         match s {
             _ if s.eq_ignore_ascii_case("baseline") || s.eq_ignore_ascii_case("sse2") => Ok(LaneIsa::Baseline),
             _ if s.eq_ignore_ascii_case("avx2") => Ok(LaneIsa::Avx2),
+            _ if s.eq_ignore_ascii_case("avx512") || s.eq_ignore_ascii_case("avx-512") => Ok(LaneIsa::Avx512),
             _ => Err(format!(
-                "unknown instruction set `{s}`: use `baseline` (also `sse2`) or `avx2`"
+                "unknown instruction set `{s}`: use `baseline` (also `sse2`), `avx2` or `avx512`"
             )),
         }
     }
@@ -449,6 +499,7 @@ impl LaneIsa {
             #[cfg(not(target_arch = "x86_64"))]
             LaneIsa::Baseline => 1,
             LaneIsa::Avx2 => 4,
+            LaneIsa::Avx512 => 8,
         }
     }
 
@@ -459,6 +510,7 @@ impl LaneIsa {
             #[cfg(not(target_arch = "x86_64"))]
             LaneIsa::Baseline => "baseline",
             LaneIsa::Avx2 => "AVX2",
+            LaneIsa::Avx512 => "AVX-512",
         }
     }
 }
@@ -504,7 +556,8 @@ mod tests {
     }
 
     /// Every operation of a lane set against the scalar operation, bit for bit, on values
-    /// that include NaN, infinities, both zeros and subnormals.
+    /// that include NaN, infinities, both zeros and subnormals; and its partial sums (`acc_*`,
+    /// `sum`, `max_lane`) against the four-lane order, lane group by lane group.
     fn same_as_scalar<V: LaneVec>(lz: V) {
         let vals = [
             0.0,
@@ -518,16 +571,39 @@ mod tests {
             7.0,
             1.0e300,
         ];
+        let wd = V::WIDTH;
+        assert_eq!(wd % LANES, 0, "a set's width is whole lane groups");
         let bits = |x: f64| if x.is_nan() { u64::MAX } else { x.to_bits() };
-        let same = |what: &str, got: [f64; LANES], want: [f64; LANES]| {
-            assert_eq!(got.map(bits), want.map(bits), "{what}");
+        let arr = |f: &dyn Fn(usize) -> f64| {
+            let mut a = V::Arr::default();
+            for (l, x) in a.as_mut().iter_mut().enumerate() {
+                *x = f(l);
+            }
+            a
         };
-        for w in vals.windows(LANES) {
+        let same = |what: &str, got: V::Arr, want: V::Arr| {
+            let (g, w): (Vec<u64>, Vec<u64>) = (
+                got.as_ref().iter().map(|&x| bits(x)).collect(),
+                want.as_ref().iter().map(|&x| bits(x)).collect(),
+            );
+            assert_eq!(g, w, "{what}");
+        };
+        let flags = |m: V::Mask| -> Vec<bool> {
+            V::select(m, lz.splat(1.0), lz.splat(-1.0))
+                .to_array()
+                .as_ref()
+                .iter()
+                .map(|&v| v > 0.0)
+                .collect()
+        };
+        for w in vals.windows(wd.min(vals.len())) {
             for k in 0..vals.len() {
-                let xa: [f64; LANES] = w.try_into().unwrap();
-                let ya: [f64; LANES] = std::array::from_fn(|l| vals[(k + l) % vals.len()]);
+                let xa = arr(&|l| w[l % w.len()]);
+                let ya = arr(&|l| vals[(k + l) % vals.len()]);
+                let (xs, ys) = (xa.as_ref(), ya.as_ref());
                 let (x, y) = (lz.from_array(xa), lz.from_array(ya));
-                let map2 = |f: fn(f64, f64) -> f64| std::array::from_fn(|l| f(xa[l], ya[l]));
+                let map2 = |f: fn(f64, f64) -> f64| arr(&|l| f(xs[l], ys[l]));
+                let map1 = |f: fn(f64) -> f64| arr(&|l| f(xs[l]));
                 same("add", (x + y).to_array(), map2(|a, b| a + b));
                 same("sub", (x - y).to_array(), map2(|a, b| a - b));
                 same("mul", (x * y).to_array(), map2(|a, b| a * b));
@@ -536,56 +612,70 @@ mod tests {
                 // these two checks hold by construction; the register sets compute their own)
                 same("min", x.min(y).to_array(), map2(fmin));
                 same("max", x.max(y).to_array(), map2(fmax));
-                same("neg", (-x).to_array(), xa.map(|a| -a));
-                same("sqrt", x.sqrt().to_array(), xa.map(f64::sqrt));
-                same("abs", x.abs().to_array(), xa.map(f64::abs));
-                same("powi", x.powi(5).to_array(), xa.map(|a| a.powi(5)));
-                let one = lz.splat(1.0);
-                let pick = |m: V::Mask| V::select(m, one, -one).to_array().map(|v| v > 0.0);
-                let cmp = |f: fn(&f64, &f64) -> bool| std::array::from_fn(|l| f(&xa[l], &ya[l]));
-                assert_eq!(pick(x.lt(y)), cmp(f64::lt), "lt");
-                assert_eq!(pick(x.le(y)), cmp(f64::le), "le");
-                assert_eq!(pick(x.gt(y)), cmp(f64::gt), "gt");
-                assert_eq!(pick(x.ge(y)), cmp(f64::ge), "ge");
+                same("neg", (-x).to_array(), map1(|a| -a));
+                same("sqrt", x.sqrt().to_array(), map1(f64::sqrt));
+                same("abs", x.abs().to_array(), map1(f64::abs));
+                same("powi", x.powi(5).to_array(), map1(|a| a.powi(5)));
+                let cmp = |f: fn(&f64, &f64) -> bool| -> Vec<bool> { (0..wd).map(|l| f(&xs[l], &ys[l])).collect() };
+                assert_eq!(flags(x.lt(y)), cmp(f64::lt), "lt");
+                assert_eq!(flags(x.le(y)), cmp(f64::le), "le");
+                assert_eq!(flags(x.gt(y)), cmp(f64::gt), "gt");
+                assert_eq!(flags(x.ge(y)), cmp(f64::ge), "ge");
                 // le and ge differ from their conjunction (equal values) and from their
                 // disjunction (NaN), so an `and` or `or` that ignores an operand fails
                 let (p, q) = (x.le(y), x.ge(y));
                 let (le, ge) = (cmp(f64::le), cmp(f64::ge));
-                assert_eq!(pick(p.and(q)), std::array::from_fn(|l| le[l] && ge[l]), "and");
-                assert_eq!(pick(p.or(q)), std::array::from_fn(|l| le[l] || ge[l]), "or");
-                assert_eq!(pick(p.not()), le.map(|v| !v), "not");
+                let both: Vec<bool> = (0..wd).map(|l| le[l] && ge[l]).collect();
+                let either: Vec<bool> = (0..wd).map(|l| le[l] || ge[l]).collect();
+                assert_eq!(flags(p.and(q)), both, "and");
+                assert_eq!(flags(p.or(q)), either, "or");
+                assert_eq!(flags(p.not()), le.iter().map(|v| !v).collect::<Vec<_>>(), "not");
                 assert_eq!(p.any(), le.contains(&true), "any");
                 // the sign operations flip or clear the sign bit of a NaN too
-                let raw = |v: [f64; LANES]| v.map(f64::to_bits);
-                assert_eq!(raw((-x).to_array()), raw(xa.map(|a| -a)), "neg, raw bits");
-                assert_eq!(raw(x.abs().to_array()), raw(xa.map(f64::abs)), "abs, raw bits");
-                // sum, max_lane and powi: the default methods are these expressions, so these
-                // checks bite only on a set that overrides them
-                let s = x.sum();
-                let want = (xa[0] + xa[1]) + (xa[2] + xa[3]);
-                assert_eq!(bits(s), bits(want), "sum");
-                let want = fmax(fmax(xa[0], xa[1]), fmax(xa[2], xa[3]));
+                let raw = |v: V::Arr| v.as_ref().iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(raw((-x).to_array()), raw(map1(|a| -a)), "neg, raw bits");
+                assert_eq!(raw(x.abs().to_array()), raw(map1(f64::abs)), "abs, raw bits");
+                // partial sums: x as a partial sum (its first group), y's groups added in
+                // turn, as a four-lane set adds successive groups
+                let mut add = [xs[0], xs[1], xs[2], xs[3]];
+                let (mut sub, mut max) = (add, add);
+                for g in ys.chunks(LANES) {
+                    for l in 0..LANES {
+                        add[l] += g[l];
+                        sub[l] -= g[l];
+                        max[l] = fmax(max[l], g[l]);
+                    }
+                }
+                let four = |a: V::Arr| a.as_ref()[..LANES].iter().map(|&x| bits(x)).collect::<Vec<_>>();
+                let want = |a: [f64; LANES]| a.iter().map(|&x| bits(x)).collect::<Vec<_>>();
+                assert_eq!(four(x.acc_add(y).to_array()), want(add), "acc_add");
+                assert_eq!(four(x.acc_sub(y).to_array()), want(sub), "acc_sub");
+                assert_eq!(four(x.acc_max(y).to_array()), want(max), "acc_max");
+                // sum and max_lane read a partial sum's first group, in a fixed order
+                assert_eq!(bits(x.sum()), bits((xs[0] + xs[1]) + (xs[2] + xs[3])), "sum");
+                let want = fmax(fmax(xs[0], xs[1]), fmax(xs[2], xs[3]));
                 assert_eq!(bits(x.max_lane()), bits(want), "max_lane");
+                assert_eq!(
+                    bits(x.acc_add(y).sum()),
+                    bits((add[0] + add[1]) + (add[2] + add[3])),
+                    "sum of acc_add"
+                );
             }
         }
-        for k in 0..=LANES {
-            let first = |l| l < k;
-            assert_eq!(
-                V::select(lz.first(k), lz.splat(1.0), lz.splat(0.0)).to_array(),
-                std::array::from_fn(|l| if first(l) { 1.0 } else { 0.0 }),
-                "first({k})"
-            );
+        for k in 0..=wd {
+            let want: Vec<bool> = (0..wd).map(|l| l < k).collect();
+            assert_eq!(flags(lz.first(k)), want, "first({k})");
         }
         for v in [false, true] {
-            let got = V::select(lz.mask_splat(v), lz.splat(1.0), lz.splat(0.0)).to_array();
-            assert_eq!(got, [if v { 1.0 } else { 0.0 }; LANES], "mask_splat({v})");
+            assert_eq!(flags(lz.mask_splat(v)), vec![v; wd], "mask_splat({v})");
         }
-        let bs = [3, 0, 2, 1];
-        assert_eq!(
-            lz.load(&bs, |b| b as f64 * 10.0).to_array(),
-            [30.0, 0.0, 20.0, 10.0],
-            "load"
-        );
+        let mut bs = V::Idx::default();
+        for (l, b) in bs.as_mut().iter_mut().enumerate() {
+            *b = (l * 3 + 1) % wd;
+        }
+        let got = lz.load(&bs, |b| b as f64 * 10.0).to_array();
+        let want: Vec<f64> = bs.as_ref().iter().map(|&b| b as f64 * 10.0).collect();
+        assert_eq!(got.as_ref(), &want[..], "load");
     }
 
     #[test]
@@ -608,5 +698,17 @@ mod tests {
         }
         // SAFETY: checked just above
         same_as_scalar(unsafe { Avx2Lanes::new() });
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx512_lanes_give_the_scalar_bits() {
+        if !LaneIsa::Avx512.available() {
+            eprintln!("this CPU has no AVX-512F: nothing to compare");
+            return;
+        }
+        // SAFETY: checked just above; the test is compiled without AVX-512, so the set's
+        // methods run here as calls rather than inlined into an AVX-512 loop
+        same_as_scalar(unsafe { Avx512Lanes::new() });
     }
 }

@@ -2,7 +2,7 @@
 //! boundaries, neighbour lists and error types. Nothing physical lives here.
 pub use crate::lanes::{baseline_lanes, fmax, fmin, BaselineLanes, LaneIsa, LaneMask, LaneVec, Lanes, Mask, LANES};
 #[cfg(target_arch = "x86_64")]
-pub use crate::lanes::{Avx2Lanes, Avx2Mask, Sse2Lanes, Sse2Mask};
+pub use crate::lanes::{Avx2Lanes, Avx2Mask, Avx512Lanes, Avx512Mask, Sse2Lanes, Sse2Mask};
 pub use rayon;
 
 /// A smoothing kernel W(r, h) = C_d h^-d w(r/h), with compact support of radius `RADIUS` (in h).
@@ -19,9 +19,9 @@ pub trait Kernel: Copy + Send + Sync + 'static {
     /// branch-free form that gives the same bits, so that the lanes vectorise.
     #[inline(always)]
     fn w_dw_lanes<V: LaneVec>(q: V, dim: usize) -> (V, V) {
-        let (qs, mut w, mut dw) = (q.to_array(), [0.0; LANES], [0.0; LANES]);
-        for l in 0..LANES {
-            (w[l], dw[l]) = Self::w_dw(qs[l], dim);
+        let (qs, mut w, mut dw) = (q.to_array(), V::Arr::default(), V::Arr::default());
+        for l in 0..V::WIDTH {
+            (w.as_mut()[l], dw.as_mut()[l]) = Self::w_dw(qs.as_ref()[l], dim);
         }
         (q.from_array(w), q.from_array(dw))
     }

@@ -73,7 +73,7 @@ fn m4_is_the_cubic_spline_in_scalar_and_lane_forms() {
     // 112 values in all, so that every one lands in a whole lane group below
     let edges = [1.0, 2.0, 1e-300, -0.0, 5e-324, f64::INFINITY, f64::NAN];
     let qs: Vec<f64> = (0..=104).map(|i| i as f64 * 0.025).chain(edges).collect();
-    assert_eq!(qs.len() % LANES, 0);
+    assert_eq!(qs.len() % (2 * LANES), 0);
     for &q in &qs {
         let (w, dw) = if q < 1.0 {
             (1.0 - 1.5 * q * q + 0.75 * q * q * q, -3.0 * q + 2.25 * q * q)
@@ -96,13 +96,14 @@ fn m4_is_the_cubic_spline_in_scalar_and_lane_forms() {
         }
     }
     fn same_bits<V: LaneVec>(lz: V, qs: &[f64]) {
-        for c in qs.chunks(LANES).filter(|c| c.len() == LANES) {
-            let q = lz.from_array(c.try_into().unwrap());
-            let (w, dw) = M4::w_dw_lanes(q, 3);
-            for l in 0..LANES {
+        for c in qs.chunks(V::WIDTH).filter(|c| c.len() == V::WIDTH) {
+            let mut a = V::Arr::default();
+            a.as_mut().copy_from_slice(c);
+            let (w, dw) = M4::w_dw_lanes(lz.from_array(a), 3);
+            for l in 0..V::WIDTH {
                 let s = M4::w_dw(c[l], 3);
                 assert_eq!(
-                    (w.to_array()[l].to_bits(), dw.to_array()[l].to_bits()),
+                    (w.to_array().as_ref()[l].to_bits(), dw.to_array().as_ref()[l].to_bits()),
                     (s.0.to_bits(), s.1.to_bits()),
                     "q = {}",
                     c[l]
@@ -118,6 +119,10 @@ fn m4_is_the_cubic_spline_in_scalar_and_lane_forms() {
         if crate::lanes::LaneIsa::Avx2.available() {
             // SAFETY: checked just above
             same_bits(unsafe { crate::lanes::Avx2Lanes::new() }, &qs);
+        }
+        if crate::lanes::LaneIsa::Avx512.available() {
+            // SAFETY: checked just above
+            same_bits(unsafe { crate::lanes::Avx512Lanes::new() }, &qs);
         }
     }
 }

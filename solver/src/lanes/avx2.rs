@@ -59,6 +59,7 @@ impl Avx2Lanes {
 
 impl LaneVec for Avx2Lanes {
     type Mask = Avx2Mask;
+    super::four_lanes!();
     #[inline(always)]
     fn splat(self, v: f64) -> Self {
         Avx2Lanes(unsafe { _mm256_set1_pd(v) })

@@ -84,6 +84,7 @@ super::lane_arith!(
 
 impl LaneVec for Sse2Lanes {
     type Mask = Sse2Mask;
+    super::four_lanes!();
     #[inline(always)]
     fn splat(self, v: f64) -> Self {
         Sse2Lanes([unsafe { _mm_set1_pd(v) }; 2])

@@ -247,7 +247,8 @@ impl<const D: usize> CellGrid<D> {
     pub fn list_in(&self, h: &[f64], radius: f64, bnd: &Boundary, rule: PairRule, isa: LaneIsa) -> NeighbourList {
         let n = self.xs.len();
         assert_eq!(h.len(), n, "one h per particle of the grid");
-        let wide = isa == LaneIsa::Avx2 && isa.available();
+        // (AVX-512 searches with AVX2's masks: the list build is not wider there)
+        let wide = matches!(isa, LaneIsa::Avx2 | LaneIsa::Avx512) && isa.available();
         // h in cell order, read contiguously as the positions are (a load from `h` per
         // candidate and cell was a cache miss each)
         let hs: Vec<f64> = self

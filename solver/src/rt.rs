@@ -82,7 +82,8 @@ impl Boundary {
     }
 }
 
-/// Neighbours of every particle: `of(a)` lists the b != a within range, in increasing index.
+/// Neighbours of every particle: `of(a)` lists the b != a within range, in increasing index in
+/// 1D and 2D, and in the order of the cell search in 3D (`neighbours::cells::sorts_lists`).
 /// The lists are stored in blocks (a parallel build writes one block per work item, so no
 /// serial pass copies them into one array); `at[a]` says where a's list is.
 #[derive(Clone, Debug, Default)]

@@ -324,6 +324,12 @@ impl<const D: usize> CellGrid<D> {
                     let start = end - (e - s) - g.len();
                     if g.is_empty() {
                         idx.copy_within(s..e, start);
+                    } else if !sorts_lists::<D>() {
+                        // the search's order, then the handed pairs in index order
+                        idx.copy_within(s..e, start);
+                        for (k, &(_, giver)) in g.iter().enumerate() {
+                            idx[start + (e - s) + k] = giver;
+                        }
                     } else {
                         merge_from_back(&mut idx, s..e, g, end);
                     }
@@ -478,14 +484,9 @@ impl<const D: usize> CellGrid<D> {
                     }
                     push_hits(&mut ch.idx, bits, bs);
                 }
-                // in order of index: the pair loops then read the neighbours' fields in
-                // ascending addresses, and a list reused across steps gives the scalar forms
-                // sums that do not depend on when it was built (callgrind, 2D: in the box's own
-                // order the list build ran 12% fewer instructions, but the force loop took 17%
-                // more L1 read misses, and the steps were slower). Sorting the candidates once
-                // per cell instead, so that the hits come out in order, cost as much in 3D
-                // (a cell's ~460 candidates for its ~17 members) and more in 2D.
-                ch.idx[s as usize..].sort_unstable();
+                if sorts_lists::<D>() {
+                    ch.idx[s as usize..].sort_unstable();
+                }
                 ch.who.push((a, s, ch.idx.len() as u32));
                 if ch.who.len() == 1 {
                     // the block sized once, from the first list, for the whole work item and
@@ -705,6 +706,29 @@ fn merge_from_back(idx: &mut [u32], own: std::ops::Range<usize>, handed: &[(u32,
     idx.copy_within(s..i, k - (i - s));
 }
 
+/// Does a list build sort each particle's list by index (1D, 2D), or leave it in the order of
+/// its search (3D: the cells around the particle's cell in a fixed order, each cell's members
+/// in index order, then the pairs handed to it in index order)? Either order is a function of
+/// the positions and h the list is built from, so the sums over it are the same with any
+/// thread count, and a restart that rebuilds the list from its origin gets the same order.
+///
+/// Measured on an AMD EPYC (family 26, AVX-512; `bench_steps --threads 1`, 4 rounds in 3D and
+/// 6 in 2D, one binary switching by an environment variable, alternated): in 3D the sort was
+/// 38% of the list build's instructions (callgrind, 2 steps: 2.17G of 5.65G; a particle's
+/// ~65 hits come from 27 cells, far from sorted), and without it the neighbour phase fell from
+/// 0.81-0.86 to 0.50-0.51 us/particle-step with the force and density loops unchanged
+/// (0.62-0.65 and 0.60-0.64; 0.21-0.23 both): whole steps 1.71-1.79 -> 1.37-1.42 in the
+/// quieter rounds. In 2D the neighbour phase fell 12% (0.127-0.131 -> 0.112-0.117), but the
+/// force and density loops, which then read their neighbours' fields out of order, took 5-10%
+/// longer, and the steps about 2% longer: so 2D (and 1D, untimed) keep the sort. (Earlier, on a
+/// Zen 3 host, callgrind in 2D: the force loop took 17% more L1 read misses in the box's
+/// order. Sorting each cell's candidates once instead, so that the hits come out in order,
+/// cost as much as the per-list sort in 3D and more in 2D.)
+#[inline(always)]
+pub const fn sorts_lists<const D: usize>() -> bool {
+    D < 3
+}
+
 /// Cells per parallel work item of a list build.
 const CELL_CHUNK: usize = 64;
 
@@ -750,17 +774,22 @@ mod tests {
         let bnd = unit_box(periodic);
         let grid = CellGrid::<D>::build(&x, &bnd, [0.0; 3], min_cell);
         let nv = naive_list::<D>(&x, &h, 2.0, &bnd, rule);
-        // every instruction set the CPU has finds the same lists
-        for isa in LaneIsa::ALL.into_iter().filter(|i| i.available()) {
-            let cl = grid.list_in(&h, 2.0, &bnd, rule, isa);
-            assert_eq!(
-                cl,
-                nv,
-                "{D}D periodic={periodic} {rule:?} cells >= {min_cell}, {}",
-                isa.name()
-            );
-        }
         let cl = grid.list(&h, 2.0, &bnd, rule);
+        // every instruction set the CPU has finds the same lists, in the same order; in
+        // index order in 1D and 2D, and in 3D the naive list's entries in the search's order
+        for isa in LaneIsa::ALL.into_iter().filter(|i| i.available()) {
+            let li = grid.list_in(&h, 2.0, &bnd, rule, isa);
+            let what = format!("{D}D periodic={periodic} {rule:?} cells >= {min_cell}, {}", isa.name());
+            assert_eq!(li, cl, "{what}: another list than the widest set's");
+            if sorts_lists::<D>() {
+                assert_eq!(li, nv, "{what}");
+            }
+            for a in 0..n {
+                let mut got = li.of(a).to_vec();
+                got.sort_unstable();
+                assert_eq!(got, nv.of(a), "{what}, particle {a}");
+            }
+        }
         // the blocks hold the entries and no spare room (4 bytes an entry, 12 a particle)
         assert_eq!(
             cl.bytes(),

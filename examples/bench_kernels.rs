@@ -207,6 +207,11 @@ fn bench<K: Kernel, const D: usize>(
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    spmhd_examples::check_flags(
+        &args,
+        "bench_kernels: generated kernels against their hand-written twins, in one run",
+        &[("--threads", true), ("--reps", true)],
+    );
     let arg = |k: &str, d: usize| spmhd_examples::arg(&args, k, d);
     let threads = arg("--threads", 1);
     let reps = arg("--reps", 15);

@@ -46,6 +46,11 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: u
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    spmhd_examples::check_flags(
+        &args,
+        "bench_neighbours: the neighbour-list build at several cell sizes",
+        &[("--threads", true), ("--reps", true), ("--isa", true)],
+    );
     let arg = |k: &str, d: usize| spmhd_examples::arg(&args, k, d);
     let (threads, reps) = (arg("--threads", 1), arg("--reps", 5));
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();

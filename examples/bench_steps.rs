@@ -5,7 +5,7 @@
 //! about 10^4, 10^5 and 10^6 particles, with the exponent of time per step against N.
 //! Not part of the test command: timings belong in benchmarks.
 //!
-//!     cargo run --release -p spmhd-examples --example bench_steps [-- --steps N --nx3 64 --nx2 128 --only 2d|3d --threads T --switch mm|constant --scaling --shuffle --reorder N --warm T --isa baseline|avx2]
+//!     cargo run --release -p spmhd-examples --example bench_steps [-- --steps N --nx3 64 --nx2 128 --only 2d|3d --threads T --switch mm|constant --scaling --shuffle --reorder N --warm T --isa baseline|avx2|avx512]
 use spmhd::config::*;
 use spmhd::derivs::PhaseTimes;
 use spmhd::kernels::M4;
@@ -221,6 +221,23 @@ fn header() {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    spmhd_examples::check_flags(
+        &args,
+        "bench_steps: whole steps on the peers' problems (PEERS.md), 1 and 2 threads; see the doc comment of examples/bench_steps.rs",
+        &[
+            ("--steps", true),
+            ("--nx2", true),
+            ("--nx3", true),
+            ("--only", true),
+            ("--threads", true),
+            ("--switch", true),
+            ("--scaling", false),
+            ("--shuffle", false),
+            ("--reorder", true),
+            ("--warm", true),
+            ("--isa", true),
+        ],
+    );
     use spmhd_examples::arg;
     let steps: u64 = arg(&args, "--steps", 20);
     let nx2: usize = arg(&args, "--nx2", 128);
@@ -230,10 +247,11 @@ fn main() {
     // --warm T: evolve to t = T before timing (in the setup's order)
     let warm: f64 = arg(&args, "--warm", 0.0);
     let shuffled = args.iter().any(|a| a == "--shuffle");
-    let reorder: Option<u64> = args
-        .iter()
-        .position(|a| a == "--reorder")
-        .and_then(|i| args.get(i + 1)?.parse().ok());
+    let reorder: Option<u64> = args.iter().any(|a| a == "--reorder").then(|| arg(&args, "--reorder", 0));
+    if !["", "2d", "3d", "scaling"].contains(&only.as_str()) {
+        eprintln!("error: --only takes `2d`, `3d` or `scaling`, not `{only}`");
+        std::process::exit(2);
+    }
     // --switch mm|constant: the viscosity switch. The peers run one (NDSPMHD Morris-Monaghan
     // with alpha in [0.1, 1]; Phantom Cullen-Dehnen in [0, 1], which we do not have: Morris-
     // Monaghan in [0, 1] stands in, at the same cost per step), so the default is mm

@@ -247,7 +247,10 @@ fn main() {
     // --warm T: evolve to t = T before timing (in the setup's order)
     let warm: f64 = arg(&args, "--warm", 0.0);
     let shuffled = args.iter().any(|a| a == "--shuffle");
-    let reorder: Option<u64> = args.iter().any(|a| a == "--reorder").then(|| arg(&args, "--reorder", 0));
+    let reorder: Option<u64> = args
+        .iter()
+        .any(|a| a == "--reorder")
+        .then(|| arg(&args, "--reorder", 0));
     if !["", "2d", "3d", "scaling"].contains(&only.as_str()) {
         eprintln!("error: --only takes `2d`, `3d` or `scaling`, not `{only}`");
         std::process::exit(2);

@@ -51,7 +51,10 @@ pub fn check_flags(args: &[String], usage: &str, known: &[(&str, bool)]) {
             Some((_, takes_value)) => i += 1 + *takes_value as usize,
             None => {
                 let names: Vec<&str> = known.iter().map(|(f, _)| *f).collect();
-                fail(&format!("unknown argument `{a}`; this program takes {}", names.join(", ")))
+                fail(&format!(
+                    "unknown argument `{a}`; this program takes {}",
+                    names.join(", ")
+                ))
             }
         }
     }

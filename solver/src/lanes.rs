@@ -1,11 +1,13 @@
 //! Four neighbours at a time: the value types of the generated pair loops' lane form.
 //!
 //! A generated loop evaluates its pair terms for `LANES` neighbours at once, generic over a
-//! lane set (`LaneVec`, with its `LaneMask`: one f64 and one condition per neighbour). Two
-//! sets: the portable `Lanes`/`Mask`, element-wise loops that the compiler vectorises (SSE2,
-//! the baseline x86-64 target), and on x86-64 `Avx2Lanes`/`Avx2Mask`, one AVX2 register per
-//! group, written with the intrinsics (`lanes/avx2.rs`: the compiler had vectorised the
-//! portable set only in part inside the AVX2 copies). `LaneIsa` says which runs. Every
+//! lane set (`LaneVec`, with its `LaneMask`: one f64 and one condition per neighbour). The
+//! sets: the portable `Lanes`/`Mask`, element-wise loops that the compiler vectorises; on
+//! x86-64 `Sse2Lanes` (the baseline target, two SSE2 registers per group), `Avx2Lanes`/
+//! `Avx2Mask`, one AVX2 register per group, written with the intrinsics (`lanes/avx2.rs`: the
+//! compiler had vectorised the portable set only in part inside the AVX2 copies), and
+//! `Avx512Lanes`, two groups per AVX-512 register (`LaneVec::WIDTH` = 8), whose terms go into
+//! four-wide partial sums a group at a time (`acc_add`). `LaneIsa` says which runs. Every
 //! operation is element-wise IEEE arithmetic, none fused or reassociated, so a lane computes
 //! exactly the bits the scalar form computes for the same pair; only the order of the final
 //! sum over neighbours differs (four partial sums, added pairwise at the end). The DSL
@@ -426,7 +428,7 @@ lane_arith!(
 /// bits (max and min included: every set computes `fmax` and `fmin`, which fix the answers
 /// IEEE leaves open, and the tests below check both zeros and NaN against them).
 /// AVX2 holds a whole lane group in one register (`Avx2Lanes`) where the x86-64 baseline
-/// (SSE2) needs two. The solver takes the widest the CPU has (`LaneIsa::best`), checked at run time, so one
+/// (SSE2) needs two, and AVX-512 two groups (`Avx512Lanes`). The solver takes the widest the CPU has (`LaneIsa::best`), checked at run time, so one
 /// binary runs on any x86-64.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u8)]

@@ -366,13 +366,25 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
         .iter()
         .map(|on| quote!([#(#on),*] => Ok(eval_lanes::<#kuse D, #(#on),*>),))
         .collect();
-    let lane_arms_avx2: Vec<TokenStream> = sets
+    // per wider instruction set, `LaneIsa::X => match eff.key() { ... }`, to its own copies
+    let lane_isa_arms: Vec<TokenStream> = LANE_ISA_COPIES
         .iter()
-        .map(|on| quote!([#(#on),*] => Ok(eval_lanes_avx2_entry::<#kuse D, #(#on),*>),))
-        .collect();
-    let lane_arms_avx512: Vec<TokenStream> = sets
-        .iter()
-        .map(|on| quote!([#(#on),*] => Ok(eval_lanes_avx512_entry::<#kuse D, #(#on),*>),))
+        .map(|c| {
+            let (isa, entry) = (
+                format_ident!("{}", c.isa),
+                format_ident!("eval_lanes_{}_entry", c.suffix),
+            );
+            let arms = sets
+                .iter()
+                .map(|on| quote!([#(#on),*] => Ok(#entry::<#kuse D, #(#on),*>),));
+            quote! {
+                #[cfg(target_arch = "x86_64")]
+                #kr::rt::LaneIsa::#isa => match eff.key() {
+                    #(#arms)*
+                    _ => Err(invalid_combination(eff)),
+                },
+            }
+        })
         .collect();
     let select_generics = if gather {
         quote!(K: #kr::rt::Kernel, const D: usize)
@@ -404,16 +416,7 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
                 check_variant::<D>(eff)?;
                 #[allow(unreachable_patterns)]
                 match isa {
-                    #[cfg(target_arch = "x86_64")]
-                    #kr::rt::LaneIsa::Avx2 => match eff.key() {
-                        #(#lane_arms_avx2)*
-                        _ => Err(invalid_combination(eff)),
-                    },
-                    #[cfg(target_arch = "x86_64")]
-                    #kr::rt::LaneIsa::Avx512 => match eff.key() {
-                        #(#lane_arms_avx512)*
-                        _ => Err(invalid_combination(eff)),
-                    },
+                    #(#lane_isa_arms)*
                     _ => match eff.key() {
                         #(#lane_arms_sel)*
                         _ => Err(invalid_combination(eff)),
@@ -424,6 +427,43 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
     } else {
         quote!()
     };
+    // the lane form compiled for each wider instruction set, with the safe entry that
+    // `select_lanes_in` hands out
+    let isa_copies: Vec<TokenStream> = LANE_ISA_COPIES
+        .iter()
+        .map(|c| {
+            let (suffix, feature, set, what) = (c.suffix, c.feature, c.set, c.what);
+            let f = format_ident!("eval_lanes_{}", suffix);
+            let entry = format_ident!("eval_lanes_{}_entry", suffix);
+            let set = format_ident!("{}", set);
+            let doc = format!("The lane form compiled for `{feature}`, {what} (`{set}`).");
+            let safety = format!("The CPU must have `{feature}`.");
+            let entry_doc = format!("The safe entry to `{f}` that `select_lanes_in` hands out.");
+            quote! {
+                #[doc = #doc]
+                ///
+                /// # Safety
+                #[doc = #safety]
+                #[cfg(target_arch = "x86_64")]
+                #[target_feature(enable = #feature)]
+                #[allow(unused_variables)]
+                unsafe fn #f<#kgen const D: usize, #(const #eff_consts: bool),*>(#args_decl) -> Out {
+                    // SAFETY: the caller promises the target feature
+                    let lz = unsafe { #kr::rt::#set::new() };
+                    eval_lanes_in::<#kuse #kr::rt::#set, D, #(#eff_consts),*>(lz, #args_use)
+                }
+
+                #[doc = #entry_doc]
+                #[cfg(target_arch = "x86_64")]
+                #[allow(unused_variables)]
+                fn #entry<#kgen const D: usize, #(const #eff_consts: bool),*>(#args_decl) -> Out {
+                    // SAFETY: `select_lanes_in` returns this only where this CPU has the feature
+                    // (`LaneIsa::available`).
+                    unsafe { #f::<#kuse D, #(#eff_consts),*>(#args_use) }
+                }
+            }
+        })
+        .collect();
     let lane_eval = if lanes {
         quote! {
             /// Evaluate one particle in dimension `D`, lane form, in the lane set of `lz`.
@@ -444,48 +484,7 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
                 eval_lanes_in::<#kuse #kr::rt::BaselineLanes, D, #(#eff_consts),*>(#kr::rt::baseline_lanes(), #args_use)
             }
 
-            /// The lane form compiled for AVX2, on AVX2 registers (`Avx2Lanes`).
-            ///
-            /// # Safety
-            /// The CPU must have AVX2.
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx2")]
-            #[allow(unused_variables)]
-            unsafe fn eval_lanes_avx2<#kgen const D: usize, #(const #eff_consts: bool),*>(#args_decl) -> Out {
-                // SAFETY: the caller promises AVX2
-                let lz = unsafe { #kr::rt::Avx2Lanes::new() };
-                eval_lanes_in::<#kuse #kr::rt::Avx2Lanes, D, #(#eff_consts),*>(lz, #args_use)
-            }
-
-            /// The safe entry to `eval_lanes_avx2` that `select_lanes_in` hands out.
-            #[cfg(target_arch = "x86_64")]
-            #[allow(unused_variables)]
-            fn eval_lanes_avx2_entry<#kgen const D: usize, #(const #eff_consts: bool),*>(#args_decl) -> Out {
-                // SAFETY: `select_lanes_in` returns this only where `LaneIsa::Avx2.available()`.
-                unsafe { eval_lanes_avx2::<#kuse D, #(#eff_consts),*>(#args_use) }
-            }
-
-            /// The lane form compiled for AVX-512F, eight neighbours per register
-            /// (`Avx512Lanes`).
-            ///
-            /// # Safety
-            /// The CPU must have AVX-512F.
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx512f")]
-            #[allow(unused_variables)]
-            unsafe fn eval_lanes_avx512<#kgen const D: usize, #(const #eff_consts: bool),*>(#args_decl) -> Out {
-                // SAFETY: the caller promises AVX-512F
-                let lz = unsafe { #kr::rt::Avx512Lanes::new() };
-                eval_lanes_in::<#kuse #kr::rt::Avx512Lanes, D, #(#eff_consts),*>(lz, #args_use)
-            }
-
-            /// The safe entry to `eval_lanes_avx512` that `select_lanes_in` hands out.
-            #[cfg(target_arch = "x86_64")]
-            #[allow(unused_variables)]
-            fn eval_lanes_avx512_entry<#kgen const D: usize, #(const #eff_consts: bool),*>(#args_decl) -> Out {
-                // SAFETY: `select_lanes_in` returns this only where `LaneIsa::Avx512.available()`.
-                unsafe { eval_lanes_avx512::<#kuse D, #(#eff_consts),*>(#args_use) }
-            }
+            #(#isa_copies)*
         }
     } else {
         quote!()
@@ -769,3 +768,35 @@ pub fn pretty(tokens: TokenStream) -> String {
         Err(_) => tokens.to_string(),
     }
 }
+
+/// A copy of the lane form compiled for an x86-64 instruction set beyond the baseline.
+struct LaneIsaCopy {
+    /// the copy is `eval_lanes_<suffix>`, its safe entry `eval_lanes_<suffix>_entry`
+    suffix: &'static str,
+    /// the `target_feature` it is compiled with
+    feature: &'static str,
+    /// its lane set in `rt`
+    set: &'static str,
+    /// the `rt::LaneIsa` variant that selects it
+    isa: &'static str,
+    /// for its doc comment
+    what: &'static str,
+}
+
+/// The lane form's copies beyond the baseline one (`rt::LaneIsa`).
+const LANE_ISA_COPIES: [LaneIsaCopy; 2] = [
+    LaneIsaCopy {
+        suffix: "avx2",
+        feature: "avx2",
+        set: "Avx2Lanes",
+        isa: "Avx2",
+        what: "on AVX2 registers",
+    },
+    LaneIsaCopy {
+        suffix: "avx512",
+        feature: "avx512f",
+        set: "Avx512Lanes",
+        isa: "Avx512",
+        what: "eight neighbours per AVX-512 register",
+    },
+];

@@ -572,6 +572,11 @@ mod tests {
             f64::NAN,
             7.0,
             1.0e300,
+            // values whose sums round, so that adding a register's two lane groups in the
+            // other order (`acc_add`, `acc_sub`) changes some bits
+            0.1,
+            1.0e16,
+            3.0,
         ];
         let wd = V::WIDTH;
         assert_eq!(wd % LANES, 0, "a set's width is whole lane groups");

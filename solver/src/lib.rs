@@ -11,17 +11,17 @@ pub mod diagnostics;
 pub mod handwritten;
 pub mod integrate;
 pub mod io;
-pub mod kernels;
-pub mod lanes;
 pub mod memory;
 pub mod neighbours;
-pub mod ops;
 pub mod ordering;
 pub mod particles;
 pub mod progress;
-pub mod rt;
 pub mod run;
 pub mod scene;
 pub mod setups;
 pub mod study;
-pub mod variants;
+
+// The generated neighbour loops and what they run on live in their own crate, `spmhd-ops`
+// (solver/ops/), compiled once: see its crate doc for why. Re-exported here under the names
+// they have always had, so `spmhd::ops::force` and `crate::rt::Kernel` keep working.
+pub use spmhd_ops::{kernels, lanes, ops, rt, variants, with_kernel};

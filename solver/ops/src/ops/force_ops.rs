@@ -4,6 +4,8 @@
 use sphdsl_macros::sph_ops;
 
 sph_ops! {
+    // the generated code's runtime: this crate's `rt` (`::spmhd::rt` by default)
+    crate = crate;
     fields {
         x: vecd, h: scalar, m: scalar, v: vec3, B: vec3, rho: scalar, omega: scalar,
         P: scalar, vwave: scalar, u: scalar, psi: scalar, alpha: scalar, alpha_b: scalar,

@@ -4,6 +4,8 @@
 use sphdsl_macros::sph_ops;
 
 sph_ops! {
+    // the generated code's runtime: this crate's `rt` (`::spmhd::rt` by default)
+    crate = crate;
     fields { x: vecd, h: scalar, m: scalar, v: vec3 }
 
     /// Summation density and grad-h terms (SPEC.md 1.2), evaluated at particle a's own h.

@@ -3,6 +3,8 @@
 use sphdsl_macros::sph_ops;
 
 sph_ops! {
+    // the generated code's runtime: this crate's `rt` (`::spmhd::rt` by default)
+    crate = crate;
     fields {
         rho: scalar, u: scalar, bevol: vec3, psi_ev: scalar, h: scalar, div_b_clean: scalar,
         div_v: scalar, grad_b: tensor, alpha: scalar, cs: scalar, vwave: scalar, c_h: scalar,

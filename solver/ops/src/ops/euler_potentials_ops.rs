@@ -4,6 +4,8 @@
 use sphdsl_macros::sph_ops;
 
 sph_ops! {
+    // the generated code's runtime: this crate's `rt` (`::spmhd::rt` by default)
+    crate = crate;
     fields { x: vecd, h: scalar, m: scalar, rho: scalar, omega: scalar, alpha_ep: scalar, beta_ep: scalar }
 
     /// The magnetic field from the Euler potentials, with the difference gradient (own h).

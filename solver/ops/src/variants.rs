@@ -15,7 +15,7 @@ fn kind_of(name: &str) -> Result<KernelKind, EffectError> {
     KernelKind::ALL.into_iter().find(|k| k.name() == name).ok_or_else(|| {
         EffectError(format!(
             "kernel `{name}` has no compiled loop variants: add it to `KernelKind` and to \
-             solver/src/variants.rs"
+             solver/ops/src/variants.rs"
         ))
     })
 }
@@ -53,7 +53,7 @@ macro_rules! lanes_by_dim {
             (true, 3) => $($f)::+::<M4, 3>($e, $isa),
             _ => Err(EffectError(format!(
                 "the {} loop's lane form is compiled for M4 in 2D and 3D only, not for `{}` in {}D: \
-                 use the scalar form, or add the pair to solver/src/variants.rs",
+                 use the scalar form, or add the pair to solver/ops/src/variants.rs",
                 $name, $kernel, $d
             ))),
         }

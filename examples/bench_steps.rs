@@ -5,7 +5,12 @@
 //! about 10^4, 10^5 and 10^6 particles, with the exponent of time per step against N.
 //! Not part of the test command: timings belong in benchmarks.
 //!
-//!     cargo run --release -p spmhd-examples --example bench_steps [-- --steps N --nx3 64 --nx2 128 --only 2d|3d --threads T --switch mm|constant --scaling --shuffle --reorder N --warm T --isa baseline|avx2|avx512]
+//!     cargo run --release -p spmhd-examples --example bench_steps [-- --steps N --nx3 64 --nx2 128 --only 2d|3d --threads T --switch mm|constant --scaling --shuffle --reorder N --warm T --isa baseline|avx2|avx512 --reps R]
+//!
+//! `--reps R` alternates R runs with 1 and with 2 threads and reports the fastest of each: on a
+//! shared machine other work only adds time, so the fastest run is the nearest to what the
+//! code takes alone, and the parallel efficiency from the fastest runs the least disturbed.
+//! It also prints each thread count's median and the median of the rounds' efficiencies.
 use spmhd::config::*;
 use spmhd::derivs::PhaseTimes;
 use spmhd::kernels::M4;
@@ -135,6 +140,50 @@ fn run<K: Kernel, const D: usize>(s: &Setup, steps: u64, threads: usize, warm: f
     })
 }
 
+/// `reps` rounds of a run with `t1` threads then one with `t2`: the fastest of each, after a
+/// line with the spread of the rounds (see the module doc for why the fastest).
+fn alternated(name: &str, reps: usize, t1: usize, t2: usize, run: impl Fn(usize) -> Result) -> (Result, Result) {
+    let mut rounds: Vec<(Result, Result)> = (0..reps.max(1)).map(|_| (run(t1), run(t2))).collect();
+    if rounds.len() > 1 {
+        let median = |mut v: Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            let k = v.len();
+            if k % 2 == 1 {
+                v[k / 2]
+            } else {
+                0.5 * (v[k / 2 - 1] + v[k / 2])
+            }
+        };
+        let eff = |a: &Result, b: &Result| 100.0 * a.us() / (b.threads as f64 / a.threads as f64 * b.us());
+        let us1: Vec<f64> = rounds.iter().map(|r| r.0.us()).collect();
+        let us2: Vec<f64> = rounds.iter().map(|r| r.1.us()).collect();
+        let effs: Vec<f64> = rounds.iter().map(|(a, b)| eff(a, b)).collect();
+        let range = |v: &[f64]| {
+            let (lo, hi) = v
+                .iter()
+                .fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
+            format!("{lo:.3}-{hi:.3}")
+        };
+        println!(
+            "  {name}, {} alternated rounds: us/particle-step {t1} thr {} (median {:.3}), {t2} thr {} (median {:.3}); \
+             parallel efficiency from the fastest runs {:.0}%, median of the rounds {:.0}% ({:.0}-{:.0}%)",
+            rounds.len(),
+            range(&us1),
+            median(us1.clone()),
+            range(&us2),
+            median(us2.clone()),
+            100.0 * us1.iter().copied().fold(f64::INFINITY, f64::min)
+                / (t2 as f64 / t1 as f64 * us2.iter().copied().fold(f64::INFINITY, f64::min)),
+            median(effs.clone()),
+            effs.iter().copied().fold(f64::INFINITY, f64::min),
+            effs.iter().copied().fold(0.0, f64::max),
+        );
+    }
+    let fastest = |rs: Vec<Result>| rs.into_iter().min_by(|a, b| a.wall.total_cmp(&b.wall)).unwrap();
+    let (a, b): (Vec<Result>, Vec<Result>) = rounds.drain(..).unzip();
+    (fastest(a), fastest(b))
+}
+
 fn phases(ph: &PhaseTimes) -> String {
     let tot = ph.total();
     let pc = |x: f64| 100.0 * x / tot;
@@ -236,10 +285,12 @@ fn main() {
             ("--reorder", true),
             ("--warm", true),
             ("--isa", true),
+            ("--reps", true),
         ],
     );
     use spmhd_examples::arg;
     let steps: u64 = arg(&args, "--steps", 20);
+    let reps: usize = arg(&args, "--reps", 1);
     let nx2: usize = arg(&args, "--nx2", 128);
     let nx3: usize = arg(&args, "--nx3", 64);
     let only: String = arg(&args, "--only", String::new());
@@ -308,7 +359,7 @@ fn main() {
             sigma: 0.2,
             ..Default::default()
         });
-        let (a, b) = (run::<M4, 2>(&s, steps, t1, warm), run::<M4, 2>(&s, steps, t2, warm));
+        let (a, b) = alternated("2D Orszag-Tang", reps, t1, t2, |t| run::<M4, 2>(&s, steps, t, warm));
         report("2D Orszag-Tang", ("NDSPMHD", 2.7, None), &a, &b);
     }
     if only != "2d" && only != "scaling" {
@@ -316,7 +367,9 @@ fn main() {
         let mut s = problems::orszag_tang_3d(nx3);
         with_switch(&mut s, 0.0);
         prepare(&mut s);
-        let (a, b) = (run::<M4, 3>(&s, steps, t1, warm), run::<M4, 3>(&s, steps, t2, warm));
+        let (a, b) = alternated("3D Orszag-Tang slab", reps, t1, t2, |t| {
+            run::<M4, 3>(&s, steps, t, warm)
+        });
         report("3D Orszag-Tang slab", ("Phantom", 13.8, Some(7.4)), &a, &b);
     }
     if args.iter().any(|a| a == "--scaling") || only == "scaling" {

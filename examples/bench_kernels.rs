@@ -2,10 +2,15 @@
 //! particles: nanoseconds per particle, pair interactions per second, and the ratio.
 //! Not part of the test command (timings belong in benchmarks, not tests).
 //!
-//!     cargo run --release -p spmhd-examples --example bench_kernels [-- --threads N --reps R]
+//!     cargo run --release -p spmhd-examples --example bench_kernels [-- --threads N --reps R --kernel M4|M6|WendlandC2|WendlandC4]
+//!
+//! `--kernel` (default M4) runs the same problems with another smoothing kernel, at the
+//! problems' hfact of 1.2. The solver runs the lane form for M4 in 2D and 3D and the scalar
+//! form for every other kernel, so with another kernel the rows compare the scalar forms the
+//! solver runs against their twins, and there are no lane-form rows.
 use spmhd::handwritten;
 use spmhd::integrate::Simulation;
-use spmhd::kernels::M4;
+use spmhd::kernels::{KernelKind, M4};
 use spmhd::neighbours::{CellGrid, PairRule};
 use spmhd::ops::{density, force};
 use spmhd::rt::{Kernel, LaneIsa, NeighbourList};
@@ -68,7 +73,7 @@ fn bench<K: Kernel, const D: usize>(
     label: &str,
     sim: &Simulation<K, D>,
     reps: usize,
-    lane_form: LaneForm,
+    lane_form: Option<LaneForm>,
     rows: &mut Vec<Row>,
 ) {
     let p = &sim.p;
@@ -97,8 +102,12 @@ fn bench<K: Kernel, const D: usize>(
     );
     rows.push(Row {
         name: format!(
-            "{label} density (the form the solver runs: for M4 lanes in {})",
-            LaneIsa::best().name()
+            "{label} density (the form the solver runs: {})",
+            if K::NAME == M4::NAME && D > 1 {
+                format!("for M4 lanes in {}", LaneIsa::best().name())
+            } else {
+                "scalar".to_string()
+            }
         ),
         n,
         pairs: own.pairs(),
@@ -132,10 +141,10 @@ fn bench<K: Kernel, const D: usize>(
     no_clean.cleaning = false;
     let hydro = handwritten::force::hydro_effects();
     let scalar = |e: &force::Effects| spmhd::variants::force_scalar_eval(K::NAME, D, e).unwrap();
-    // the lane form in the baseline instruction set and in the widest this CPU has
+    // the lane form (where the solver compiled it) in the baseline instruction set and in the
+    // widest this CPU has
     let wide = LaneIsa::best();
-    let lanes = lane_form(&eff, LaneIsa::Baseline).unwrap();
-    let lanes_wide = lane_form(&eff, wide).unwrap();
+    let lanes = lane_form.map(|f| (f(&eff, LaneIsa::Baseline).unwrap(), f(&eff, wide).unwrap()));
     let run_lanes = |f: force::EvalFn, o: &mut [force::Out]| {
         use rayon::prelude::*;
         o.par_iter_mut()
@@ -147,25 +156,29 @@ fn bench<K: Kernel, const D: usize>(
     let [o1, o2, o3, o4, o5, o6, o7] = &mut o[..] else {
         unreachable!()
     };
-    let t = Interleaved::run(
-        reps,
-        &mut [
-            &mut || force::run_with(scalar(&eff), &finp, &par, bnd, nl, o1).unwrap(),
-            &mut || handwritten::force::run_full_mhd::<K, D>(&finp, &par, bnd, nl, o2).unwrap(),
-            &mut || force::run_with(scalar(&hydro), &finp, &par, bnd, nl, o3).unwrap(),
-            &mut || handwritten::force::run_hydro::<K, D>(&finp, &par, bnd, nl, o4).unwrap(),
-            &mut || force::run_with(scalar(&no_clean), &finp, &par, bnd, nl, o5).unwrap(),
-            &mut || run_lanes(lanes, o6),
-            &mut || run_lanes(lanes_wide, o7),
-        ],
-    );
-    assert!(
-        o6.iter()
-            .zip(o7.iter())
-            .all(|(a, b)| format!("{a:?}") == format!("{b:?}")),
-        "the lane form gave other bits in {} than in the baseline instruction set",
-        wide.name()
-    );
+    let mut full = || force::run_with(scalar(&eff), &finp, &par, bnd, nl, o1).unwrap();
+    let mut full_twin = || handwritten::force::run_full_mhd::<K, D>(&finp, &par, bnd, nl, o2).unwrap();
+    let mut hyd = || force::run_with(scalar(&hydro), &finp, &par, bnd, nl, o3).unwrap();
+    let mut hyd_twin = || handwritten::force::run_hydro::<K, D>(&finp, &par, bnd, nl, o4).unwrap();
+    let mut nocl = || force::run_with(scalar(&no_clean), &finp, &par, bnd, nl, o5).unwrap();
+    let mut lane_base = || run_lanes(lanes.unwrap().0, o6);
+    let mut lane_wide = || run_lanes(lanes.unwrap().1, o7);
+    let mut loops: Vec<&mut dyn FnMut()> = vec![&mut full, &mut full_twin, &mut hyd, &mut hyd_twin, &mut nocl];
+    if lanes.is_some() {
+        loops.push(&mut lane_base);
+        loops.push(&mut lane_wide);
+    }
+    let t = Interleaved::run(reps, &mut loops);
+    drop(loops);
+    if lanes.is_some() {
+        assert!(
+            o6.iter()
+                .zip(o7.iter())
+                .all(|(a, b)| format!("{a:?}") == format!("{b:?}")),
+            "the lane form gave other bits in {} than in the baseline instruction set",
+            wide.name()
+        );
+    }
     rows.push(Row {
         name: format!("{label} force, full MHD + cleaning"),
         n,
@@ -190,7 +203,12 @@ fn bench<K: Kernel, const D: usize>(
         hand: None,
         paired: None,
     });
-    for (i, isa) in [(5, LaneIsa::Baseline), (6, wide)] {
+    let lane_rows = if lanes.is_some() {
+        vec![(5, LaneIsa::Baseline), (6, wide)]
+    } else {
+        Vec::new()
+    };
+    for (i, isa) in lane_rows {
         rows.push(Row {
             name: format!(
                 "{label} force, full MHD + cleaning, lane form in {} (`select_lanes_in`; the solver runs it for M4 in the widest set the CPU has)",
@@ -210,24 +228,34 @@ fn main() {
     spmhd_examples::check_flags(
         &args,
         "bench_kernels: generated kernels against their hand-written twins, in one run",
-        &[("--threads", true), ("--reps", true)],
+        &[("--threads", true), ("--reps", true), ("--kernel", true)],
     );
+    let kernel: String = spmhd_examples::arg(&args, "--kernel", M4::NAME.to_string());
+    let Some(kind) = KernelKind::parse(&kernel) else {
+        let names: Vec<&str> = KernelKind::ALL.iter().map(|k| k.name()).collect();
+        eprintln!("error: --kernel takes one of {}, not `{kernel}`", names.join(", "));
+        std::process::exit(2);
+    };
     let arg = |k: &str, d: usize| spmhd_examples::arg(&args, k, d);
     let threads = arg("--threads", 1);
     let reps = arg("--reps", 15);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     let mut rows = Vec::new();
     pool.install(|| {
-        let s2 = problems::orszag_tang_2d(128).start::<M4, 2>().unwrap();
-        // the lane forms the solver compiled (spmhd::variants)
-        let solver_2d: LaneForm = |e, isa| spmhd::variants::force_lanes_eval(M4::NAME, 2, e, isa);
-        bench("2D Orszag-Tang 128x148", &s2, reps, solver_2d, &mut rows);
-        let s3 = problems::orszag_tang_3d(32).start::<M4, 3>().unwrap();
-        let solver_3d: LaneForm = |e, isa| spmhd::variants::force_lanes_eval(M4::NAME, 3, e, isa);
-        bench("3D Orszag-Tang slab 32x36x24", &s3, reps, solver_3d, &mut rows);
+        spmhd::with_kernel!(kind, K => {
+            // the lane forms the solver compiled (spmhd::variants), for M4 only
+            let m4 = K::NAME == M4::NAME;
+            let solver_2d: LaneForm = |e, isa| spmhd::variants::force_lanes_eval(M4::NAME, 2, e, isa);
+            let solver_3d: LaneForm = |e, isa| spmhd::variants::force_lanes_eval(M4::NAME, 3, e, isa);
+            let s2 = problems::orszag_tang_2d(128).start::<K, 2>().unwrap();
+            bench("2D Orszag-Tang 128x148", &s2, reps, m4.then_some(solver_2d), &mut rows);
+            let s3 = problems::orszag_tang_3d(32).start::<K, 3>().unwrap();
+            bench("3D Orszag-Tang slab 32x36x24", &s3, reps, m4.then_some(solver_3d), &mut rows);
+        })
     });
     println!(
-        "M4 kernel, {threads} thread(s), best of {reps}; ns per particle, pair interactions per second (Mpairs/s);\nthe last column: generated / hand-written rep by rep, median (lower-upper quartile)\n"
+        "{} kernel (hfact 1.2), {threads} thread(s), best of {reps}; ns per particle, pair interactions per second (Mpairs/s);\nthe last column: generated / hand-written rep by rep, median (lower-upper quartile)\n",
+        kind.name()
     );
     println!("| loop | particles | neighbours | generated ns/particle | generated Mpairs/s | hand-written ns/particle | hand-written Mpairs/s | generated / hand-written (best) | generated / hand-written (rep by rep) |");
     println!("|---|---|---|---|---|---|---|---|---|");

@@ -73,7 +73,7 @@ fn bench<K: Kernel, const D: usize>(
     label: &str,
     sim: &Simulation<K, D>,
     reps: usize,
-    lane_form: Option<LaneForm>,
+    lane_form: LaneForm,
     rows: &mut Vec<Row>,
 ) {
     let p = &sim.p;
@@ -103,8 +103,9 @@ fn bench<K: Kernel, const D: usize>(
     rows.push(Row {
         name: format!(
             "{label} density (the form the solver runs: {})",
-            if K::NAME == M4::NAME && D > 1 {
-                format!("for M4 lanes in {}", LaneIsa::best().name())
+            // the solver's own answer (spmhd::variants), not a copy of its rule
+            if spmhd::variants::density_lanes_eval(K::NAME, D, &deff, LaneIsa::Baseline).is_ok() {
+                format!("{} lanes in {}", K::NAME, LaneIsa::best().name())
             } else {
                 "scalar".to_string()
             }
@@ -144,7 +145,9 @@ fn bench<K: Kernel, const D: usize>(
     // the lane form (where the solver compiled it) in the baseline instruction set and in the
     // widest this CPU has
     let wide = LaneIsa::best();
-    let lanes = lane_form.map(|f| (f(&eff, LaneIsa::Baseline).unwrap(), f(&eff, wide).unwrap()));
+    let lanes = lane_form(&eff, LaneIsa::Baseline)
+        .ok()
+        .map(|base| (base, lane_form(&eff, wide).unwrap()));
     let run_lanes = |f: force::EvalFn, o: &mut [force::Out]| {
         use rayon::prelude::*;
         o.par_iter_mut()
@@ -243,14 +246,13 @@ fn main() {
     let mut rows = Vec::new();
     pool.install(|| {
         spmhd::with_kernel!(kind, K => {
-            // the lane forms the solver compiled (spmhd::variants), for M4 only
-            let m4 = K::NAME == M4::NAME;
-            let solver_2d: LaneForm = |e, isa| spmhd::variants::force_lanes_eval(M4::NAME, 2, e, isa);
-            let solver_3d: LaneForm = |e, isa| spmhd::variants::force_lanes_eval(M4::NAME, 3, e, isa);
+            // the lane forms the solver compiled (spmhd::variants): an error where it has none
+            let solver_2d: LaneForm = |e, isa| spmhd::variants::force_lanes_eval(K::NAME, 2, e, isa);
+            let solver_3d: LaneForm = |e, isa| spmhd::variants::force_lanes_eval(K::NAME, 3, e, isa);
             let s2 = problems::orszag_tang_2d(128).start::<K, 2>().unwrap();
-            bench("2D Orszag-Tang 128x148", &s2, reps, m4.then_some(solver_2d), &mut rows);
+            bench("2D Orszag-Tang 128x148", &s2, reps, solver_2d, &mut rows);
             let s3 = problems::orszag_tang_3d(32).start::<K, 3>().unwrap();
-            bench("3D Orszag-Tang slab 32x36x24", &s3, reps, m4.then_some(solver_3d), &mut rows);
+            bench("3D Orszag-Tang slab 32x36x24", &s3, reps, solver_3d, &mut rows);
         })
     });
     println!(

@@ -61,6 +61,12 @@ impl Result {
     }
 }
 
+/// Parallel efficiency of run `b` against run `a`, in per cent: a's time per particle-step over
+/// b's times the ratio of their thread counts.
+fn efficiency(a: &Result, b: &Result) -> f64 {
+    100.0 * a.us() / (b.threads as f64 / a.threads as f64 * b.us())
+}
+
 /// Put the setup's particles in a random order (a fixed xorshift shuffle): what a scene read
 /// from a file, or a long run that has mixed its particles, may give the solver.
 fn shuffle(s: &mut Setup) {
@@ -143,8 +149,14 @@ fn run<K: Kernel, const D: usize>(s: &Setup, steps: u64, threads: usize, warm: f
 /// `reps` rounds of a run with `t1` threads then one with `t2`: the fastest of each, after a
 /// line with the spread of the rounds (see the module doc for why the fastest).
 fn alternated(name: &str, reps: usize, t1: usize, t2: usize, run: impl Fn(usize) -> Result) -> (Result, Result) {
-    let mut rounds: Vec<(Result, Result)> = (0..reps.max(1)).map(|_| (run(t1), run(t2))).collect();
-    if rounds.len() > 1 {
+    let (a, b): (Vec<Result>, Vec<Result>) = (0..reps.max(1)).map(|_| (run(t1), run(t2))).unzip();
+    let fastest = |rs: Vec<Result>| rs.into_iter().min_by(|a, b| a.wall.total_cmp(&b.wall)).unwrap();
+    let n = a.len();
+    let us1: Vec<f64> = a.iter().map(Result::us).collect();
+    let us2: Vec<f64> = b.iter().map(Result::us).collect();
+    let effs: Vec<f64> = a.iter().zip(&b).map(|(a, b)| efficiency(a, b)).collect();
+    let (a, b) = (fastest(a), fastest(b));
+    if n > 1 {
         let median = |mut v: Vec<f64>| {
             v.sort_by(f64::total_cmp);
             let k = v.len();
@@ -154,10 +166,6 @@ fn alternated(name: &str, reps: usize, t1: usize, t2: usize, run: impl Fn(usize)
                 0.5 * (v[k / 2 - 1] + v[k / 2])
             }
         };
-        let eff = |a: &Result, b: &Result| 100.0 * a.us() / (b.threads as f64 / a.threads as f64 * b.us());
-        let us1: Vec<f64> = rounds.iter().map(|r| r.0.us()).collect();
-        let us2: Vec<f64> = rounds.iter().map(|r| r.1.us()).collect();
-        let effs: Vec<f64> = rounds.iter().map(|(a, b)| eff(a, b)).collect();
         let range = |v: &[f64]| {
             let (lo, hi) = v
                 .iter()
@@ -167,21 +175,18 @@ fn alternated(name: &str, reps: usize, t1: usize, t2: usize, run: impl Fn(usize)
         println!(
             "  {name}, {} alternated rounds: us/particle-step {t1} thr {} (median {:.3}), {t2} thr {} (median {:.3}); \
              parallel efficiency from the fastest runs {:.0}%, median of the rounds {:.0}% ({:.0}-{:.0}%)",
-            rounds.len(),
+            n,
             range(&us1),
             median(us1.clone()),
             range(&us2),
             median(us2.clone()),
-            100.0 * us1.iter().copied().fold(f64::INFINITY, f64::min)
-                / (t2 as f64 / t1 as f64 * us2.iter().copied().fold(f64::INFINITY, f64::min)),
+            efficiency(&a, &b),
             median(effs.clone()),
             effs.iter().copied().fold(f64::INFINITY, f64::min),
             effs.iter().copied().fold(0.0, f64::max),
         );
     }
-    let fastest = |rs: Vec<Result>| rs.into_iter().min_by(|a, b| a.wall.total_cmp(&b.wall)).unwrap();
-    let (a, b): (Vec<Result>, Vec<Result>) = rounds.drain(..).unzip();
-    (fastest(a), fastest(b))
+    (a, b)
 }
 
 fn phases(ph: &PhaseTimes) -> String {
@@ -203,7 +208,7 @@ fn report(name: &str, peer: (&str, f64, Option<f64>), r1: &Result, r2: &Result) 
         "{name}: {} neighbour-list builds in {} steps; {:.2} density evaluations per particle in each h iteration",
         r1.builds, r1.steps, r1.h_iterations
     );
-    let eff = 100.0 * r1.us() / (r2.threads as f64 / r1.threads as f64 * r2.us());
+    let eff = efficiency(r1, r2);
     let (isa, isa_gflops) = isa_gflops_core();
     println!(
         "| {name} | {} | {:.1} | {} | {:.3} ({} thr) | {:.3} ({} thr) | {eff:.0}% | {:.0} | {:.2} ({:.1}% of {:.0}; {:.0}% of {isa} {:.1}) | {:.2} | {:.2} |",

@@ -5,9 +5,10 @@
 //!     cargo run --release -p spmhd-examples --example bench_kernels [-- --threads N --reps R --kernel M4|M6|WendlandC2|WendlandC4]
 //!
 //! `--kernel` (default M4) runs the same problems with another smoothing kernel, at the
-//! problems' hfact of 1.2. The solver runs the lane form for M4 in 2D and 3D and the scalar
-//! form for every other kernel, so with another kernel the rows compare the scalar forms the
-//! solver runs against their twins, and there are no lane-form rows.
+//! problems' hfact of 1.2. The solver runs the lane form where one is compiled
+//! (`variants::LANE_FORMS`: M4 in 2D and 3D in every instruction set, the other kernels in 3D
+//! on AVX2) and the scalar form elsewhere. The "force" rows time the scalar forms, the lane
+//! rows the lane forms, each against the twin.
 use spmhd::handwritten;
 use spmhd::integrate::Simulation;
 use spmhd::kernels::{KernelKind, M4};
@@ -104,10 +105,9 @@ fn bench<K: Kernel, const D: usize>(
         name: format!(
             "{label} density (the form the solver runs: {})",
             // the solver's own answer (spmhd::variants), not a copy of its rule
-            if spmhd::variants::density_lanes_eval(K::NAME, D, &deff, LaneIsa::Baseline).is_ok() {
-                format!("{} lanes in {}", K::NAME, LaneIsa::best().name())
-            } else {
-                "scalar".to_string()
+            match spmhd::variants::lane_isa(K::NAME, D) {
+                Some(isa) => format!("{} lanes in {}", K::NAME, isa.name()),
+                None => "scalar".to_string(),
             }
         ),
         n,
@@ -142,12 +142,18 @@ fn bench<K: Kernel, const D: usize>(
     no_clean.cleaning = false;
     let hydro = handwritten::force::hydro_effects();
     let scalar = |e: &force::Effects| spmhd::variants::force_scalar_eval(K::NAME, D, e).unwrap();
-    // the lane form (where the solver compiled it) in the baseline instruction set and in the
-    // widest this CPU has
-    let wide = LaneIsa::best();
-    let lanes = lane_form(&eff, LaneIsa::Baseline)
-        .ok()
-        .map(|base| (base, lane_form(&eff, wide).unwrap()));
+    // the lane form where the solver compiled it (`variants::LANE_FORMS`): in the narrowest
+    // set compiled for this kernel and dimension and in the one the solver runs (the widest
+    // compiled that this CPU has); the same set twice where only one is compiled
+    let wide = spmhd::variants::lane_isa(K::NAME, D);
+    let narrow = spmhd::variants::LANE_FORMS
+        .iter()
+        .filter(|(k, d, isa)| k.name() == K::NAME && *d == D && isa.available())
+        .map(|f| f.2)
+        .min_by_key(|&isa| isa as u8);
+    let lanes = narrow
+        .zip(wide)
+        .map(|(lo, hi)| ((lo, lane_form(&eff, lo).unwrap()), (hi, lane_form(&eff, hi).unwrap())));
     let run_lanes = |f: force::EvalFn, o: &mut [force::Out]| {
         use rayon::prelude::*;
         o.par_iter_mut()
@@ -155,8 +161,10 @@ fn bench<K: Kernel, const D: usize>(
             .with_min_len(64)
             .for_each(|(a, o)| *o = f(&finp, &par, bnd, &finp.load_a(a), nl.of(a)))
     };
-    let mut o: Vec<Vec<force::Out>> = (0..7).map(|_| vec![force::Out::default(); n]).collect();
-    let [o1, o2, o3, o4, o5, o6, o7] = &mut o[..] else {
+    // and the hydro variant's lane form, in the set the solver runs
+    let lanes_hydro = wide.map(|hi| lane_form(&hydro, hi).unwrap());
+    let mut o: Vec<Vec<force::Out>> = (0..8).map(|_| vec![force::Out::default(); n]).collect();
+    let [o1, o2, o3, o4, o5, o6, o7, o8] = &mut o[..] else {
         unreachable!()
     };
     let mut full = || force::run_with(scalar(&eff), &finp, &par, bnd, nl, o1).unwrap();
@@ -164,12 +172,14 @@ fn bench<K: Kernel, const D: usize>(
     let mut hyd = || force::run_with(scalar(&hydro), &finp, &par, bnd, nl, o3).unwrap();
     let mut hyd_twin = || handwritten::force::run_hydro::<K, D>(&finp, &par, bnd, nl, o4).unwrap();
     let mut nocl = || force::run_with(scalar(&no_clean), &finp, &par, bnd, nl, o5).unwrap();
-    let mut lane_base = || run_lanes(lanes.unwrap().0, o6);
-    let mut lane_wide = || run_lanes(lanes.unwrap().1, o7);
+    let mut lane_base = || run_lanes(lanes.unwrap().0 .1, o6);
+    let mut lane_wide = || run_lanes(lanes.unwrap().1 .1, o7);
+    let mut lane_hydro = || run_lanes(lanes_hydro.unwrap(), o8);
     let mut loops: Vec<&mut dyn FnMut()> = vec![&mut full, &mut full_twin, &mut hyd, &mut hyd_twin, &mut nocl];
     if lanes.is_some() {
         loops.push(&mut lane_base);
         loops.push(&mut lane_wide);
+        loops.push(&mut lane_hydro);
     }
     let t = Interleaved::run(reps, &mut loops);
     drop(loops);
@@ -178,8 +188,9 @@ fn bench<K: Kernel, const D: usize>(
             o6.iter()
                 .zip(o7.iter())
                 .all(|(a, b)| format!("{a:?}") == format!("{b:?}")),
-            "the lane form gave other bits in {} than in the baseline instruction set",
-            wide.name()
+            "the lane form gave other bits in {} than in {}",
+            lanes.unwrap().1 .0.name(),
+            lanes.unwrap().0 .0.name()
         );
     }
     rows.push(Row {
@@ -206,15 +217,15 @@ fn bench<K: Kernel, const D: usize>(
         hand: None,
         paired: None,
     });
-    let lane_rows = if lanes.is_some() {
-        vec![(5, LaneIsa::Baseline), (6, wide)]
-    } else {
-        Vec::new()
+    let lane_rows = match lanes {
+        Some(((lo, _), (hi, _))) if lo != hi => vec![(5, lo), (6, hi)],
+        Some((_, (hi, _))) => vec![(6, hi)],
+        None => Vec::new(),
     };
     for (i, isa) in lane_rows {
         rows.push(Row {
             name: format!(
-                "{label} force, full MHD + cleaning, lane form in {} (`select_lanes_in`; the solver runs it for M4 in the widest set the CPU has)",
+                "{label} force, full MHD + cleaning, lane form in {} (`variants::LANE_FORMS`; the solver runs the widest compiled set the CPU has)",
                 isa.name()
             ),
             n,
@@ -222,6 +233,16 @@ fn bench<K: Kernel, const D: usize>(
             gen: t.best(i),
             hand: Some(t.best(1)),
             paired: Some(t.paired(i, 1)),
+        });
+    }
+    if let (true, Some(isa)) = (lanes.is_some(), wide) {
+        rows.push(Row {
+            name: format!("{label} force, hydro only, lane form in {}", isa.name()),
+            n,
+            pairs: nl.pairs(),
+            gen: t.best(7),
+            hand: Some(t.best(3)),
+            paired: Some(t.paired(7, 3)),
         });
     }
 }

@@ -7,8 +7,11 @@
 //!
 //!     cargo build --release -p spmhd-examples --example twin_counts
 //!     valgrind --tool=callgrind --demangle=no --callgrind-out-file=tc.out \
-//!         target/release/examples/twin_counts
+//!         target/release/examples/twin_counts [--kernel M4|M6|WendlandC2|WendlandC4]
 //!     callgrind_annotate --inclusive=yes --tree=calling tc.out | grep -A8 '\*.*twin_counts.*pass'
+//!
+//! `--kernel` (default M4) runs the same problems with another smoothing kernel, at hfact
+//! 1.2: the scalar forms the solver runs for kernels other than M4, against their twins.
 //!
 //! `--demangle=no` keeps the kernels apart: demangled, every variant of the generated loop has
 //! the same name. Under each `pass_*`, the callees' call counts tell the dimension (18,944
@@ -17,7 +20,7 @@
 //! kernel and its twin agree to 1e-9 of the largest output magnitude (a coarse check; the
 //! twin tests are the precise one), and that neither gives a NaN or infinity the other lacks.
 use spmhd::handwritten;
-use spmhd::kernels::M4;
+use spmhd::kernels::{KernelKind, M4};
 use spmhd::neighbours::{filter_max_h, CellGrid, PairRule};
 use spmhd::ops::{density, force};
 use spmhd::rt::{Boundary, Kernel, NeighbourList};
@@ -125,12 +128,12 @@ fn density_values(o: &density::Out) -> Vec<f64> {
         .collect()
 }
 
-fn run<const D: usize>(label: &str, sim: &spmhd::integrate::Simulation<M4, D>, order: &mut Vec<String>) {
+fn run<K: Kernel, const D: usize>(label: &str, sim: &spmhd::integrate::Simulation<K, D>, order: &mut Vec<String>) {
     let p = &sim.p;
     let bnd = &sim.domain.bnd;
     let n = p.len();
     let hmax = p.h.iter().cloned().fold(0.0, f64::max);
-    let grid = CellGrid::<D>::build(&p.x, bnd, sim.domain.lo, M4::RADIUS * hmax);
+    let grid = CellGrid::<D>::build(&p.x, bnd, sim.domain.lo, K::RADIUS * hmax);
     let c = Case {
         force_in: spmhd::derivs::force_inputs(p),
         density_in: density::Inputs {
@@ -140,8 +143,8 @@ fn run<const D: usize>(label: &str, sim: &spmhd::integrate::Simulation<M4, D>, o
             v: &p.v,
         },
         bnd,
-        force_list: filter_max_h::<D>(sim.ws.force_list(), &p.x, &p.h, M4::RADIUS, bnd),
-        own_list: grid.list(&p.h, M4::RADIUS, bnd, PairRule::OwnH),
+        force_list: filter_max_h::<D>(sim.ws.force_list(), &p.x, &p.h, K::RADIUS, bnd),
+        own_list: grid.list(&p.h, K::RADIUS, bnd, PairRule::OwnH),
     };
     let par = force::Params {
         beta_av: 2.0,
@@ -152,18 +155,18 @@ fn run<const D: usize>(label: &str, sim: &spmhd::integrate::Simulation<M4, D>, o
         (
             "full MHD + cleaning",
             handwritten::force::full_mhd_effects(),
-            handwritten::force::eval_full_mhd::<M4, D>,
+            handwritten::force::eval_full_mhd::<K, D>,
             pass_full_mhd,
         ),
         (
             "hydro only",
             handwritten::force::hydro_effects(),
-            handwritten::force::eval_hydro::<M4, D>,
+            handwritten::force::eval_hydro::<K, D>,
             pass_hydro,
         ),
     ];
     for (name, eff, twin, pass) in pairs {
-        let gen = spmhd::variants::force_scalar_eval(M4::NAME, D, &eff).unwrap();
+        let gen = spmhd::variants::force_scalar_eval(K::NAME, D, &eff).unwrap();
         let (mut o1, mut o2) = (vec![force::Out::default(); n], vec![force::Out::default(); n]);
         pass(gen, &c, &par, &mut o1);
         order.push(format!("{label} force, {name}, generated (scalar form)"));
@@ -179,8 +182,8 @@ fn run<const D: usize>(label: &str, sim: &spmhd::integrate::Simulation<M4, D>, o
         );
     }
     let deff = handwritten::density::effects();
-    let gen = spmhd::variants::density_scalar_eval(M4::NAME, D, &deff).unwrap();
-    let twin: density::EvalFn = |inp, _, bnd, ai, nbrs| handwritten::density::eval::<M4, D>(inp, bnd, ai, nbrs);
+    let gen = spmhd::variants::density_scalar_eval(K::NAME, D, &deff).unwrap();
+    let twin: density::EvalFn = |inp, _, bnd, ai, nbrs| handwritten::density::eval::<K, D>(inp, bnd, ai, nbrs);
     let (mut d1, mut d2) = (vec![density::Out::default(); n], vec![density::Out::default(); n]);
     pass_density(gen, &c, &mut d1);
     order.push(format!("{label} density, generated (scalar form)"));
@@ -199,12 +202,26 @@ fn run<const D: usize>(label: &str, sim: &spmhd::integrate::Simulation<M4, D>, o
 }
 
 fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    spmhd_examples::check_flags(
+        &args,
+        "twin_counts: each generated scalar kernel and its twin once, for callgrind",
+        &[("--kernel", true)],
+    );
+    let kernel: String = spmhd_examples::arg(&args, "--kernel", M4::NAME.to_string());
+    let Some(kind) = KernelKind::parse(&kernel) else {
+        let names: Vec<&str> = KernelKind::ALL.iter().map(|k| k.name()).collect();
+        eprintln!("error: --kernel takes one of {}, not `{kernel}`", names.join(", "));
+        std::process::exit(2);
+    };
     let mut order = Vec::new();
-    let s2 = problems::orszag_tang_2d(128).start::<M4, 2>().unwrap();
-    run("2D Orszag-Tang 128x148", &s2, &mut order);
-    let s3 = problems::orszag_tang_3d(32).start::<M4, 3>().unwrap();
-    run("3D Orszag-Tang slab 32x36x24", &s3, &mut order);
-    println!("\nthe kernels in call order:");
+    spmhd::with_kernel!(kind, K => {
+        let s2 = problems::orszag_tang_2d(128).start::<K, 2>().unwrap();
+        run("2D Orszag-Tang 128x148", &s2, &mut order);
+        let s3 = problems::orszag_tang_3d(32).start::<K, 3>().unwrap();
+        run("3D Orszag-Tang slab 32x36x24", &s3, &mut order);
+    });
+    println!("\n{} kernel; the kernels in call order:", kind.name());
     for (i, k) in order.iter().enumerate() {
         println!("{:2}: {k}", i + 1);
     }

@@ -366,31 +366,52 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
         .iter()
         .map(|on| quote!([#(#on),*] => Ok(eval_lanes::<#kuse D, #(#on),*>),))
         .collect();
-    // per wider instruction set, `LaneIsa::X => match eff.key() { ... }`, to its own copies
-    let lane_isa_arms: Vec<TokenStream> = LANE_ISA_COPIES
-        .iter()
-        .map(|c| {
-            let (isa, entry) = (
-                format_ident!("{}", c.isa),
-                format_ident!("eval_lanes_{}_entry", c.suffix),
-            );
-            let arms = sets
-                .iter()
-                .map(|on| quote!([#(#on),*] => Ok(#entry::<#kuse D, #(#on),*>),));
-            quote! {
-                #[cfg(target_arch = "x86_64")]
-                #kr::rt::LaneIsa::#isa => match eff.key() {
-                    #(#arms)*
-                    _ => Err(invalid_combination(eff)),
-                },
-            }
-        })
-        .collect();
     let select_generics = if gather {
         quote!(K: #kr::rt::Kernel, const D: usize)
     } else {
         quote!(const D: usize)
     };
+    // per wider instruction set, its own `select_lanes_<set>` over its own copies, so that a
+    // caller instantiates only the sets it names (`variants.rs`: other kernels on AVX2 only)
+    let lane_isa_selects: Vec<TokenStream> = LANE_ISA_COPIES
+        .iter()
+        .map(|c| {
+            let (isa, entry, sel) = (
+                format_ident!("{}", c.isa),
+                format_ident!("eval_lanes_{}_entry", c.suffix),
+                format_ident!("select_lanes_{}", c.suffix),
+            );
+            let doc = format!(
+                "`select_lanes_in` in `LaneIsa::{}` alone (an error where this CPU lacks it).",
+                c.isa
+            );
+            let arms = sets
+                .iter()
+                .map(|on| quote!([#(#on),*] => Ok(#entry::<#kuse D, #(#on),*>),));
+            quote! {
+                #[doc = #doc]
+                #[cfg(target_arch = "x86_64")]
+                pub fn #sel<#select_generics>(eff: &Effects) -> Result<EvalFn, #kr::rt::EffectError> {
+                    lanes_available(#kr::rt::LaneIsa::#isa)?;
+                    check_variant::<D>(eff)?;
+                    match eff.key() {
+                        #(#arms)*
+                        _ => Err(invalid_combination(eff)),
+                    }
+                }
+            }
+        })
+        .collect();
+    let lane_isa_arms: Vec<TokenStream> = LANE_ISA_COPIES
+        .iter()
+        .map(|c| {
+            let (isa, sel) = (format_ident!("{}", c.isa), format_ident!("select_lanes_{}", c.suffix));
+            quote! {
+                #[cfg(target_arch = "x86_64")]
+                #kr::rt::LaneIsa::#isa => #sel::<#kuse D>(eff),
+            }
+        })
+        .collect();
     let lane_select = if lanes {
         quote! {
             /// The variant in lane form (`LANES` neighbours at once; the same terms, summed in
@@ -398,29 +419,44 @@ fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str) -> TokenStream
             /// pair, where the scalar form skips it cheaply, so it pays on lists with few such
             /// entries: on exact lists, on AVX2 registers, it takes under half the scalar time of the force loop
             /// (`bench_kernels`). Instantiating it for every variant of every kernel in every
-            /// dimension made the solver's build three times longer; the caller picks where (the
-            /// solver: M4 in 2D and 3D).
+            /// dimension made the solver's build three times longer; the caller picks where, and in
+            /// which sets (the solver: `spmhd_ops::variants::LANE_FORMS`).
             ///
             /// It runs in the widest instruction set this CPU has (`LaneIsa::best`).
             pub fn select_lanes<#select_generics>(eff: &Effects) -> Result<EvalFn, #kr::rt::EffectError> {
                 select_lanes_in::<K, D>(eff, #kr::rt::LaneIsa::best())
             }
 
-            /// `select_lanes` in a given instruction set (the same bits in each).
+            /// `select_lanes` in a given instruction set (the same bits in each). It
+            /// instantiates every set; `select_lanes_baseline` and `select_lanes_<set>` one each.
             pub fn select_lanes_in<#select_generics>(eff: &Effects, isa: #kr::rt::LaneIsa) -> Result<EvalFn, #kr::rt::EffectError> {
-                if !isa.available() {
-                    return Err(#kr::rt::EffectError(format!(
-                        "loop `{}`: this CPU cannot run the {} lane form (use LaneIsa::best())", NAME, isa.name()
-                    )));
-                }
-                check_variant::<D>(eff)?;
+                lanes_available(isa)?;
                 #[allow(unreachable_patterns)]
                 match isa {
                     #(#lane_isa_arms)*
-                    _ => match eff.key() {
-                        #(#lane_arms_sel)*
-                        _ => Err(invalid_combination(eff)),
-                    },
+                    _ => select_lanes_baseline::<#kuse D>(eff),
+                }
+            }
+
+            /// `select_lanes_in` in the baseline lane set alone (`BaselineLanes`).
+            pub fn select_lanes_baseline<#select_generics>(eff: &Effects) -> Result<EvalFn, #kr::rt::EffectError> {
+                check_variant::<D>(eff)?;
+                match eff.key() {
+                    #(#lane_arms_sel)*
+                    _ => Err(invalid_combination(eff)),
+                }
+            }
+
+            #(#lane_isa_selects)*
+
+            /// An error naming the fix where this CPU cannot run `isa`.
+            fn lanes_available(isa: #kr::rt::LaneIsa) -> Result<(), #kr::rt::EffectError> {
+                if isa.available() {
+                    Ok(())
+                } else {
+                    Err(#kr::rt::EffectError(format!(
+                        "loop `{}`: this CPU cannot run the {} lane form (use LaneIsa::best())", NAME, isa.name()
+                    )))
                 }
             }
         }

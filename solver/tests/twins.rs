@@ -620,16 +620,19 @@ fn force_case<K: Kernel, const D: usize>(mode: Mode, periodic: bool, seed: u64) 
 
 /// The lane form of the force loop (`select_lanes`, given as `lanes`) against its scalar
 /// form (`select`): the same terms summed in another order, so within the twins' tolerance.
-fn lanes_case<const D: usize>(mode: Mode, periodic: bool, seed: u64, lanes: LaneForm) -> usize {
-    let s = make_set::<M4, D>(n_for(D), periodic, seed);
-    let scalar = gen_force::<M4, D>(&s, mode);
+fn lanes_case<K: Kernel, const D: usize>(mode: Mode, periodic: bool, seed: u64, lanes: LaneForm) -> usize {
+    let s = make_set::<K, D>(n_for(D), periodic, seed);
+    let scalar = gen_force::<K, D>(&s, mode);
     let f = lanes(&mode.effects()).expect("force variant");
     let inp = s.force_inputs();
-    let what = format!("force {mode:?} M4 {D}D periodic={periodic}: lane form against scalar form");
+    let what = format!(
+        "force {mode:?} {} {D}D periodic={periodic}: lane form against scalar form",
+        K::NAME
+    );
     let mut st = Stats::default();
     for a in 0..s.n() {
         let lanes = f(&inp, &s.par, &s.bnd, &inp.load_a(a), s.nl.of(a));
-        let sc = force_scale::<M4>(&s, a, mode);
+        let sc = force_scale::<K>(&s, a, mode);
         let (g, h) = (force_flat(&lanes), force_flat(&scalar[a]));
         for c in 0..NF {
             st.record(&what, a, FORCE_NAMES[c], g[c], h[c], sc[c]);
@@ -890,11 +893,37 @@ fn force_lane_form_equals_scalar_form_2d_3d() {
     let mut n = 0;
     for mode in [Mode::FullMhd, Mode::Hydro] {
         for periodic in [false, true] {
-            n += lanes_case::<2>(mode, periodic, 8, solver_2d);
-            n += lanes_case::<3>(mode, periodic, 9, solver_3d);
+            n += lanes_case::<M4, 2>(mode, periodic, 8, solver_2d);
+            n += lanes_case::<M4, 3>(mode, periodic, 9, solver_3d);
         }
     }
     assert!(n > 0);
+}
+
+/// The other kernels' lane forms (3D, AVX2: `variants::LANE_FORMS`) against their scalar
+/// forms, where this CPU has AVX2. `force_case` checks the form the solver runs against the
+/// twin; this checks it against the scalar form, per component.
+#[test]
+fn force_lane_form_equals_scalar_form_other_kernels_3d() {
+    if !LaneIsa::Avx2.available() {
+        eprintln!("this CPU has no AVX2: the other kernels' lane forms are not run here");
+        return;
+    }
+    let m6: LaneForm = |e| variants::force_lanes_eval(M6::NAME, 3, e, LaneIsa::Avx2);
+    let c2: LaneForm = |e| variants::force_lanes_eval(WendlandC2::NAME, 3, e, LaneIsa::Avx2);
+    let c4: LaneForm = |e| variants::force_lanes_eval(WendlandC4::NAME, 3, e, LaneIsa::Avx2);
+    let mut n = 0;
+    for mode in [Mode::FullMhd, Mode::Hydro] {
+        n += lanes_case::<M6, 3>(mode, true, 11, m6);
+        n += lanes_case::<WendlandC2, 3>(mode, false, 12, c2);
+        n += lanes_case::<WendlandC4, 3>(mode, true, 13, c4);
+    }
+    assert!(n > 0);
+    // and the solver runs them: the widest compiled set is AVX2 for these, whatever the CPU has
+    for k in [M6::NAME, WendlandC2::NAME, WendlandC4::NAME] {
+        assert_eq!(variants::lane_isa(k, 3), Some(LaneIsa::Avx2), "{k} in 3D");
+        assert_eq!(variants::lane_isa(k, 2), None, "{k} in 2D runs the scalar form");
+    }
 }
 
 /// The lane forms the solver runs (force and density, M4, 2D and 3D) give the same bits in
@@ -912,7 +941,12 @@ fn lane_forms_same_bits_in_every_instruction_set() {
     let err = variants::force_lanes_eval(M6::NAME, 3, &Mode::FullMhd.effects(), LaneIsa::Baseline)
         .err()
         .expect("M6 refused");
-    assert!(err.0.contains("M4 in 2D and 3D only"), "{}", err.0);
+    assert!(
+        err.0.contains("not compiled for `M6` in 3D")
+            && (!cfg!(target_arch = "x86_64") || err.0.contains("M6 3D AVX2")),
+        "{}",
+        err.0
+    );
 }
 
 /// Every output of both lane-form loops, in every variant, in each wider instruction set

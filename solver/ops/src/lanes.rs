@@ -12,8 +12,9 @@
 //! exactly the bits the scalar form computes for the same pair; only the order of the final
 //! sum over neighbours differs (four partial sums, added pairwise at the end). The DSL
 //! generates this form for pair bodies of at least `sphdsl::LANE_FORM_MIN_FLOPS`
-//! (`select_lanes`: the force and density loops); the solver runs it for M4 in 2D and 3D and
-//! the scalar form elsewhere (`variants.rs`).
+//! (`select_lanes`: the force and density loops); the solver runs it where `variants.rs`
+//! compiles it (`LANE_FORMS`: M4 in 2D and 3D in every set, the other kernels in 3D on AVX2)
+//! and the scalar form elsewhere.
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 
 #[cfg(target_arch = "x86_64")]

@@ -4,8 +4,9 @@
 //! The solver (`spmhd`) re-exports all five under the same names.
 //!
 //! Why a crate of its own: the generated variants (about 300 of the force loop, each in scalar
-//! form per kernel and dimension and in lane form per instruction set) make this the heaviest
-//! compile of the workspace: about 11 GB resident and several minutes in the test profile.
+//! form per kernel and dimension and in lane form where `variants::LANE_FORMS` lists it) make
+//! this the heaviest compile of the workspace: about 17 GB resident and 14 minutes in the test
+//! profile (12 GB before the other kernels' 3D lane forms, session 22).
 //! Inside the solver it was compiled twice by `cargo test`, as the library and again as the
 //! library's unit-test harness, and the two compiles ran at once: 21.5 GB together on a
 //! 24 GiB machine. Here it is compiled once, and the solver's own compiles are light.

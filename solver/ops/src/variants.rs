@@ -6,7 +6,7 @@
 //! test, an example) that called them directly made every test binary compile all the force
 //! variants again. These functions are not generic: they dispatch on the kernel's name and the
 //! dimension, once per step, and link to the variants compiled here.
-use crate::kernels::{KernelKind, M4};
+use crate::kernels::KernelKind;
 use crate::ops::{density, force};
 use crate::rt::{EffectError, Kernel, LaneIsa};
 
@@ -33,38 +33,103 @@ macro_rules! by_kernel_and_dim {
     }};
 }
 
-/// Where the solver runs a loop's lane form (four neighbours at a time, the same terms per
-/// pair): M4 in 2D and 3D. On the EPYC host, on AVX2 registers (`Avx2Lanes`), the force
-/// loop's lane form takes 0.50x (2D) and 0.46x (3D) its hand-written twin's time and the
-/// density loop's 0.56x and 0.42x (bench_kernels); the scalar forms take 0.98-1.07x. Other
-/// kernels run the scalar form:
-/// each (kernel, dimension) in lane form compiles about 600 more variants (two instruction
-/// sets), and generating them all made the solver's build three times longer.
-fn runs_lanes(kernel: &str, d: usize) -> bool {
-    kernel == M4::NAME && (d == 2 || d == 3)
-}
-
-/// `$f::<M4, d>($e, $isa)` where `runs_lanes` (its arms: the pairs `runs_lanes` names), or an
-/// error naming them.
-macro_rules! lanes_by_dim {
-    ($name:expr, $kernel:expr, $d:expr, $($f:ident)::+, $e:expr, $isa:expr) => {
-        match (runs_lanes($kernel, $d), $d) {
-            (true, 2) => $($f)::+::<M4, 2>($e, $isa),
-            (true, 3) => $($f)::+::<M4, 3>($e, $isa),
-            _ => Err(EffectError(format!(
-                "the {} loop's lane form is compiled for M4 in 2D and 3D only, not for `{}` in {}D: \
-                 use the scalar form, or add the pair to solver/ops/src/variants.rs",
-                $name, $kernel, $d
-            ))),
+/// Every lane form compiled, as (kernel, dimension, instruction set, its `select_lanes_*`
+/// function), written once: `LANE_FORMS` and the dispatch to the generated functions are both
+/// made from this list, so the solver cannot offer a form that was not compiled.
+///
+/// Why these: M4 runs its lane form in 2D and 3D in every set (on the EPYC host the force
+/// loop's takes 0.24-0.45x its hand-written twin's time, bench_kernels). The other kernels'
+/// scalar 3D force loop with MHD took 1.05-1.08x its twin's instructions (twin_counts): 23
+/// accumulators spill on the 16 SSE2 registers. Their lane form, on AVX2 (which every
+/// AVX-512 CPU has too), takes 0.42-0.43x the twin's instructions and time. It costs a
+/// compile of about 300 more force variants per kernel (this crate's release compile went
+/// from 660 to 862 s, its test-profile peak from 12.0 to 17.0 GB), so it is compiled in 3D
+/// and on AVX2 only: another set would cost as much again, and in 2D their scalar forms run
+/// at 0.98-0.99x their twins' instructions. Elsewhere the scalar form runs. The two forms sum
+/// the neighbours in another order, so on a CPU without AVX2 (or not x86-64) a 3D scene with
+/// these kernels gets other bits, within round-off, than on one with it; M4's lane form has a
+/// copy in every set, so its bits do not depend on the CPU.
+macro_rules! lane_forms {
+    ($forms:tt) => {
+        lane_table!($forms);
+        /// Each loop's compiled lane forms (`compiled::<loop>::get`).
+        mod compiled {
+            lane_select!(density, $forms);
+            lane_select!(force, $forms);
         }
     };
 }
 
+/// `LANE_FORMS` from the list.
+macro_rules! lane_table {
+    ([$(($kind:ident, $d:literal, $isa:ident, $sel:ident $(, $cfg:meta)?)),* $(,)?]) => {
+        /// (kernel, dimension, instruction set) of every compiled lane form.
+        pub const LANE_FORMS: &[(KernelKind, usize, LaneIsa)] = &[
+            $($(#[$cfg])? (KernelKind::$kind, $d, LaneIsa::$isa),)*
+        ];
+    };
+}
+
+/// `mod $lp { fn get }`: loop `$lp`'s compiled lane form for (kernel, d, isa), if it is one.
+macro_rules! lane_select {
+    ($lp:ident, [$(($kind:ident, $d:literal, $isa:ident, $sel:ident $(, $cfg:meta)?)),* $(,)?]) => {
+        pub mod $lp {
+            use crate::kernels::KernelKind;
+            use crate::ops::$lp::{EvalFn, Effects};
+            use crate::rt::{EffectError, LaneIsa};
+            pub fn get(kind: KernelKind, d: usize, e: &Effects, isa: LaneIsa) -> Option<Result<EvalFn, EffectError>> {
+                match (kind, d, isa) {
+                    $($(#[$cfg])? (KernelKind::$kind, $d, LaneIsa::$isa) =>
+                        Some(crate::ops::$lp::$sel::<crate::kernels::$kind, $d>(e)),)*
+                    _ => None,
+                }
+            }
+        }
+    };
+}
+
+lane_forms!([
+    (M4, 2, Baseline, select_lanes_baseline),
+    (M4, 3, Baseline, select_lanes_baseline),
+    (M4, 2, Avx2, select_lanes_avx2, cfg(target_arch = "x86_64")),
+    (M4, 3, Avx2, select_lanes_avx2, cfg(target_arch = "x86_64")),
+    (M4, 2, Avx512, select_lanes_avx512, cfg(target_arch = "x86_64")),
+    (M4, 3, Avx512, select_lanes_avx512, cfg(target_arch = "x86_64")),
+    (M6, 3, Avx2, select_lanes_avx2, cfg(target_arch = "x86_64")),
+    (WendlandC2, 3, Avx2, select_lanes_avx2, cfg(target_arch = "x86_64")),
+    (WendlandC4, 3, Avx2, select_lanes_avx2, cfg(target_arch = "x86_64")),
+]);
+
+/// The error for a lane form that is not compiled, naming those that are.
+fn not_compiled(lp: &str, kernel: &str, d: usize, isa: LaneIsa) -> EffectError {
+    let forms: Vec<String> = LANE_FORMS
+        .iter()
+        .map(|(k, d, i)| format!("{} {d}D {}", k.name(), i.name()))
+        .collect();
+    EffectError(format!(
+        "the {lp} loop's lane form is not compiled for `{kernel}` in {d}D in {}: only for {} \
+         (solver/ops/src/variants.rs); use the scalar form",
+        isa.name(),
+        forms.join(", ")
+    ))
+}
+
+/// The lane form's instruction set where the solver runs it for `kernel` in `d`: the widest
+/// compiled one that this CPU has and `LaneIsa::limit_to` allows, or none (the scalar form).
+pub fn lane_isa(kernel: &str, d: usize) -> Option<LaneIsa> {
+    let cap = LaneIsa::best() as u8;
+    LANE_FORMS
+        .iter()
+        .filter(|(k, dim, isa)| k.name() == kernel && *dim == d && *isa as u8 <= cap && isa.available())
+        .map(|&(_, _, isa)| isa)
+        .max_by_key(|&isa| isa as u8)
+}
+
 /// The density loop's variant for these effects, kernel `K::NAME`, dimension `d`: the lane
-/// form where `runs_lanes`, in the widest instruction set the CPU has.
+/// form where one is compiled (`lane_isa`), in the widest such set the CPU has.
 pub fn density_eval(kernel: &str, d: usize, e: &density::Effects) -> Result<density::EvalFn, EffectError> {
-    if runs_lanes(kernel, d) {
-        return density_lanes_eval(kernel, d, e, LaneIsa::best());
+    if let Some(isa) = lane_isa(kernel, d) {
+        return density_lanes_eval(kernel, d, e, isa);
     }
     density_scalar_eval(kernel, d, e)
 }
@@ -81,15 +146,15 @@ pub fn density_lanes_eval(
     e: &density::Effects,
     isa: LaneIsa,
 ) -> Result<density::EvalFn, EffectError> {
-    lanes_by_dim!("density", kernel, d, density::select_lanes_in, e, isa)
+    compiled::density::get(kind_of(kernel)?, d, e, isa).unwrap_or_else(|| Err(not_compiled("density", kernel, d, isa)))
 }
 
-/// The force loop's variant: the lane form where `runs_lanes` (on the step's list, whose
+/// The force loop's variant: the lane form where one is compiled (`lane_isa`; on the step's list, whose
 /// margin leaves ~10% of its entries beyond the support), in the widest instruction set the
 /// CPU has; the scalar form elsewhere.
 pub fn force_eval(kernel: &str, d: usize, e: &force::Effects) -> Result<force::EvalFn, EffectError> {
-    if runs_lanes(kernel, d) {
-        return force_lanes_eval(kernel, d, e, LaneIsa::best());
+    if let Some(isa) = lane_isa(kernel, d) {
+        return force_lanes_eval(kernel, d, e, isa);
     }
     force_scalar_eval(kernel, d, e)
 }
@@ -102,7 +167,7 @@ pub fn force_lanes_eval(
     e: &force::Effects,
     isa: LaneIsa,
 ) -> Result<force::EvalFn, EffectError> {
-    lanes_by_dim!("force", kernel, d, force::select_lanes_in, e, isa)
+    compiled::force::get(kind_of(kernel)?, d, e, isa).unwrap_or_else(|| Err(not_compiled("force", kernel, d, isa)))
 }
 
 /// The force loop's variant in scalar form (one neighbour at a time), for every kernel.

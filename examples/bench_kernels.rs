@@ -146,11 +146,7 @@ fn bench<K: Kernel, const D: usize>(
     // set compiled for this kernel and dimension and in the one the solver runs (the widest
     // compiled that this CPU has); the same set twice where only one is compiled
     let wide = spmhd::variants::lane_isa(K::NAME, D);
-    let narrow = spmhd::variants::LANE_FORMS
-        .iter()
-        .filter(|(k, d, isa)| k.name() == K::NAME && *d == D && isa.available())
-        .map(|f| f.2)
-        .min_by_key(|&isa| isa as u8);
+    let narrow = spmhd::variants::lane_isas(K::NAME, D).min_by_key(|&isa| isa as u8);
     let lanes = narrow
         .zip(wide)
         .map(|(lo, hi)| ((lo, lane_form(&eff, lo).unwrap()), (hi, lane_form(&eff, hi).unwrap())));

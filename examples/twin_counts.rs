@@ -11,7 +11,8 @@
 //!     callgrind_annotate --inclusive=yes --tree=calling tc.out | grep -A8 '\*.*twin_counts.*pass'
 //!
 //! `--kernel` (default M4) runs the same problems with another smoothing kernel, at hfact
-//! 1.2: the scalar forms the solver runs for kernels other than M4, against their twins.
+//! 1.2: every kernel's scalar forms against their twins (the solver runs them where no lane
+//! form is compiled for the CPU: `variants::lane_isa`).
 //!
 //! `--demangle=no` keeps the kernels apart: demangled, every variant of the generated loop has
 //! the same name. Under each `pass_*`, the callees' call counts tell the dimension (18,944

@@ -41,7 +41,8 @@ macro_rules! by_kernel_and_dim {
 /// loop's takes 0.24-0.45x its hand-written twin's time, bench_kernels). The other kernels'
 /// scalar 3D force loop with MHD took 1.05-1.08x its twin's instructions (twin_counts): 23
 /// accumulators spill on the 16 SSE2 registers. Their lane form, on AVX2 (which every
-/// AVX-512 CPU has too), takes 0.42-0.43x the twin's instructions and time. It costs a
+/// AVX-512 CPU has too), takes 0.42-0.43x the twin's instructions (callgrind, on a copy of
+/// the 3D full-MHD loop) and 0.41-0.48x its time (bench_kernels, two runs). It costs a
 /// compile of about 300 more force variants per kernel (this crate's release compile went
 /// from 660 to 862 s, its test-profile peak from 12.0 to 17.0 GB), so it is compiled in 3D
 /// and on AVX2 only: another set would cost as much again, and in 2D their scalar forms run
@@ -114,15 +115,20 @@ fn not_compiled(lp: &str, kernel: &str, d: usize, isa: LaneIsa) -> EffectError {
     ))
 }
 
-/// The lane form's instruction set where the solver runs it for `kernel` in `d`: the widest
-/// compiled one that this CPU has and `LaneIsa::limit_to` allows, or none (the scalar form).
-pub fn lane_isa(kernel: &str, d: usize) -> Option<LaneIsa> {
+/// The instruction sets in which the lane form for `kernel` in `d` is compiled and can run
+/// here: this CPU has them and `LaneIsa::limit_to` allows them.
+pub fn lane_isas(kernel: &str, d: usize) -> impl Iterator<Item = LaneIsa> + '_ {
     let cap = LaneIsa::best() as u8;
     LANE_FORMS
         .iter()
-        .filter(|(k, dim, isa)| k.name() == kernel && *dim == d && *isa as u8 <= cap && isa.available())
+        .filter(move |(k, dim, isa)| k.name() == kernel && *dim == d && *isa as u8 <= cap && isa.available())
         .map(|&(_, _, isa)| isa)
-        .max_by_key(|&isa| isa as u8)
+}
+
+/// The lane form's instruction set where the solver runs it for `kernel` in `d`: the widest
+/// of `lane_isas`, or none (the scalar form).
+pub fn lane_isa(kernel: &str, d: usize) -> Option<LaneIsa> {
+    lane_isas(kernel, d).max_by_key(|&isa| isa as u8)
 }
 
 /// The density loop's variant for these effects, kernel `K::NAME`, dimension `d`: the lane

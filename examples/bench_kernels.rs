@@ -6,10 +6,13 @@
 //!
 //! `--kernel` (default M4) runs the same problems with another smoothing kernel, at the
 //! problems' hfact of 1.2. The solver runs the lane form where one is compiled
-//! (`variants::LANE_FORMS`: M4 in 2D and 3D in every instruction set, the other kernels in 3D
-//! on AVX2) and the scalar form elsewhere. The "force" rows time the scalar forms, the lane
-//! rows the lane forms, each against the twin.
-use spmhd::handwritten;
+//! (`variants::lanes_compiled`: M4 in 2D and 3D in every instruction set, the other kernels
+//! in 3D on AVX2) and the scalar form elsewhere. The "force" rows time the specialised
+//! scalar forms, the lane rows the specialised lane forms, each against the twin; the
+//! "general" rows time the general variant (what runs every combination of effects that
+//! `variants::FORCE_TABLE` does not list) against the specialised one, in the form the
+//! solver runs.
+use spmhd_twins as handwritten;
 use spmhd::integrate::Simulation;
 use spmhd::kernels::{KernelKind, M4};
 use spmhd::neighbours::{CellGrid, PairRule};
@@ -57,8 +60,6 @@ fn best(reps: usize, mut f: impl FnMut()) -> f64 {
     Interleaved::run(reps, &mut [&mut f]).best(0)
 }
 
-/// How the force loop's lane form is obtained for a dimension, in an instruction set.
-type LaneForm = fn(&force::Effects, LaneIsa) -> Result<force::EvalFn, spmhd::rt::EffectError>;
 
 struct Row {
     name: String,
@@ -72,11 +73,12 @@ struct Row {
 
 fn bench<K: Kernel, const D: usize>(
     label: &str,
-    sim: &Simulation<K, D>,
+    sim: &Simulation<D>,
     reps: usize,
-    lane_form: LaneForm,
     rows: &mut Vec<Row>,
 ) {
+    let kind = sim.numerics.kernel;
+    let lane_form = |e: &force::Effects, isa: LaneIsa| spmhd::variants::force_form_in(kind, D, e, Some(isa));
     let p = &sim.p;
     let bnd = &sim.domain.bnd;
     let n = p.len();
@@ -92,12 +94,12 @@ fn bench<K: Kernel, const D: usize>(
     };
     let deff = handwritten::density::effects();
     // the variants compiled in the solver crate (spmhd::variants), as the solver runs them
-    let dens = spmhd::variants::density_of::<K, D>(&deff).unwrap();
+    let dens = spmhd::variants::density_form(kind, D, &deff).unwrap();
     let (mut d1, mut d2) = (vec![density::Out::default(); n], vec![density::Out::default(); n]);
     let t = Interleaved::run(
         reps,
         &mut [
-            &mut || density::run_with(dens, &dinp, &density::Params {}, bnd, &own, &mut d1).unwrap(),
+            &mut || density::run_with(&dens, &dinp, &density::Params {}, bnd, &own, &mut d1).unwrap(),
             &mut || handwritten::density::run::<K, D>(&dinp, bnd, &own, &mut d2).unwrap(),
         ],
     );
@@ -105,10 +107,7 @@ fn bench<K: Kernel, const D: usize>(
         name: format!(
             "{label} density (the form the solver runs: {})",
             // the solver's own answer (spmhd::variants), not a copy of its rule
-            match spmhd::variants::lane_isa(K::NAME, D) {
-                Some(isa) => format!("{} lanes in {}", K::NAME, isa.name()),
-                None => "scalar".to_string(),
-            }
+            dens.describe()
         ),
         n,
         pairs: own.pairs(),
@@ -141,33 +140,27 @@ fn bench<K: Kernel, const D: usize>(
     let mut no_clean = eff;
     no_clean.cleaning = false;
     let hydro = handwritten::force::hydro_effects();
-    let scalar = |e: &force::Effects| spmhd::variants::force_scalar_eval(K::NAME, D, e).unwrap();
-    // the lane form where the solver compiled it (`variants::LANE_FORMS`): in the narrowest
-    // set compiled for this kernel and dimension and in the one the solver runs (the widest
-    // compiled that this CPU has); the same set twice where only one is compiled
-    let wide = spmhd::variants::lane_isa(K::NAME, D);
-    let narrow = spmhd::variants::lane_isas(K::NAME, D).min_by_key(|&isa| isa as u8);
+    let scalar = |e: &force::Effects| spmhd::variants::force_form_in(kind, D, e, None).unwrap();
+    // the lane form where the solver compiled it (`variants::lanes_compiled`): in the
+    // narrowest set compiled for this kernel and dimension and in the one the solver runs
+    // (the widest compiled that this CPU has); the same set twice where only one is compiled
+    let wide = spmhd::variants::lane_isa(kind, D);
+    let narrow = spmhd::variants::lane_isas(kind, D).min_by_key(|&isa| isa as u8);
     let lanes = narrow
         .zip(wide)
         .map(|(lo, hi)| ((lo, lane_form(&eff, lo).unwrap()), (hi, lane_form(&eff, hi).unwrap())));
-    let run_lanes = |f: force::EvalFn, o: &mut [force::Out]| {
-        use rayon::prelude::*;
-        o.par_iter_mut()
-            .enumerate()
-            .with_min_len(64)
-            .for_each(|(a, o)| *o = f(&finp, &par, bnd, &finp.load_a(a), nl.of(a)))
-    };
+    let run_lanes = |f: force::Form, o: &mut [force::Out]| force::run_with(&f, &finp, &par, bnd, nl, o).unwrap();
     // and the hydro variant's lane form, in the set the solver runs
     let lanes_hydro = wide.map(|hi| lane_form(&hydro, hi).unwrap());
     let mut o: Vec<Vec<force::Out>> = (0..8).map(|_| vec![force::Out::default(); n]).collect();
     let [o1, o2, o3, o4, o5, o6, o7, o8] = &mut o[..] else {
         unreachable!()
     };
-    let mut full = || force::run_with(scalar(&eff), &finp, &par, bnd, nl, o1).unwrap();
+    let mut full = || force::run_with(&scalar(&eff), &finp, &par, bnd, nl, o1).unwrap();
     let mut full_twin = || handwritten::force::run_full_mhd::<K, D>(&finp, &par, bnd, nl, o2).unwrap();
-    let mut hyd = || force::run_with(scalar(&hydro), &finp, &par, bnd, nl, o3).unwrap();
+    let mut hyd = || force::run_with(&scalar(&hydro), &finp, &par, bnd, nl, o3).unwrap();
     let mut hyd_twin = || handwritten::force::run_hydro::<K, D>(&finp, &par, bnd, nl, o4).unwrap();
-    let mut nocl = || force::run_with(scalar(&no_clean), &finp, &par, bnd, nl, o5).unwrap();
+    let mut nocl = || force::run_with(&scalar(&no_clean), &finp, &par, bnd, nl, o5).unwrap();
     let mut lane_base = || run_lanes(lanes.unwrap().0 .1, o6);
     let mut lane_wide = || run_lanes(lanes.unwrap().1 .1, o7);
     let mut lane_hydro = || run_lanes(lanes_hydro.unwrap(), o8);
@@ -221,7 +214,7 @@ fn bench<K: Kernel, const D: usize>(
     for (i, isa) in lane_rows {
         rows.push(Row {
             name: format!(
-                "{label} force, full MHD + cleaning, lane form in {} (`variants::LANE_FORMS`; the solver runs the widest compiled set the CPU has)",
+                "{label} force, full MHD + cleaning, lane form in {} (`variants::lanes_compiled`; the solver runs the widest compiled set the CPU has)",
                 isa.name()
             ),
             n,
@@ -239,6 +232,34 @@ fn bench<K: Kernel, const D: usize>(
             gen: t.best(7),
             hand: Some(t.best(3)),
             paired: Some(t.paired(7, 3)),
+        });
+    }
+    // the general variant against the specialised one, in the form the solver runs
+    // ("hand-written" columns: the specialised variant)
+    let general = |e: &force::Effects| spmhd::variants::force_general_in(kind, D, e, wide).unwrap();
+    let special = |e: &force::Effects| spmhd::variants::force_form_in(kind, D, e, wide).unwrap();
+    for (what, e) in [("full MHD + cleaning", eff), ("hydro only", hydro)] {
+        let (g, sp) = (general(&e), special(&e));
+        assert!(sp.is_specialised() && !g.is_specialised(), "{what}: not in variants::FORCE_TABLE");
+        let (mut og, mut os) = (vec![force::Out::default(); n], vec![force::Out::default(); n]);
+        let t = Interleaved::run(
+            reps,
+            &mut [
+                &mut || force::run_with(&g, &finp, &par, bnd, nl, &mut og).unwrap(),
+                &mut || force::run_with(&sp, &finp, &par, bnd, nl, &mut os).unwrap(),
+            ],
+        );
+        assert!(
+            og.iter().zip(&os).all(|(a, b)| format!("{a:?}") == format!("{b:?}")),
+            "{what}: the general variant gave other bits than the specialised one"
+        );
+        rows.push(Row {
+            name: format!("{label} force, {what}: general variant ({}) / specialised", g.describe()),
+            n,
+            pairs: nl.pairs(),
+            gen: t.best(0),
+            hand: Some(t.best(1)),
+            paired: Some(t.paired(0, 1)),
         });
     }
 }
@@ -263,13 +284,10 @@ fn main() {
     let mut rows = Vec::new();
     pool.install(|| {
         spmhd::with_kernel!(kind, K => {
-            // the lane forms the solver compiled (spmhd::variants): an error where it has none
-            let solver_2d: LaneForm = |e, isa| spmhd::variants::force_lanes_eval(K::NAME, 2, e, isa);
-            let solver_3d: LaneForm = |e, isa| spmhd::variants::force_lanes_eval(K::NAME, 3, e, isa);
             let s2 = problems::orszag_tang_2d(128).start::<K, 2>().unwrap();
-            bench("2D Orszag-Tang 128x148", &s2, reps, solver_2d, &mut rows);
+            bench::<K, 2>("2D Orszag-Tang 128x148", &s2, reps, &mut rows);
             let s3 = problems::orszag_tang_3d(32).start::<K, 3>().unwrap();
-            bench("3D Orszag-Tang slab 32x36x24", &s3, reps, solver_3d, &mut rows);
+            bench::<K, 3>("3D Orszag-Tang slab 32x36x24", &s3, reps, &mut rows);
         })
     });
     println!(

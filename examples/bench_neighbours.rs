@@ -11,7 +11,7 @@ use spmhd::rt::Kernel;
 use spmhd::setups::problems;
 use std::time::Instant;
 
-fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<K, D>, reps: usize) {
+fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<D>, reps: usize) {
     let p = &sim.p;
     let bnd = &sim.domain.bnd;
     let n = p.len() as f64;
@@ -63,8 +63,8 @@ fn main() {
     println!("|---|---|---|---|---|---|");
     pool.install(|| {
         let s2 = problems::orszag_tang_2d(128).start::<M4, 2>().unwrap();
-        bench("2D Orszag-Tang 128x148", &s2, reps);
+        bench::<M4, 2>("2D Orszag-Tang 128x148", &s2, reps);
         let s3 = problems::orszag_tang_3d(64).start::<M4, 3>().unwrap();
-        bench("3D Orszag-Tang slab 64x74x24", &s3, reps);
+        bench::<M4, 3>("3D Orszag-Tang slab 64x74x24", &s3, reps);
     });
 }

@@ -117,7 +117,7 @@ fn run<K: Kernel, const D: usize>(s: &Setup, steps: u64, threads: usize, warm: f
         let dens_pairs = (sim.ws.h_iterations - it0) as f64 * neighbours;
         let force_pairs = (sim.ws.evaluations - ev0) as f64 * n as f64 * neighbours;
         // the flops of the variants this scene runs, as their code computes them
-        let var = spmhd::derivs::Variants::of(&sim.physics);
+        let var = spmhd::plan::LoopEffects::of(&sim.physics);
         let (df, dk) = density::cost_per_pair::<D>(&var.density).unwrap();
         let (ff, fk) = force::cost_per_pair::<D>(&var.force).unwrap();
         let flops = dens_pairs * (df + KERNEL_FLOPS * dk) as f64 + force_pairs * (ff + KERNEL_FLOPS * fk) as f64;

@@ -6,9 +6,9 @@
 use sphdsl_macros::sph_ops;
 use spmhd::derivs::{Domain, SolverError};
 use spmhd::integrate::{Extension, Simulation};
-use spmhd::kernels::M4;
+use spmhd::kernels::KernelKind;
 use spmhd::particles::Particles;
-use spmhd::rt::{Kernel, NeighbourList};
+use spmhd::rt::NeighbourList;
 use spmhd::setups::problems;
 
 sph_ops! {
@@ -31,11 +31,17 @@ struct Ohmic {
     out: Vec<ohmic::Out>,
 }
 
-impl<K: Kernel, const D: usize> Extension<K, D> for Ohmic {
+impl<const D: usize> Extension<D> for Ohmic {
     fn name(&self) -> &str {
         "ohmic resistivity"
     }
-    fn add_rates(&mut self, p: &mut Particles, nl: &NeighbourList, dom: &Domain) -> Result<(), SolverError> {
+    fn add_rates(
+        &mut self,
+        kernel: KernelKind,
+        p: &mut Particles,
+        nl: &NeighbourList,
+        dom: &Domain,
+    ) -> Result<(), SolverError> {
         self.out.resize(p.len(), Default::default());
         let inp = ohmic::Inputs {
             x: &p.x,
@@ -44,14 +50,15 @@ impl<K: Kernel, const D: usize> Extension<K, D> for Ohmic {
             B: &p.b,
             rho: &p.rho,
         };
-        ohmic::run::<K, D>(
+        // the run's kernel, as a type for the generated loop
+        spmhd::with_kernel!(kernel, K => ohmic::run::<K, D>(
             &ohmic::Effects {},
             &inp,
             &ohmic::Params { eta: self.eta },
             &dom.bnd,
             nl,
             &mut self.out,
-        )?;
+        ))?;
         for (a, o) in self.out.iter().enumerate() {
             for k in 0..3 {
                 p.dbevol[a][k] += o.dbevol[k];
@@ -65,12 +72,12 @@ impl<K: Kernel, const D: usize> Extension<K, D> for Ohmic {
 fn run(eta: Option<f64>, t_end: f64) -> (f64, f64) {
     let s = problems::alfven_wave_2d(24);
     let mut sim =
-        Simulation::<M4, 2>::new(s.particles, s.physics.clone(), s.numerics.clone(), s.domain.clone()).unwrap();
+        Simulation::<2>::new(s.particles, s.physics.clone(), s.numerics.clone(), s.domain.clone()).unwrap();
     if let Some(eta) = eta {
         sim.add_extension(Box::new(Ohmic { eta, out: Vec::new() })).unwrap();
     }
     let mass: f64 = sim.p.m.iter().sum();
-    let wave = |sim: &Simulation<M4, 2>| spmhd::diagnostics::compute(&sim.p, &sim.physics, sim.t).e_mag - 0.5 * mass;
+    let wave = |sim: &Simulation<2>| spmhd::diagnostics::compute(&sim.p, &sim.physics, sim.t).e_mag - 0.5 * mass;
     let w0 = wave(&sim);
     while sim.t < t_end {
         let dt = sim.timestep().min(t_end - sim.t);

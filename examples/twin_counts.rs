@@ -11,8 +11,8 @@
 //!     callgrind_annotate --inclusive=yes --tree=calling tc.out | grep -A8 '\*.*twin_counts.*pass'
 //!
 //! `--kernel` (default M4) runs the same problems with another smoothing kernel, at hfact
-//! 1.2: every kernel's scalar forms against their twins (the solver runs them where no lane
-//! form is compiled for the CPU: `variants::lane_isa`).
+//! 1.2: every kernel's specialised scalar forms against their twins (the solver runs them
+//! where no lane form is compiled for the CPU: `variants::lane_isa`).
 //!
 //! `--demangle=no` keeps the kernels apart: demangled, every variant of the generated loop has
 //! the same name. Under each `pass_*`, the callees' call counts tell the dimension (18,944
@@ -20,7 +20,7 @@
 //! the closure called through `FnOnce::call_once`). Without valgrind the program only checks that each generated
 //! kernel and its twin agree to 1e-9 of the largest output magnitude (a coarse check; the
 //! twin tests are the precise one), and that neither gives a NaN or infinity the other lacks.
-use spmhd::handwritten;
+use spmhd_twins as handwritten;
 use spmhd::kernels::{KernelKind, M4};
 use spmhd::neighbours::{filter_max_h, CellGrid, PairRule};
 use spmhd::ops::{density, force};
@@ -38,9 +38,14 @@ struct Case<'a> {
     own_list: NeighbourList,
 }
 
+/// One particle of a force kernel, generated (`force::Form::eval`) or hand-written.
+type ForceFn<'f> = &'f dyn Fn(&force::Inputs, &force::Params, &Boundary, &force::A, &[u32]) -> force::Out;
+/// One particle of a density kernel.
+type DensityFn<'f> = &'f dyn Fn(&density::Inputs, &Boundary, &density::A, &[u32]) -> density::Out;
+
 /// One force kernel over every particle.
 #[inline(always)]
-fn pass(f: force::EvalFn, c: &Case, par: &force::Params, out: &mut [force::Out]) {
+fn pass(f: ForceFn, c: &Case, par: &force::Params, out: &mut [force::Out]) {
     for (a, o) in out.iter_mut().enumerate() {
         *o = f(&c.force_in, par, c.bnd, &c.force_in.load_a(a), c.force_list.of(a));
     }
@@ -50,29 +55,23 @@ fn pass(f: force::EvalFn, c: &Case, par: &force::Params, out: &mut [force::Out])
 /// (The `black_box` makes its code differ from `pass_hydro`'s, which the compiler would
 /// otherwise merge into one function.)
 #[inline(never)]
-fn pass_full_mhd(f: force::EvalFn, c: &Case, par: &force::Params, out: &mut [force::Out]) {
+fn pass_full_mhd(f: ForceFn, c: &Case, par: &force::Params, out: &mut [force::Out]) {
     std::hint::black_box(1u8);
     pass(f, c, par, out)
 }
 
 /// `pass` of the hydro pair (its own function, for the same reason).
 #[inline(never)]
-fn pass_hydro(f: force::EvalFn, c: &Case, par: &force::Params, out: &mut [force::Out]) {
+fn pass_hydro(f: ForceFn, c: &Case, par: &force::Params, out: &mut [force::Out]) {
     std::hint::black_box(2u8);
     pass(f, c, par, out)
 }
 
 /// One density kernel over every particle (its own `pass`, for the same reason).
 #[inline(never)]
-fn pass_density(f: density::EvalFn, c: &Case, out: &mut [density::Out]) {
+fn pass_density(f: DensityFn, c: &Case, out: &mut [density::Out]) {
     for (a, o) in out.iter_mut().enumerate() {
-        *o = f(
-            &c.density_in,
-            &density::Params {},
-            c.bnd,
-            &c.density_in.load_a(a),
-            c.own_list.of(a),
-        );
+        *o = f(&c.density_in, c.bnd, &c.density_in.load_a(a), c.own_list.of(a));
     }
 }
 
@@ -129,7 +128,7 @@ fn density_values(o: &density::Out) -> Vec<f64> {
         .collect()
 }
 
-fn run<K: Kernel, const D: usize>(label: &str, sim: &spmhd::integrate::Simulation<K, D>, order: &mut Vec<String>) {
+fn run<K: Kernel, const D: usize>(label: &str, sim: &spmhd::integrate::Simulation<D>, order: &mut Vec<String>) {
     let p = &sim.p;
     let bnd = &sim.domain.bnd;
     let n = p.len();
@@ -151,8 +150,10 @@ fn run<K: Kernel, const D: usize>(label: &str, sim: &spmhd::integrate::Simulatio
         beta_av: 2.0,
         alpha_u: 1.0,
     };
-    type Pass = fn(force::EvalFn, &Case, &force::Params, &mut [force::Out]);
-    let pairs: [(&str, force::Effects, force::EvalFn, Pass); 2] = [
+    type Pass = fn(ForceFn, &Case, &force::Params, &mut [force::Out]);
+    type Twin = fn(&force::Inputs, &force::Params, &Boundary, &force::A, &[u32]) -> force::Out;
+    let kind = sim.numerics.kernel;
+    let pairs: [(&str, force::Effects, Twin, Pass); 2] = [
         (
             "full MHD + cleaning",
             handwritten::force::full_mhd_effects(),
@@ -167,11 +168,13 @@ fn run<K: Kernel, const D: usize>(label: &str, sim: &spmhd::integrate::Simulatio
         ),
     ];
     for (name, eff, twin, pass) in pairs {
-        let gen = spmhd::variants::force_scalar_eval(K::NAME, D, &eff).unwrap();
+        let form = spmhd::variants::force_form_in(kind, D, &eff, None).unwrap();
+        assert!(form.is_specialised(), "{name}: not in variants::FORCE_TABLE");
+        let gen = |i: &force::Inputs, p: &force::Params, b: &Boundary, a: &force::A, l: &[u32]| form.eval(i, p, b, a, l);
         let (mut o1, mut o2) = (vec![force::Out::default(); n], vec![force::Out::default(); n]);
-        pass(gen, &c, &par, &mut o1);
+        pass(&gen, &c, &par, &mut o1);
         order.push(format!("{label} force, {name}, generated (scalar form)"));
-        pass(twin, &c, &par, &mut o2);
+        pass(&twin, &c, &par, &mut o2);
         order.push(format!("{label} force, {name}, hand-written"));
         let d = max_rel_diff(
             &o1.iter().map(force_values).collect::<Vec<_>>(),
@@ -183,12 +186,13 @@ fn run<K: Kernel, const D: usize>(label: &str, sim: &spmhd::integrate::Simulatio
         );
     }
     let deff = handwritten::density::effects();
-    let gen = spmhd::variants::density_scalar_eval(K::NAME, D, &deff).unwrap();
-    let twin: density::EvalFn = |inp, _, bnd, ai, nbrs| handwritten::density::eval::<K, D>(inp, bnd, ai, nbrs);
+    let form = spmhd::variants::density_form_in(kind, D, &deff, None).unwrap();
+    let gen = |i: &density::Inputs, b: &Boundary, a: &density::A, l: &[u32]| form.eval(i, &density::Params {}, b, a, l);
+    let twin = |i: &density::Inputs, b: &Boundary, a: &density::A, l: &[u32]| handwritten::density::eval::<K, D>(i, b, a, l);
     let (mut d1, mut d2) = (vec![density::Out::default(); n], vec![density::Out::default(); n]);
-    pass_density(gen, &c, &mut d1);
+    pass_density(&gen, &c, &mut d1);
     order.push(format!("{label} density, generated (scalar form)"));
-    pass_density(twin, &c, &mut d2);
+    pass_density(&twin, &c, &mut d2);
     order.push(format!("{label} density, hand-written"));
     let d = max_rel_diff(
         &d1.iter().map(density_values).collect::<Vec<_>>(),
@@ -218,9 +222,9 @@ fn main() {
     let mut order = Vec::new();
     spmhd::with_kernel!(kind, K => {
         let s2 = problems::orszag_tang_2d(128).start::<K, 2>().unwrap();
-        run("2D Orszag-Tang 128x148", &s2, &mut order);
+        run::<K, 2>("2D Orszag-Tang 128x148", &s2, &mut order);
         let s3 = problems::orszag_tang_3d(32).start::<K, 3>().unwrap();
-        run("3D Orszag-Tang slab 32x36x24", &s3, &mut order);
+        run::<K, 3>("3D Orszag-Tang slab 32x36x24", &s3, &mut order);
     });
     println!("\n{} kernel; the kernels in call order:", kind.name());
     for (i, k) in order.iter().enumerate() {

@@ -7,6 +7,7 @@
 //! loop force(dims = [1, 2, 3]) {
 //!     effect mhd;
 //!     effect cleaning requires mhd;
+//!     effect div_b: difference | symmetric requires cleaning;
 //!     /// formula
 //!     op grad_psi if cleaning {
 //!         out dbdt: vec3;
@@ -86,22 +87,94 @@ pub struct Loop {
     pub conjugates: Vec<(Ident, Ident)>,
 }
 
+/// A scene choice of a loop: a switch (`effect mhd;`, on or off) or an effect with values
+/// (`effect div_b: difference | symmetric;`, the first the default). `requires` and
+/// `conflicts` name switches; on an effect with values they apply to its other values.
 #[derive(Clone, Debug)]
 pub struct EffectDecl {
     pub doc: Vec<String>,
     pub name: Ident,
+    /// the values, default first; empty for a switch
+    pub values: Vec<Ident>,
     pub requires: Vec<Ident>,
     pub conflicts: Vec<Ident>,
 }
 
-/// A condition on effects: `if mhd && cleaning`.
+/// A condition on effects: `if mhd && cleaning`, `if div_b == symmetric`.
 #[derive(Clone, Debug)]
 pub enum Cond {
     Always,
+    /// a switch that is on
     Effect(Ident),
+    /// an effect with values that has this value
+    Is(Ident, Ident),
     And(Box<Cond>, Box<Cond>),
     Or(Box<Cond>, Box<Cond>),
     Not(Box<Cond>),
+}
+
+/// One bit of a loop's effects as the generated code sees them: a switch, or one
+/// non-default value of an effect with values (its default is all its atoms off). A variant
+/// is the set of its atoms that are on; `Effects::key` packs them, atom i in bit i.
+#[derive(Clone, Debug)]
+pub struct Atom {
+    /// unique within the loop: the switch's name, or `<effect>_is_<value>`
+    pub name: Ident,
+    /// as written in messages: `mhd`, `div_b = symmetric`
+    pub label: String,
+    /// the declaration (index into `Loop::effects`) and, for a value, its index (>= 1)
+    pub effect: usize,
+    pub value: Option<usize>,
+    /// atoms that must be on / off when this one is
+    pub requires: Vec<usize>,
+    pub conflicts: Vec<usize>,
+}
+
+impl Loop {
+    /// The loop's atoms, in declaration order. `check` must have passed (names resolve).
+    pub fn atoms(&self) -> Vec<Atom> {
+        let mut atoms = Vec::new();
+        for (ei, e) in self.effects.iter().enumerate() {
+            if e.values.is_empty() {
+                atoms.push((ei, None));
+            } else {
+                atoms.extend((1..e.values.len()).map(|v| (ei, Some(v))));
+            }
+        }
+        let switch_atom = |name: &Ident| {
+            atoms
+                .iter()
+                .position(|&(ei, v)| v.is_none() && self.effects[ei].name == *name)
+                .expect("checked: requires and conflicts name switches")
+        };
+        atoms
+            .iter()
+            .map(|&(ei, v)| {
+                let e = &self.effects[ei];
+                let (name, label) = match v {
+                    None => (e.name.clone(), e.name.to_string()),
+                    Some(v) => (
+                        quote::format_ident!("{}_is_{}", e.name, e.values[v]),
+                        format!("{} = {}", e.name, e.values[v]),
+                    ),
+                };
+                // the other values of the same effect: one value at a time
+                let siblings = atoms
+                    .iter()
+                    .enumerate()
+                    .filter(|&(_, &(ej, w))| ej == ei && w.is_some() && w != v)
+                    .map(|(j, _)| j);
+                Atom {
+                    name,
+                    label,
+                    effect: ei,
+                    value: v,
+                    requires: e.requires.iter().map(switch_atom).collect(),
+                    conflicts: e.conflicts.iter().map(switch_atom).chain(siblings).collect(),
+                }
+            })
+            .collect()
+    }
 }
 
 #[derive(Clone, Debug)]

@@ -45,10 +45,12 @@ fn dup_check<'a>(errs: &mut Errors, what: &str, names: impl IntoIterator<Item = 
     }
 }
 
-fn cond_effects<'a>(c: &'a Cond, out: &mut Vec<&'a Ident>) {
+/// The effects a condition names: (effect, the value it compares with).
+fn cond_effects<'a>(c: &'a Cond, out: &mut Vec<(&'a Ident, Option<&'a Ident>)>) {
     match c {
         Cond::Always => {}
-        Cond::Effect(i) => out.push(i),
+        Cond::Effect(i) => out.push((i, None)),
+        Cond::Is(i, v) => out.push((i, Some(v))),
         Cond::And(a, b) | Cond::Or(a, b) => {
             cond_effects(a, out);
             cond_effects(b, out);
@@ -126,9 +128,9 @@ pub fn check_module(m: &Module) -> syn::Result<()> {
 fn check_loop(_m: &Module, l: &Loop, errs: &mut Errors) {
     dup_check(errs, "effect", l.effects.iter().map(|e| &e.name));
     dup_check(errs, "operator", l.ops.iter().map(|o| &o.name));
-    let effects: HashSet<String> = l.effects.iter().map(|e| e.name.to_string()).collect();
+    let effects: HashMap<String, &EffectDecl> = l.effects.iter().map(|e| (e.name.to_string(), e)).collect();
     let check_effect = |errs: &mut Errors, i: &Ident| {
-        if !effects.contains(&i.to_string()) {
+        if !effects.contains_key(&i.to_string()) {
             let known: Vec<_> = l.effects.iter().map(|e| e.name.to_string()).collect();
             errs.push(
                 i.span(),
@@ -148,9 +150,59 @@ fn check_loop(_m: &Module, l: &Loop, errs: &mut Errors) {
             check_effect(errs, r);
             if *r == e.name {
                 errs.push(r.span(), format!("effect `{r}` cannot require or conflict with itself"));
+            } else if effects.get(&r.to_string()).is_some_and(|x| !x.values.is_empty()) {
+                errs.push(
+                    r.span(),
+                    format!("`requires` and `conflicts` name switches; `{r}` is an effect with values"),
+                );
+            }
+        }
+        if e.values.len() == 1 {
+            errs.push(
+                e.values[0].span(),
+                format!(
+                    "effect `{}` has one value: give it two or more (`effect {}: {} | OTHER;`), or make it a switch (`effect {};`)",
+                    e.name, e.name, e.values[0], e.name
+                ),
+            );
+        }
+        dup_check(errs, &format!("value of `{}`", e.name), &e.values);
+    }
+    // atoms are named `<effect>_is_<value>`: one must not take a switch's name
+    for e in l.effects.iter().filter(|e| !e.values.is_empty()) {
+        for v in &e.values {
+            let atom = format!("{}_is_{}", e.name, v);
+            if effects.contains_key(&atom) {
+                errs.push(v.span(), format!("value `{v}` of `{}` clashes with the effect `{atom}`: rename one", e.name));
             }
         }
     }
+    let check_cond_use = |errs: &mut Errors, i: &Ident, v: Option<&Ident>| {
+        let Some(e) = effects.get(&i.to_string()) else {
+            return;
+        };
+        match (e.values.is_empty(), v) {
+            (true, Some(v)) => errs.push(
+                v.span(),
+                format!("`{i}` is a switch (on or off): write `{i}` or `!{i}`, not `{i} == {v}`"),
+            ),
+            (false, None) => errs.push(
+                i.span(),
+                format!(
+                    "`{i}` has values ({}): write `{i} == VALUE` or `{i} != VALUE`",
+                    e.values.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", ")
+                ),
+            ),
+            (false, Some(v)) if !e.values.contains(v) => errs.push(
+                v.span(),
+                format!(
+                    "effect `{i}` has no value `{v}` (its values: {})",
+                    e.values.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", ")
+                ),
+            ),
+            _ => {}
+        }
+    };
     // outputs and their owners
     // an output may be declared by several operators only as alternatives (same type,
     // conditions never on together; the latter is checked in `lower`)
@@ -159,8 +211,9 @@ fn check_loop(_m: &Module, l: &Loop, errs: &mut Errors) {
     for (oi, op) in l.ops.iter().enumerate() {
         let mut ce = Vec::new();
         cond_effects(&op.cond, &mut ce);
-        for e in ce {
+        for (e, v) in ce {
             check_effect(errs, e);
+            check_cond_use(errs, e, v);
         }
         let mut mine = Vec::new();
         for s in &op.stmts {

@@ -2,9 +2,11 @@
 //!
 //! One `pub mod <loop>` per loop, holding its `Inputs` (slices of the fields it reads), `A`
 //! (the a-side values, hoisted), `Params`, `Out` (what each particle writes: gather form),
-//! `Effects` (the scene switches), and one unrolled `eval_dN` per dimension. Effects become
-//! const generic booleans, so a switched-off effect's code is removed when the variant is
-//! monomorphised; `select` picks the variant at run time, once, outside the pair loop.
+//! `Effects` (the scene's choices), and the unrolled bodies of each dimension in two modes:
+//! specialised (`Mode::Generic`: the effects are constants of the variant's key, so the code
+//! of an effect that is off is removed when the variant is monomorphised) and general
+//! (`Mode::Runtime`: the effects are read once per particle, and the pair terms of an effect
+//! that is off are skipped by a branch on that value). Both compute the same bits.
 use crate::ast::*;
 use crate::ir::*;
 use crate::lower::{LoopIr, Reduce};
@@ -12,17 +14,19 @@ use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 use std::collections::{HashMap, HashSet};
 
-/// How effect conditions are emitted: as const generic parameters, or fixed (for inspection).
+/// How effect conditions are emitted: as constants of a const generic key (a specialised
+/// variant), as values read at run time (the general variant), or fixed (for inspection).
 #[derive(Clone, Debug)]
 pub enum Mode {
     Generic,
+    Runtime,
     Fixed(Vec<bool>),
 }
 
 impl Mode {
     fn active(&self, c: &CondExpr) -> Option<bool> {
         match self {
-            Mode::Generic => {
+            Mode::Generic | Mode::Runtime => {
                 if *c == CondExpr::True {
                     Some(true)
                 } else {
@@ -34,27 +38,66 @@ impl Mode {
     }
 }
 
+/// The associated constant of `Key<KEY>` that holds an atom in a specialised variant.
 pub fn effect_const(e: &Ident) -> Ident {
     format_ident!("E_{}", e.to_string().to_uppercase())
 }
 
-fn cond_tokens(lp: &Loop, c: &CondExpr) -> TokenStream {
+/// `upper_camel` of a snake-case name: an effect's enum, a value's variant.
+fn camel(s: &str) -> String {
+    s.split('_')
+        .filter(|p| !p.is_empty())
+        .map(|p| {
+            let mut c = p.chars();
+            c.next().map(|f| f.to_ascii_uppercase().to_string() + c.as_str()).unwrap_or_default()
+        })
+        .collect()
+}
+
+/// The enum of an effect with values: `div_b` -> `DivB`.
+pub fn effect_enum(e: &Ident) -> Ident {
+    format_ident!("{}", camel(&e.to_string()))
+}
+
+/// The variant of a value: `non_conjugate` -> `NonConjugate`.
+pub fn value_variant(v: &Ident) -> Ident {
+    format_ident!("{}", camel(&v.to_string()))
+}
+
+/// The local that holds an atom's value in the general variant.
+pub fn effect_local(e: &Ident) -> Ident {
+    format_ident!("e_{}", e)
+}
+
+/// Each atom's value as the mode's code reads it: `Key::<KEY>::E_MHD` (specialised), the
+/// local `e_mhd` (general).
+fn atom_tokens(lp: &Loop, mode: &Mode) -> Vec<TokenStream> {
+    lp.atoms()
+        .iter()
+        .map(|a| match mode {
+            Mode::Runtime => effect_local(&a.name).into_token_stream(),
+            _ => {
+                let c = effect_const(&a.name);
+                quote!(Key::<KEY>::#c)
+            }
+        })
+        .collect()
+}
+
+pub(crate) fn cond_tokens(atoms: &[TokenStream], c: &CondExpr) -> TokenStream {
     match c {
         CondExpr::True => quote!(true),
-        CondExpr::Effect(i) => {
-            let id = effect_const(&lp.effects[*i].name);
-            quote!(#id)
-        }
+        CondExpr::Effect(i) => atoms[*i].clone(),
         CondExpr::And(a, b) => {
-            let (a, b) = (cond_tokens(lp, a), cond_tokens(lp, b));
+            let (a, b) = (cond_tokens(atoms, a), cond_tokens(atoms, b));
             quote!((#a && #b))
         }
         CondExpr::Or(a, b) => {
-            let (a, b) = (cond_tokens(lp, a), cond_tokens(lp, b));
+            let (a, b) = (cond_tokens(atoms, a), cond_tokens(atoms, b));
             quote!((#a || #b))
         }
         CondExpr::Not(a) => {
-            let a = cond_tokens(lp, a);
+            let a = cond_tokens(atoms, a);
             quote!((!#a))
         }
     }
@@ -275,7 +318,7 @@ pub fn fold_plan(lp: &Loop, ir: &LoopIr, mode: &Mode) -> FoldPlan {
         };
     }
     let g = &ir.dag;
-    let words = (1usize << lp.effects.len()).div_ceil(64);
+    let words = (1usize << lp.atoms().len()).div_ceil(64);
     // per candidate product: the variants computing it, and those folding it
     let mut live: HashMap<Id, Vec<u64>> = HashMap::new();
     let mut folded: HashMap<Id, Vec<u64>> = HashMap::new();
@@ -400,6 +443,7 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
     let lanes = lanes && lp.kind == LoopKind::Gather;
     let g = &ir.dag;
     let d = ir.dim;
+    let atoms = atom_tokens(lp, mode);
     let seen = reach(ir, mode);
     let negated = negated_sums(ir, mode);
     // the values used outside the pair block: accumulated terms and final outputs
@@ -426,12 +470,21 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
         "cut2_a",
         "K",
         "fold_variant",
+        "eff",
+        "key",
     ]
     .iter()
     .map(|s| s.to_string())
     .collect();
     for k in 0..3 {
         used_names.insert(format!("dx{k}"));
+    }
+    for a in lp.atoms() {
+        used_names.insert(effect_local(&a.name).to_string());
+    }
+    // the general variant's group flags (`segments`)
+    for k in 0..64 {
+        used_names.insert(format!("live_{k}"));
     }
     // field slices and parameters keep their names
     for f in &m.fields {
@@ -538,8 +591,8 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
         let value: TokenStream = if let Some((x, den, t)) = table {
             let (quotient, product) = if lane {
                 (
-                    emit_lane_node(m, lp, g, &Node::Div(x, den), d, |id| w(&names, id, here)),
-                    emit_lane_node(m, lp, g, node, d, |id| w(&names, id, here)),
+                    emit_lane_node(m, &atoms, g, &Node::Div(x, den), d, |id| w(&names, id, here)),
+                    emit_lane_node(m, &atoms, g, node, d, |id| w(&names, id, here)),
                 )
             } else {
                 let Node::Mul(a, b) = *node else {
@@ -552,7 +605,7 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             fold_tables.extend(quote!(const #tname: [u64; #n] = [#(#t),*];));
             quote!(if #tname[fold_variant / 64] >> (fold_variant % 64) & 1 == 1 { #quotient } else { #product })
         } else if let Some((a, c, x)) = gated_sub {
-            let ct = cond_tokens(lp, &g.conds[c]);
+            let ct = cond_tokens(&atoms, &g.conds[c]);
             let (a, x) = if lane {
                 (w(&names, a, here), w(&names, x, here))
             } else {
@@ -560,7 +613,7 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             };
             quote!(if #ct { #a - #x } else { #a })
         } else if lane {
-            emit_lane_node(m, lp, g, node, d, |id| w(&names, id, here))
+            emit_lane_node(m, &atoms, g, node, d, |id| w(&names, id, here))
         } else {
             match node {
                 Node::Param(p) => {
@@ -592,7 +645,7 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
                 }
                 Node::Gate(c, x) => {
                     // -0.0: the additive identity the compiler may drop (x + -0.0 == x exactly)
-                    let c = cond_tokens(lp, &g.conds[*c]);
+                    let c = cond_tokens(&atoms, &g.conds[*c]);
                     let x = e(&names, *x);
                     quote!(if #c { #x } else { -0.0f64 })
                 }
@@ -675,28 +728,61 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
         names.expr[i] = Some(var.into_token_stream());
     }
     if !fold_tables.is_empty() {
-        // the variant's bit in the fold tables: a constant once the variant is monomorphised
-        let bits = lp.effects.iter().enumerate().map(|(k, e)| {
-            let c = effect_const(&e.name);
-            quote!(((#c as usize) << #k))
-        });
-        pre = quote!(#fold_tables let fold_variant: usize = 0 #(| #bits)*; #pre);
+        // the variant's bit in the fold tables: a constant once a specialised variant is
+        // monomorphised, read once per particle in the general one
+        let key = match mode {
+            Mode::Runtime => quote!(eff.key()),
+            _ => quote!(KEY),
+        };
+        pre = quote!(#fold_tables let fold_variant: usize = #key as usize; #pre);
     }
     // pair statements, with conditional terms inside branches on their condition
-    let pair = if lanes {
-        // straight-line: a lane group takes both sides of a select
-        pair_stmts.values().cloned().collect()
-    } else {
-        crate::branches::arrange(
-            g,
-            &seen,
-            |id| is_off_gate(g, mode, id),
-            &pair_stmts,
-            &selects,
-            &names.expr,
-            &roots,
-        )
+    let arrange = |stmts: &std::collections::BTreeMap<Id, TokenStream>, roots: &[Id]| {
+        if lanes {
+            // straight-line: a lane group takes both sides of a select
+            stmts.values().cloned().collect()
+        } else {
+            let sel = selects
+                .iter()
+                .filter(|(id, _)| stmts.contains_key(id))
+                .map(|(id, s)| {
+                    let s = crate::branches::Select {
+                        var: s.var.clone(),
+                        cond: s.cond,
+                        a: s.a,
+                        b: s.b,
+                    };
+                    (*id, s)
+                })
+                .collect();
+            crate::branches::arrange(g, &seen, |id| is_off_gate(g, mode, id), stmts, &sel, &names.expr, roots)
+        }
     };
+    let pair = if let Mode::Runtime = mode {
+        let (prelude, segments) =
+            crate::segments::runtime_segments(lp, ir, &pair_stmts, &roots, &names.expr, lanes, &atoms, arrange);
+        pre = quote!(#prelude #pre);
+        segments
+    } else {
+        arrange(&pair_stmts, &roots)
+    };
+    if let Mode::Runtime = mode {
+        // the general variant reads each atom once per particle
+        let lets = lp.atoms().into_iter().map(|a| {
+            let local = effect_local(&a.name);
+            let e = &lp.effects[a.effect];
+            let field = &e.name;
+            let value = match a.value {
+                None => quote!(eff.#field),
+                Some(v) => {
+                    let (ty, var) = (effect_enum(&e.name), value_variant(&e.values[v]));
+                    quote!(eff.#field == #ty::#var)
+                }
+            };
+            quote!(let #local: bool = #value;)
+        });
+        pre = quote!(#(#lets)* #pre);
+    }
     // accumulators
     let mut accs = TokenStream::new();
     let mut adds = TokenStream::new();
@@ -751,7 +837,7 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             match mode.active(&g.conds[c.cond]) {
                 Some(true) => adds.extend(body),
                 _ => {
-                    let ct = cond_tokens(lp, &g.conds[c.cond]);
+                    let ct = cond_tokens(&atoms, &g.conds[c.cond]);
                     adds.extend(quote!(if #ct { #body }));
                 }
             }
@@ -910,7 +996,7 @@ fn is_bool(n: &Node) -> bool {
 /// One pair-level node in lane form; `op` gives an operand (broadcast if hoisted).
 fn emit_lane_node(
     m: &Module,
-    lp: &Loop,
+    atoms: &[TokenStream],
     g: &Dag,
     node: &Node,
     d: usize,
@@ -931,7 +1017,7 @@ fn emit_lane_node(
             quote!(K::w_dw_lanes(#q, #d))
         }
         Node::Gate(c, x) => {
-            let c = cond_tokens(lp, &g.conds[*c]);
+            let c = cond_tokens(atoms, &g.conds[*c]);
             let x = op(*x);
             quote!(if #c { #x } else { lz.splat(-0.0f64) })
         }

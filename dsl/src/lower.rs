@@ -140,6 +140,26 @@ impl<'m> Ev<'m> {
         match c {
             Cond::Always => CondExpr::True,
             Cond::Effect(i) => CondExpr::Effect(self.effects[&i.to_string()]),
+            Cond::Is(e, v) => match self.effects.get(&format!("{e}_is_{v}")) {
+                Some(&atom) => CondExpr::Effect(atom),
+                // the default value: none of the effect's other values
+                None => {
+                    let others: Vec<usize> = self
+                        .lp
+                        .atoms()
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, a)| self.lp.effects[a.effect].name == *e)
+                        .map(|(i, _)| i)
+                        .collect();
+                    let any = others
+                        .into_iter()
+                        .map(CondExpr::Effect)
+                        .reduce(|x, y| CondExpr::Or(Box::new(x), Box::new(y)))
+                        .expect("an effect with values has two or more");
+                    CondExpr::Not(Box::new(any))
+                }
+            },
             Cond::And(a, b) => {
                 let (a, b) = (self.cond(a), self.cond(b));
                 CondExpr::and(a, b)
@@ -1444,10 +1464,10 @@ pub fn lower_loop(m: &Module, lp: &Loop, dim: usize) -> syn::Result<LoopIr> {
         dim,
         g: Dag::default(),
         effects: lp
-            .effects
+            .atoms()
             .iter()
             .enumerate()
-            .map(|(i, e)| (e.name.to_string(), i))
+            .map(|(i, a)| (a.name.to_string(), i))
             .collect(),
         fields: m
             .fields

@@ -157,6 +157,15 @@ fn parse_loop(input: ParseStream, doc: Vec<String>) -> Result<Loop> {
         if keyword(&body, "effect") {
             body.parse::<Ident>()?;
             let name: Ident = body.parse()?;
+            let mut values = Vec::new();
+            if body.peek(Token![:]) {
+                body.parse::<Token![:]>()?;
+                values.push(body.parse::<Ident>()?);
+                while body.peek(Token![|]) {
+                    body.parse::<Token![|]>()?;
+                    values.push(body.parse::<Ident>()?);
+                }
+            }
             let mut requires = Vec::new();
             let mut conflicts = Vec::new();
             loop {
@@ -182,6 +191,7 @@ fn parse_loop(input: ParseStream, doc: Vec<String>) -> Result<Loop> {
             effects.push(EffectDecl {
                 doc,
                 name,
+                values,
                 requires,
                 conflicts,
             });
@@ -198,7 +208,9 @@ fn parse_loop(input: ParseStream, doc: Vec<String>) -> Result<Loop> {
             body.parse::<Token![;]>()?;
             conjugates.push((a, b));
         } else {
-            return Err(body.error("expected `effect NAME;`, `op NAME { .. }` or `conjugate(OP, OP);`"));
+            return Err(body.error(
+                "expected `effect NAME;`, `effect NAME: VALUE | VALUE;`, `op NAME { .. }` or `conjugate(OP, OP);`",
+            ));
         }
     }
     Ok(Loop {
@@ -241,6 +253,20 @@ fn parse_cond_atom(input: ParseStream) -> Result<Cond> {
     let id: Ident = input
         .parse()
         .map_err(|e| syn::Error::new(e.span(), "expected an effect name after `if`"))?;
+    // `effect == value` or `effect != value` for an effect with values
+    if input.peek(Token![==]) || input.peek(Token![!=]) {
+        let negated = input.peek(Token![!=]);
+        if negated {
+            input.parse::<Token![!=]>()?;
+        } else {
+            input.parse::<Token![==]>()?;
+        }
+        let value: Ident = input
+            .parse()
+            .map_err(|e| syn::Error::new(e.span(), format!("expected one of the values of `{id}`")))?;
+        let is = Cond::Is(id, value);
+        return Ok(if negated { Cond::Not(Box::new(is)) } else { is });
+    }
     Ok(Cond::Effect(id))
 }
 

@@ -47,13 +47,10 @@ pub enum ResistivitySwitch {
     TriccoPrice,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ResistivitySignal {
-    /// v_sig,B = (v_wave,a + v_wave,b)/2 + |v_ab . rhat| (ndspmhd's TP13 branch; default)
-    Wave,
-    /// v_sig,B = |v_ab x rhat| (Phantom)
-    Phantom,
-}
+/// The resistivity's signal speed: `Wave`, v_sig,B = (v_wave,a + v_wave,b)/2 + |v_ab . rhat|
+/// (ndspmhd's TP13 branch), or `Phantom`, v_sig,B = |v_ab x rhat|. The force loop's own
+/// effect, so a scene's choice is the loop's without a translation.
+pub use crate::ops::force::ResistivitySpeed as ResistivitySignal;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Resistivity {
@@ -86,15 +83,11 @@ pub enum CleaningSpeed {
     Global,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum DivBOperator {
-    /// difference div B in the psi equation, symmetric grad psi in the induction (default)
-    Difference,
-    /// symmetric div B with its conjugate, the difference grad psi
-    Symmetric,
-    /// difference div B with difference grad psi: NOT conjugate (Price & Monaghan 2005)
-    NonConjugate,
-}
+/// The div B of the psi equation and the grad psi of the induction equation: `Difference`
+/// (difference div B, symmetric grad psi; conjugate, the default), `Symmetric` (symmetric
+/// div B, difference grad psi; conjugate) or `NonConjugate` (both difference: Price &
+/// Monaghan 2005). The force loop's own effect `div_b`.
+pub use crate::ops::force::DivB as DivBOperator;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Cleaning {
@@ -176,6 +169,22 @@ impl Default for Numerics {
 }
 
 impl Physics {
+    /// Whether the thermal energy evolves (an adiabatic EOS).
+    pub fn evolves_energy(&self) -> bool {
+        matches!(self.eos, Eos::Adiabatic { .. })
+    }
+
+    /// The range of alpha under a viscosity switch, or none (no switch).
+    pub fn viscosity_switch_bounds(&self) -> Option<(f64, f64)> {
+        match &self.viscosity {
+            Some(Viscosity {
+                switch: ViscositySwitch::MorrisMonaghan { alpha_min, alpha_max },
+                ..
+            }) => Some((*alpha_min, *alpha_max)),
+            _ => None,
+        }
+    }
+
     /// Full MHD with constrained cleaning and the usual dissipation, as in Phantom's defaults.
     pub fn mhd_default() -> Self {
         Physics {

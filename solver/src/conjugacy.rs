@@ -8,6 +8,7 @@ use crate::derivs::Domain;
 use crate::neighbours::{CellGrid, PairRule};
 use crate::ops::force;
 use crate::particles::Particles;
+use crate::plan::{Plan, PsiSource};
 use crate::rt::Kernel;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -61,13 +62,16 @@ pub fn check_cleaning_pair<K: Kernel, const D: usize>(p: &Particles, dom: &Domai
     let zero_v = vec![[0.0; 3]; n];
     let ones = vec![1.0; n];
     let zeros = vec![0.0; n];
-    let eff = force::Effects {
+    // the scheme of ideal MHD with this cleaning pair, as a run would have it
+    let ph = Physics {
         mhd: true,
-        cleaning: true,
-        grad_psi_diff: op != DivBOperator::Difference,
-        sym_div_clean: op == DivBOperator::Symmetric,
-        ..Default::default()
+        cleaning: Some(Cleaning {
+            div_b: op,
+            ..Cleaning::default()
+        }),
+        ..Physics::default()
     };
+    let plan = Plan::of::<K, D>(&ph).expect("the built-in kernels have every cleaning pair");
     let hmax = p.h.iter().cloned().fold(0.0, f64::max);
     let grid = CellGrid::<D>::build(&p.x, &dom.bnd, dom.lo, K::RADIUS * hmax);
     let nl = grid.list(&p.h, K::RADIUS, &dom.bnd, PairRule::MaxH);
@@ -88,9 +92,8 @@ pub fn check_cleaning_pair<K: Kernel, const D: usize>(p: &Particles, dom: &Domai
         f_borve: &ones,
     };
     let mut out = vec![force::Out::default(); n];
-    // the variant compiled in this crate (crate::variants), not one instantiated by the caller
     force::run_with(
-        crate::variants::force_of::<K, D>(&eff).expect("a valid cleaning variant"),
+        &plan.force,
         &inp,
         &force::Params {
             beta_av: 2.0,
@@ -103,12 +106,9 @@ pub fn check_cleaning_pair<K: Kernel, const D: usize>(p: &Particles, dom: &Domai
     .expect("a valid cleaning variant");
     let div: Vec<f64> = out
         .iter()
-        .map(|o| {
-            if op == DivBOperator::Symmetric {
-                o.div_b_sym
-            } else {
-                o.div_b
-            }
+        .map(|o| match plan.psi_source {
+            Some(PsiSource::SymmetricDivB) => o.div_b_sym,
+            _ => o.div_b,
         })
         .collect();
     let grad: Vec<[f64; 3]> = out

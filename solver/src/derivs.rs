@@ -3,6 +3,9 @@
 //! local rates) and moves their outputs into particle storage.
 use crate::config::*;
 use crate::neighbours::{filter_max_h, CellGrid, PairRule};
+use crate::plan::{Plan, PsiSource};
+#[cfg(test)]
+use crate::plan::LoopEffects;
 
 /// Margin on h of the neighbour list (its radius is R h_margin max(h_a, h_b)), kept across
 /// steps while `relative_drift` shows that it still holds every pair. A particle whose h
@@ -26,7 +29,7 @@ pub const fn h_margin<const D: usize>() -> f64 {
 }
 use crate::ops::{cleaning_rate, density, euler_potentials, force, primitives, switches};
 use crate::particles::Particles;
-use crate::rt::{Boundary, Kernel, NeighbourList};
+use crate::rt::{Boundary, NeighbourList};
 use rayon::prelude::*;
 
 /// Particles per parallel work item of the copies into particle storage.
@@ -144,95 +147,6 @@ impl Domain {
     }
 }
 
-/// The effects of each generated loop implied by a `Physics`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Variants {
-    pub density: density::Effects,
-    pub primitives: primitives::Effects,
-    pub force: force::Effects,
-    pub cleaning_rate: cleaning_rate::Effects,
-    pub switches: switches::Effects,
-}
-
-impl Variants {
-    pub fn of(ph: &Physics) -> Self {
-        let cl = ph.cleaning.as_ref();
-        let mm = matches!(
-            ph.viscosity,
-            Some(Viscosity {
-                switch: ViscositySwitch::MorrisMonaghan { .. },
-                ..
-            })
-        );
-        let tp = matches!(
-            ph.resistivity,
-            Some(Resistivity {
-                switch: ResistivitySwitch::TriccoPrice,
-                ..
-            })
-        );
-        let energy = matches!(ph.eos, Eos::Adiabatic { .. });
-        Variants {
-            // the switch needs div v only; curl v is for the diagnostics output
-            density: density::Effects {
-                velocity_divergence: mm || ph.gradients,
-                velocity_curl: ph.gradients,
-            },
-            primitives: primitives::Effects {
-                isothermal: !energy,
-                mhd: ph.mhd,
-                psi_form: cl.map(|c| c.form == CleaningForm::Psi).unwrap_or(false),
-                global_c_h: cl.map(|c| c.speed == CleaningSpeed::Global).unwrap_or(false),
-                borve_ramp: ph.borve == Some(Borve::BetaRamp),
-            },
-            force: force::Effects {
-                mhd: ph.mhd,
-                borve: ph.borve.is_some(),
-                cleaning: cl.is_some(),
-                grad_psi_diff: cl.map(|c| c.div_b != DivBOperator::Difference).unwrap_or(false),
-                sym_div_clean: cl.map(|c| c.div_b == DivBOperator::Symmetric).unwrap_or(false),
-                viscosity: ph.viscosity.is_some(),
-                resistivity: ph.resistivity.is_some(),
-                resistivity_phantom_speed: matches!(
-                    ph.resistivity,
-                    Some(Resistivity {
-                        signal: ResistivitySignal::Phantom,
-                        ..
-                    })
-                ),
-                energy,
-                conductivity: ph.conductivity.is_some() && energy,
-                field_gradients: tp || (ph.gradients && ph.mhd),
-            },
-            cleaning_rate: cleaning_rate::Effects {
-                psi_form: cl.map(|c| c.form == CleaningForm::Psi).unwrap_or(false),
-            },
-            switches: switches::Effects {
-                tricco_price: tp,
-                morris_monaghan: mm,
-            },
-        }
-    }
-
-    /// The fused loops a run uses, with the effects on in each.
-    pub fn describe(&self) -> Vec<String> {
-        vec![
-            format!("density (h iteration): {:?}", self.density.enabled()),
-            format!("primitives: {:?}", self.primitives.enabled()),
-            format!("force: {:?}", self.force.enabled()),
-            format!(
-                "cleaning_rate: {:?}",
-                if self.force.cleaning {
-                    self.cleaning_rate.enabled()
-                } else {
-                    vec!["(not run)"]
-                }
-            ),
-            format!("switches: {:?}", self.switches.enabled()),
-        ]
-    }
-}
-
 /// The positions and smoothing lengths a neighbour list was built from
 /// (`Workspace::list_origin`).
 #[derive(Clone, Copy, Debug)]
@@ -293,9 +207,10 @@ impl Workspace {
         })
     }
 
-    /// Build the neighbour list from the positions and h of a `list_origin` (a restart).
-    pub fn rebuild_list_from<K: Kernel, const D: usize>(&mut self, origin: ListOrigin<'_>, dom: &Domain) {
-        rebuild_verlet::<K, D>(self, origin.x, origin.h, dom);
+    /// Build the neighbour list from the positions and h of a `list_origin` (a restart), for
+    /// a kernel of support radius `radius` (in h).
+    pub fn rebuild_list_from<const D: usize>(&mut self, origin: ListOrigin<'_>, dom: &Domain, radius: f64) {
+        rebuild_verlet::<D>(self, origin.x, origin.h, dom, radius);
     }
 
     /// Bytes the workspace holds: the Verlet list, its positions and h, the local loops' outputs.
@@ -316,38 +231,40 @@ impl Workspace {
     }
 }
 
-/// Evaluate every derivative for the current state.
-pub fn evaluate<K: Kernel, const D: usize>(
+/// Evaluate every derivative for the current state, with the loops of `plan` (made from `ph`).
+pub fn evaluate<const D: usize>(
     p: &mut Particles,
     ph: &Physics,
+    plan: &Plan,
     num: &Numerics,
     dom: &Domain,
     ws: &mut Workspace,
 ) -> Result<(), SolverError> {
-    let var = Variants::of(ph);
+    let var = &plan.effects;
+    let radius = plan.kernel.radius();
     let n = p.len();
     ws.evaluations += 1;
     // --- h iteration with the density loop
     let t0 = Instant::now();
     // a Verlet list with a margin on h, rebuilt only when particles have moved or h has grown
     // too much for it: it seeds the h iteration and, filtered to the new h, serves the force loop
-    let dmax = relative_drift::<K, D>(ws, &p.x, dom);
-    if !verlet_covers::<D>(ws, &p.h, K::RADIUS) {
+    let dmax = relative_drift::<D>(ws, &p.x, dom, radius);
+    if !verlet_covers::<D>(ws, &p.h, radius) {
         if std::env::var("SPMHD_DEBUG_VERLET").is_ok() && dmax.is_finite() {
             let worst =
                 p.h.iter()
                     .zip(&ws.cand_h)
                     .zip(&ws.drift)
-                    .map(|((h, &h0), &d)| (K::RADIUS * h + d) / (K::RADIUS * h_margin::<D>() * h0))
+                    .map(|((h, &h0), &d)| (radius * h + d) / (radius * h_margin::<D>() * h0))
                     .fold(0.0, f64::max);
             let dworst = ws.drift.iter().copied().fold(0.0, f64::max);
             eprintln!("verlet rebuild: dmax = {dmax:e}, largest relative drift {dworst:e}, worst ratio {worst}");
         }
-        rebuild_verlet::<K, D>(ws, &p.x, &p.h, dom);
+        rebuild_verlet::<D>(ws, &p.x, &p.h, dom, radius);
     }
     ws.times.neighbours += t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    let dens_eval = crate::variants::density_of::<K, D>(&var.density)?;
+    let dens_eval = &plan.density;
     let hfact = num.hfact;
     let tol = num.h_tol;
     let (with_div_v, with_curl_v) = (var.density.velocity_divergence, var.density.velocity_curl);
@@ -371,7 +288,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
         x,
         h,
         dom,
-        min_cell: K::RADIUS * h_margin::<D>(),
+        min_cell: radius * h_margin::<D>(),
     };
     let mut h_new = std::mem::take(&mut ws.h_new);
     h_new.resize(n, 0.0);
@@ -391,8 +308,8 @@ pub fn evaluate<K: Kernel, const D: usize>(
             for i in 0..hn.len() {
                 let a = c * DENSITY_CHUNK + i;
                 // the list holds every b within R h_margin h_a0 - drift_a of a
-                let reach = h_margin::<D>() * cand_h[a] - drift[a] / K::RADIUS;
-                let (ha, o, it) = solve_h::<K, D>(a, &inp, &dom.bnd, &grid, cand.of(a), reach, dens_eval, hfact, tol)?;
+                let reach = h_margin::<D>() * cand_h[a] - drift[a] / radius;
+                let (ha, o, it) = solve_h::<D>(a, &inp, &dom.bnd, &grid, cand.of(a), reach, dens_eval, hfact, tol, radius)?;
                 hn[i] = ha;
                 rho[i] = o.rho;
                 omega[i] = o.omega;
@@ -419,9 +336,9 @@ pub fn evaluate<K: Kernel, const D: usize>(
     ws.h_new = h_new;
     ws.times.density += t1.elapsed().as_secs_f64();
     let t3 = Instant::now();
-    if !verlet_covers::<D>(ws, &p.h, K::RADIUS) {
+    if !verlet_covers::<D>(ws, &p.h, radius) {
         // h grew beyond the list's margin
-        rebuild_verlet::<K, D>(ws, &p.x, &p.h, dom);
+        rebuild_verlet::<D>(ws, &p.x, &p.h, dom, radius);
     }
     // the force loop runs on the Verlet list itself: its kernels skip pairs beyond
     // R max(h_a, h_b) (a distance test per extra candidate, cheaper than filtering a new list)
@@ -440,14 +357,14 @@ pub fn evaluate<K: Kernel, const D: usize>(
             beta_ep: &p.beta_ep,
         };
         let mut out = vec![euler_potentials::Out::default(); n];
-        euler_potentials::run::<K, D>(
+        crate::with_kernel!(plan.kernel, K => euler_potentials::run::<K, D>(
             &eff,
             &inp,
             &euler_potentials::Params {},
             &dom.bnd,
             ws.force_list(),
             &mut out,
-        )?;
+        ))?;
         for (a, o) in out.iter().enumerate() {
             let r = p.rho[a];
             p.bevol[a] = [o.B[0] / r, o.B[1] / r, o.B[2] / r];
@@ -528,7 +445,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
         ph.conductivity.unwrap_or(0.0),
     );
     let fpar = force::Params { beta_av, alpha_u };
-    let feval = crate::variants::force_of::<K, D>(&var.force)?;
+    let feval = &plan.force;
     // each chunk of particles evaluates its force outputs and writes them straight into the
     // particle storage, so no n-sized buffer of outputs is held
     let Particles {
@@ -592,7 +509,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
             |(c, (dvdt, dudt, drhodt, vsig, dbevol, div_b, div_b_sym, grad_b, curl_b))| {
                 for i in 0..dvdt.len() {
                     let a = c * FORCE_CHUNK + i;
-                    let o = feval(&finp, &fpar, &dom.bnd, &finp.load_a(a), nl.of(a));
+                    let o = feval.eval(&finp, &fpar, &dom.bnd, &finp.load_a(a), nl.of(a));
                     dvdt[i] = o.dvdt;
                     dudt[i] = o.dudt;
                     drhodt[i] = o.drhodt;
@@ -610,11 +527,10 @@ pub fn evaluate<K: Kernel, const D: usize>(
     ws.times.force += t4.elapsed().as_secs_f64();
     // --- cleaning field rate
     let t5 = Instant::now();
-    if let Some(c) = &ph.cleaning {
-        let div_b_clean: &[f64] = if c.div_b == DivBOperator::Symmetric {
-            &p.div_b_sym
-        } else {
-            &p.div_b
+    if let (Some(c), Some(source), Some(rate_effects)) = (&ph.cleaning, plan.psi_source, &var.cleaning_rate) {
+        let div_b_clean: &[f64] = match source {
+            PsiSource::SymmetricDivB => &p.div_b_sym,
+            PsiSource::DifferenceDivB => &p.div_b,
         };
         // div v from the force loop's continuity sum, as Phantom does
         let div_v = &mut ws.cleaning_div_v;
@@ -627,7 +543,7 @@ pub fn evaluate<K: Kernel, const D: usize>(
         let out = &mut ws.cleaning_out;
         out.resize(n, Default::default());
         cleaning_rate::run::<D>(
-            &var.cleaning_rate,
+            rate_effects,
             &cleaning_rate::Inputs {
                 psi_ev: &p.psi_ev,
                 h: &p.h,
@@ -674,6 +590,7 @@ fn primitives_into<const D: usize>(
     p: &mut Particles,
 ) -> Result<(), SolverError> {
     let f = primitives::select::<D>(eff)?;
+    let f = |par: &primitives::Params, ai: &primitives::A| f.eval(par, ai);
     let n = p.len();
     let Particles {
         rho,
@@ -721,16 +638,18 @@ fn primitives_into<const D: usize>(
 
 /// Newton-Raphson on rho_sum(h) = m (hfact/h)^d, steps limited to [0.8 h, 1.2 h] (Phantom),
 /// with a bisection fallback; returns (h, density outputs at h, iterations).
-fn solve_h<K: Kernel, const D: usize>(
+#[allow(clippy::too_many_arguments)]
+fn solve_h<const D: usize>(
     a: usize,
     inp: &density::Inputs,
     bnd: &Boundary,
     grid: &LazyGrid<D>,
     initial: &[u32],
     initial_reach: f64,
-    eval: density::EvalFn,
+    eval: &density::Form,
     hfact: f64,
     tol: f64,
+    radius: f64,
 ) -> Result<(f64, density::Out, usize), SolverError> {
     let mut ai = inp.load_a(a);
     let m = inp.m[a];
@@ -743,9 +662,9 @@ fn solve_h<K: Kernel, const D: usize>(
     let gather = |h: f64, cand: &mut Vec<u32>, cand_h: &mut f64| {
         cand.clear();
         *cand_h = 1.25 * h;
-        let r2max = (K::RADIUS * *cand_h).powi(2);
+        let r2max = (radius * *cand_h).powi(2);
         grid.get()
-            .gather(inp.x, bnd, a, K::RADIUS * *cand_h, |_, r2| r2 < r2max, cand);
+            .gather(inp.x, bnd, a, radius * *cand_h, |_, r2| r2 < r2max, cand);
     };
     let rhoh = |h: f64| m * (hfact / h).powi(D as i32);
     let mut h = h0;
@@ -756,7 +675,7 @@ fn solve_h<K: Kernel, const D: usize>(
         }
         ai.h = h;
         let list: &[u32] = if owned { &cand } else { initial };
-        let out = eval(inp, &density::Params {}, bnd, &ai, list);
+        let out = eval.eval(inp, &density::Params {}, bnd, &ai, list);
         let f = out.rho - rhoh(h);
         let fp = out.drhodh + D as f64 * rhoh(h) / h;
         if !(fp > 0.0) || !f.is_finite() {
@@ -778,7 +697,7 @@ fn solve_h<K: Kernel, const D: usize>(
         }
         let mut ai2 = ai;
         ai2.h = h;
-        let out = eval(inp, &density::Params {}, bnd, &ai2, cand);
+        let out = eval.eval(inp, &density::Params {}, bnd, &ai2, cand);
         (out.rho - rhoh(h), out)
     };
     let (mut lo, mut hi) = (h0, h0);
@@ -845,7 +764,7 @@ fn verlet_drift<const D: usize>(ws: &Workspace, x: &[[f64; 3]], bnd: &Boundary) 
 /// and a list with a margin of 1.08 lasts two steps where it lasted one.
 /// In 3D the plain test is kept: in the Orszag-Tang slab the bound (over 3 x 3 x 3 cells at
 /// least R M h wide) saves no rebuild at any margin up to 1.1, and would cost a pass a step.
-fn relative_drift<K: Kernel, const D: usize>(ws: &mut Workspace, x: &[[f64; 3]], dom: &Domain) -> f64 {
+fn relative_drift<const D: usize>(ws: &mut Workspace, x: &[[f64; 3]], dom: &Domain, radius: f64) -> f64 {
     let dmax = verlet_drift::<D>(ws, x, &dom.bnd);
     ws.drift.clear();
     if !dmax.is_finite() || dmax == 0.0 || D == 3 {
@@ -853,11 +772,11 @@ fn relative_drift<K: Kernel, const D: usize>(ws: &mut Workspace, x: &[[f64; 3]],
         return dmax;
     }
     let (x0, h0, bnd) = (&ws.cand_x, &ws.cand_h, &dom.bnd);
-    let far = |i: usize| K::RADIUS * h_margin::<D>() * h0[i] + 2.0 * dmax;
+    let far = |i: usize| radius * h_margin::<D>() * h0[i] + 2.0 * dmax;
     // cells as wide as the farthest reach, so that each cell's 3^D block holds every
     // particle within reach of its members (and the grid is a function of the list's origin
     // and the positions: a restart gets the same bounds)
-    let far_max = K::RADIUS * h_margin::<D>() * h0.iter().copied().fold(0.0, f64::max) + 2.0 * dmax;
+    let far_max = radius * h_margin::<D>() * h0.iter().copied().fold(0.0, f64::max) + 2.0 * dmax;
     let grid = CellGrid::<D>::build(x0, bnd, dom.lo, far_max);
     let moved = |i: usize| {
         let mut d = [0.0; 3];
@@ -905,11 +824,11 @@ impl<const D: usize> LazyGrid<'_, D> {
 }
 
 /// The Verlet list of positions `x` and smoothing lengths `h` (the particles' own, or a
-/// snapshot's `list_origin`).
-fn rebuild_verlet<K: Kernel, const D: usize>(ws: &mut Workspace, x: &[[f64; 3]], h: &[f64], dom: &Domain) {
+/// snapshot's `list_origin`), for a kernel of support radius `radius`.
+fn rebuild_verlet<const D: usize>(ws: &mut Workspace, x: &[[f64; 3]], h: &[f64], dom: &Domain, radius: f64) {
     let hmean = h.iter().sum::<f64>() / h.len().max(1) as f64;
-    let grid = CellGrid::<D>::build(x, &dom.bnd, dom.lo, K::RADIUS * hmean * h_margin::<D>());
-    ws.cand = grid.list(h, K::RADIUS * h_margin::<D>(), &dom.bnd, PairRule::MaxH);
+    let grid = CellGrid::<D>::build(x, &dom.bnd, dom.lo, radius * hmean * h_margin::<D>());
+    ws.cand = grid.list(h, radius * h_margin::<D>(), &dom.bnd, PairRule::MaxH);
     // into the buffers already held: the list is rebuilt at most steps
     ws.cand_x.clear();
     ws.cand_x.extend_from_slice(x);
@@ -972,7 +891,7 @@ mod tests {
             ph
         };
         let dens = |ph: &Physics| {
-            let d = Variants::of(ph).density;
+            let d = LoopEffects::of(ph).density;
             (d.velocity_divergence, d.velocity_curl)
         };
         // fixed alpha, no gradients output: neither

@@ -3,23 +3,33 @@
 //! alpha) gets the same kicks.
 use crate::config::*;
 use crate::derivs::{evaluate, Domain, SolverError, Workspace};
+use crate::plan::Plan;
 use crate::particles::Particles;
-use crate::rt::{Kernel, NeighbourList};
+use crate::kernels::KernelKind;
+use crate::rt::NeighbourList;
 use rayon::prelude::*;
 use std::time::Instant;
 
 /// A research operator plugged in from outside the solver: it runs after the solver's own
 /// loops at every derivative evaluation, on the same neighbour list (every pair within
 /// R max(h_a, h_b) and some beyond it: skip those by distance, as generated loops do), and adds to the rates
-/// (for example a generated loop for a physical resistivity). The solver's loops are not
-/// edited to add one.
-pub trait Extension<K: Kernel, const D: usize>: Send {
+/// (for example a generated loop for a physical resistivity, run with the run's kernel:
+/// `with_kernel!(kernel, K => my_loop::run::<K, D>(..))`). The solver's loops are not edited
+/// to add one.
+pub trait Extension<const D: usize>: Send {
     fn name(&self) -> &str;
-    fn add_rates(&mut self, p: &mut Particles, nl: &NeighbourList, domain: &Domain) -> Result<(), SolverError>;
+    fn add_rates(
+        &mut self,
+        kernel: KernelKind,
+        p: &mut Particles,
+        nl: &NeighbourList,
+        domain: &Domain,
+    ) -> Result<(), SolverError>;
 }
 
-/// A running simulation: particles, time, and everything the loops need.
-pub struct Simulation<K: Kernel, const D: usize> {
+/// A running simulation: particles, time, and everything the loops need. Its kernel is
+/// `numerics.kernel`; the plan of its scheme is made from `physics` (`plan`).
+pub struct Simulation<const D: usize> {
     pub p: Particles,
     pub physics: Physics,
     pub numerics: Numerics,
@@ -27,15 +37,18 @@ pub struct Simulation<K: Kernel, const D: usize> {
     pub t: f64,
     pub steps: u64,
     pub ws: Workspace,
-    pub extensions: Vec<Box<dyn Extension<K, D>>>,
+    pub extensions: Vec<Box<dyn Extension<D>>>,
+    /// the scheme of `physics` and `numerics.kernel`, and the two it was made from (remade
+    /// when either changes)
+    plan: (Plan, Physics, KernelKind),
     /// the half-step values, kept between steps so that a step allocates nothing
     half: Vec<HalfStep>,
-    _k: std::marker::PhantomData<K>,
 }
 
-impl<K: Kernel, const D: usize> Simulation<K, D> {
-    /// Set up and evaluate the first derivatives.
+impl<const D: usize> Simulation<D> {
+    /// Set up, with the kernel `numerics.kernel`, and evaluate the first derivatives.
     pub fn new(p: Particles, physics: Physics, numerics: Numerics, domain: Domain) -> Result<Self, SolverError> {
+        let plan = (Plan::new(&physics, numerics.kernel, D)?, physics.clone(), numerics.kernel);
         let mut s = Simulation {
             p,
             physics,
@@ -45,8 +58,8 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
             steps: 0,
             ws: Workspace::default(),
             extensions: Vec::new(),
+            plan,
             half: Vec::new(),
-            _k: Default::default(),
         };
         s.domain.wrap_positions(&mut s.p.x);
         if let Some(v) = &s.physics.viscosity {
@@ -56,16 +69,34 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
         Ok(s)
     }
 
+    /// The scheme the run simulates (`crate::plan`).
+    pub fn plan(&mut self) -> Result<&Plan, SolverError> {
+        if self.plan.1 != self.physics || self.plan.2 != self.numerics.kernel {
+            self.plan = (
+                Plan::new(&self.physics, self.numerics.kernel, D)?,
+                self.physics.clone(),
+                self.numerics.kernel,
+            );
+        }
+        Ok(&self.plan.0)
+    }
+
+    /// The support radius of the run's kernel, in h.
+    pub fn radius(&self) -> f64 {
+        self.numerics.kernel.radius()
+    }
+
     pub fn evaluate(&mut self) -> Result<(), SolverError> {
-        evaluate::<K, D>(&mut self.p, &self.physics, &self.numerics, &self.domain, &mut self.ws)?;
+        let plan = *self.plan()?;
+        evaluate::<D>(&mut self.p, &self.physics, &plan, &self.numerics, &self.domain, &mut self.ws)?;
         for e in &mut self.extensions {
-            e.add_rates(&mut self.p, self.ws.force_list(), &self.domain)?;
+            e.add_rates(plan.kernel, &mut self.p, self.ws.force_list(), &self.domain)?;
         }
         Ok(())
     }
 
     /// Plug in an extension and re-evaluate the rates with it.
-    pub fn add_extension(&mut self, e: Box<dyn Extension<K, D>>) -> Result<(), SolverError> {
+    pub fn add_extension(&mut self, e: Box<dyn Extension<D>>) -> Result<(), SolverError> {
         self.extensions.push(e);
         self.evaluate()
     }
@@ -127,7 +158,7 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
         // at the same steps
         if self.numerics.reorder_every > 0 && self.steps % self.numerics.reorder_every == 0 {
             let t = Instant::now();
-            let scattered = crate::ordering::scattered_share::<D>(&self.p.x, &self.p.h, K::RADIUS, &self.domain.bnd);
+            let scattered = crate::ordering::scattered_share::<D>(&self.p.x, &self.p.h, self.radius(), &self.domain.bnd);
             self.ws.times.neighbours += t.elapsed().as_secs_f64();
             if scattered > crate::ordering::SCATTERED_LIMIT {
                 self.reorder();
@@ -135,17 +166,8 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
         }
         let t0 = Instant::now();
         let hdt = 0.5 * dt;
-        // with Euler potentials B is derived, not evolved
-        let mhd = self.physics.mhd && !self.physics.euler_potentials;
-        let clean = self.physics.cleaning.is_some();
-        let energy = matches!(self.physics.eos, Eos::Adiabatic { .. });
-        let mm = match &self.physics.viscosity {
-            Some(Viscosity {
-                switch: ViscositySwitch::MorrisMonaghan { alpha_min, alpha_max },
-                ..
-            }) => Some((*alpha_min, *alpha_max)),
-            _ => None,
-        };
+        let ev = self.plan()?.evolved;
+        let (mhd, clean, energy, mm) = (ev.b, ev.psi, ev.u, ev.alpha);
         let n = self.p.len();
         self.half.resize(n, HalfStep::default());
         let domain = &self.domain;
@@ -278,7 +300,7 @@ impl<K: Kernel, const D: usize> Simulation<K, D> {
     }
 }
 
-impl<K: Kernel, const D: usize> Simulation<K, D> {
+impl<const D: usize> Simulation<D> {
     /// One KDK step of the cleaning subsystem alone (TPB16's machine-precision test): the
     /// fluid is frozen (positions, velocities, u fixed) and only B/rho and psi evolve.
     pub fn cleaning_step(&mut self, dt: f64) -> Result<(), SolverError> {

@@ -8,13 +8,13 @@ pub mod config;
 pub mod conjugacy;
 pub mod derivs;
 pub mod diagnostics;
-pub mod handwritten;
 pub mod integrate;
 pub mod io;
 pub mod memory;
 pub mod neighbours;
 pub mod ordering;
 pub mod particles;
+pub mod plan;
 pub mod progress;
 pub mod run;
 pub mod scene;
@@ -22,6 +22,5 @@ pub mod setups;
 pub mod study;
 
 // The generated neighbour loops and what they run on live in their own crate, `spmhd-ops`
-// (solver/ops/), compiled once: see its crate doc for why. Re-exported here under the names
-// they have always had, so `spmhd::ops::force` and `crate::rt::Kernel` keep working.
+// (solver/ops/), compiled once: see its crate doc for why.
 pub use spmhd_ops::{kernels, lanes, ops, rt, variants, with_kernel};

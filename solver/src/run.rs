@@ -3,7 +3,6 @@
 use crate::derivs::SolverError;
 use crate::diagnostics::{self, Diagnostics};
 use crate::integrate::Simulation;
-use crate::rt::Kernel;
 use crate::scene::Scene;
 use crate::setups::Setup;
 use std::io::Write;
@@ -112,8 +111,8 @@ impl RunOptions {
     }
 }
 
-/// Run a scene's setup to its end time with kernel K in D dimensions.
-pub fn run_setup<K: Kernel, const D: usize>(
+/// Run a scene's setup to its end time in D dimensions, with the setup's kernel.
+pub fn run_setup<const D: usize>(
     scene: &Scene,
     setup: Setup,
     opt: &RunOptions,
@@ -124,7 +123,7 @@ pub fn run_setup<K: Kernel, const D: usize>(
     let t_end = setup.t_end;
     let every = scene.file.output.every;
     let start = Instant::now();
-    let mut sim = setup.start::<K, D>().map_err(|error| RunError::Solver {
+    let mut sim = setup.start_in::<D>().map_err(|error| RunError::Solver {
         step: 0,
         t: 0.0,
         error,
@@ -144,11 +143,11 @@ pub fn run_setup<K: Kernel, const D: usize>(
         scene.file.scene.name,
         n,
         D,
-        K::NAME,
+        sim.numerics.kernel.name(),
         diagnostics::HEADER
     );
     let mut diags = Vec::new();
-    let record = |sim: &Simulation<K, D>, diags: &mut Vec<Diagnostics>, f: &mut std::fs::File| {
+    let record = |sim: &Simulation<D>, diags: &mut Vec<Diagnostics>, f: &mut std::fs::File| {
         let d = diagnostics::compute(&sim.p, &sim.physics, sim.t);
         let _ = writeln!(f, "{}", d.row());
         diags.push(d);
@@ -239,22 +238,21 @@ pub fn run_setup<K: Kernel, const D: usize>(
         phases: sim.ws.times.clone(),
         mean_neighbours: sim
             .ws
-            .mean_neighbours::<D>(&sim.p.x, &sim.p.h, K::RADIUS, &sim.domain.bnd),
+            .mean_neighbours::<D>(&sim.p.x, &sim.p.h, sim.radius(), &sim.domain.bnd),
         out_dir: opt.out_dir.clone(),
         interrupted,
         snapshot: snaps.last_good.clone(),
     })
 }
 
-/// Run a scene: build its setup and dispatch on kernel and dimension (once, not per pair).
+/// Run a scene: build its setup and dispatch on the dimension (once, not per pair).
 pub fn run_scene(scene: &Scene, opt: &RunOptions) -> Result<RunSummary, RunError> {
     let setup = crate::scene::build_setup(scene).map_err(|e| RunError::Io(e.0))?;
-    let kind = scene.numerics.kernel;
-    crate::with_kernel!(kind, K => match scene.dim() {
-        1 => run_setup::<K, 1>(scene, setup, opt),
-        2 => run_setup::<K, 2>(scene, setup, opt),
-        _ => run_setup::<K, 3>(scene, setup, opt),
-    })
+    match scene.dim() {
+        1 => run_setup::<1>(scene, setup, opt),
+        2 => run_setup::<2>(scene, setup, opt),
+        _ => run_setup::<3>(scene, setup, opt),
+    }
 }
 
 /// Default output folder of a scene.

@@ -9,7 +9,7 @@
 use spmhd::config::*;
 use spmhd::derivs::Domain;
 use spmhd::integrate::Simulation;
-use spmhd::kernels::M4;
+use spmhd::kernels::{KernelKind, M4};
 use spmhd::particles::Particles;
 use spmhd::rt::Kernel;
 use spmhd::setups::{lattice, particles_from};
@@ -34,7 +34,7 @@ fn physics() -> Physics {
     }
 }
 
-fn linear_sim<const D: usize>(n: usize) -> (Simulation<M4, D>, Vec<bool>) {
+fn linear_sim<const D: usize>(n: usize) -> (Simulation<D>, Vec<bool>) {
     let x = lattice::cubic([0.0; 3], [1.0; 3], [n; 3], D);
     let np = x.len();
     let mut p: Particles = particles_from(x, 1.0 / np as f64, |_| 1.0, 1.2, D);
@@ -52,7 +52,7 @@ fn linear_sim<const D: usize>(n: usize) -> (Simulation<M4, D>, Vec<bool>) {
         }
         p.psi_ev[a] = (0..D).map(|j| GPSI[j] * x[j]).sum();
     }
-    let mut sim = Simulation::<M4, D>::new(
+    let mut sim = Simulation::<D>::new(
         p,
         physics(),
         Numerics {
@@ -188,7 +188,7 @@ fn sinusoidal_fields_converge_to_the_analytic_derivatives_at_second_order() {
             let [x, y, _] = p.x[a];
             p.bevol[a] = [(2.0 * PI * x).sin(), (2.0 * PI * y).cos(), 0.0];
         }
-        let sim = Simulation::<M4, 2>::new(
+        let sim = Simulation::<2>::new(
             p,
             physics(),
             Numerics {
@@ -238,15 +238,16 @@ fn drho_dh_matches_a_finite_difference() {
     };
     let bnd = Boundary::new([Some(1.0); 3]);
     let nbrs: Vec<u32> = (1..n as u32).collect();
-    let f = spmhd::variants::density_of::<M4, 3>(&density::Effects::default()).unwrap();
+    let form = spmhd::variants::density_form(KernelKind::M4, 3, &density::Effects::NONE).unwrap();
+    let f = |ai: &density::A| form.eval(&inp, &density::Params {}, &bnd, ai, &nbrs);
     let mut ai = inp.load_a(0);
     let h0 = ai.h;
-    let out = f(&inp, &density::Params {}, &bnd, &ai, &nbrs);
+    let out = f(&ai);
     let eps = 1e-5 * h0;
     ai.h = h0 + eps;
-    let up = f(&inp, &density::Params {}, &bnd, &ai, &nbrs).rho;
+    let up = f(&ai).rho;
     ai.h = h0 - eps;
-    let dn = f(&inp, &density::Params {}, &bnd, &ai, &nbrs).rho;
+    let dn = f(&ai).rho;
     let fd = (up - dn) / (2.0 * eps);
     assert!(
         (fd - out.drhodh).abs() < 1e-6 * out.drhodh.abs(),
@@ -258,10 +259,11 @@ fn drho_dh_matches_a_finite_difference() {
 /// A kernel of one's own: the variants are compiled for the built-in kernels only, and
 /// asking for another gets an error naming the fix, never another kernel's loops.
 #[derive(Clone, Copy)]
-struct Mine<const SAME_NAME: bool>;
+struct Mine<const CLAIMS_M4: bool>;
 
-impl<const SAME_NAME: bool> spmhd::rt::Kernel for Mine<SAME_NAME> {
-    const NAME: &'static str = if SAME_NAME { "M4" } else { "mine" };
+impl<const CLAIMS_M4: bool> spmhd::rt::Kernel for Mine<CLAIMS_M4> {
+    const NAME: &'static str = "mine";
+    const KIND: Option<KernelKind> = if CLAIMS_M4 { Some(KernelKind::M4) } else { None };
     const RADIUS: f64 = 2.0;
     const DEFAULT_HFACT: f64 = 1.2;
     fn norm(_dim: usize) -> f64 {
@@ -274,16 +276,13 @@ impl<const SAME_NAME: bool> spmhd::rt::Kernel for Mine<SAME_NAME> {
 
 #[test]
 fn a_kernel_without_compiled_variants_is_an_error_naming_the_fix() {
-    let e = spmhd::ops::density::Effects::default();
-    let unknown = spmhd::variants::density_of::<Mine<false>, 3>(&e)
-        .err()
-        .expect("an error");
+    let ph = spmhd::config::Physics::default();
+    let unknown = spmhd::plan::Plan::of::<Mine<false>, 3>(&ph).err().expect("an error");
     assert!(
-        unknown.0.contains("`mine`") && unknown.0.contains("variants.rs"),
+        unknown.0.contains("`mine`") && unknown.0.contains("not a built-in kernel"),
         "{}",
         unknown.0
     );
-    let f = spmhd::ops::force::Effects::default();
-    let named_m4 = spmhd::variants::force_of::<Mine<true>, 3>(&f).err().expect("an error");
-    assert!(named_m4.0.contains("like a built-in kernel"), "{}", named_m4.0);
+    let claims = spmhd::plan::Plan::of::<Mine<true>, 3>(&ph).err().expect("an error");
+    assert!(claims.0.contains("says it is the built-in `M4`"), "{}", claims.0);
 }

@@ -19,8 +19,8 @@ fn a_resorted_run_follows_the_same_particles_as_one_never_resorted() {
     scrambled.sort_by_key(|&i| i.wrapping_mul(2_654_435_761));
     sorted.particles.permute(&scrambled).unwrap();
 
-    let mut a: Simulation<M4, 2> = plain.start().unwrap();
-    let mut b: Simulation<M4, 2> = sorted.start().unwrap();
+    let mut a: Simulation<2> = plain.start::<M4, 2>().unwrap();
+    let mut b: Simulation<2> = sorted.start::<M4, 2>().unwrap();
     for _ in 0..steps {
         // the same timesteps: the runs' own would differ in the last bits
         let dt = a.timestep();
@@ -71,7 +71,7 @@ fn a_resorted_run_follows_the_same_particles_as_one_never_resorted() {
 fn a_lattice_in_its_rows_is_left_in_place() {
     let mut s = problems::orszag_tang_2d(32);
     s.numerics.reorder_every = 1;
-    let mut sim: Simulation<M4, 2> = s.start().unwrap();
+    let mut sim: Simulation<2> = s.start::<M4, 2>().unwrap();
     for _ in 0..3 {
         let dt = sim.timestep();
         sim.step(dt).unwrap();

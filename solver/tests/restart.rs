@@ -95,7 +95,7 @@ fn restart_difference(setup: Setup, name: &str, keep_list: bool, split: usize) -
     let snap = read_snapshot(&path).unwrap();
     assert!(snap.complete);
     assert_eq!(snap.step, split as u64);
-    let mut c = Simulation::<M4, 2>::new(snap.particles.clone(), physics, numerics, snap.domain.clone()).unwrap();
+    let mut c = Simulation::<2>::new(snap.particles.clone(), physics, numerics, snap.domain.clone()).unwrap();
     io::restore(&mut c, &snap);
     assert_eq!(c.t.to_bits(), t_stop.to_bits());
     let mut diff = None;
@@ -210,7 +210,7 @@ fn evolved_fields_alone_do_not_restart_exactly() {
     q.alpha = a.p.alpha.clone();
     q.alpha_ep = a.p.alpha_ep.clone();
     q.beta_ep = a.p.beta_ep.clone();
-    let c = Simulation::<M4, 2>::new(q, physics, numerics, a.domain.clone()).unwrap();
+    let c = Simulation::<2>::new(q, physics, numerics, a.domain.clone()).unwrap();
     assert!(first_difference(&a.p, &c.p).is_some());
 }
 

@@ -1,5 +1,5 @@
 //! Twin tests: the generated fused loops (`ops::density`, `ops::force`, through the variants
-//! the solver compiles, `spmhd::variants`) against the hand-written twins in `spmhd::handwritten`, on random,
+//! the solver compiles, `spmhd::variants`) against the hand-written twins (`spmhd-twins`), on random,
 //! disordered particle sets in 1D, 2D and 3D with non-uniform h, in open and periodic boxes.
 //!
 //! **Tolerance.** For every particle and every output component c we require
@@ -21,13 +21,18 @@
 // particle and component indices address several parallel arrays at once
 #![allow(clippy::needless_range_loop)]
 
-use spmhd::handwritten;
-use spmhd::kernels::{WendlandC2, WendlandC4, M4, M6};
+use spmhd::kernels::{KernelKind, WendlandC2, WendlandC4, M4, M6};
 use spmhd::ops::{density, force};
 use spmhd::rt::{Boundary, Kernel, LaneIsa, NeighbourList};
 use spmhd::variants;
+use spmhd_twins as handwritten;
 
 const TOL: f64 = 1e-12;
+
+/// The built-in kernel `K` is.
+fn kind<K: Kernel>() -> KernelKind {
+    K::KIND.expect("a built-in kernel")
+}
 
 // ---------------------------------------------------------------------------------------------
 // random particle sets
@@ -517,16 +522,16 @@ fn compare_density<K: Kernel, const D: usize>(s: &Set, gen: &[density::Out], wha
     st
 }
 
-/// The density loop in the form the solver runs (`variants::density_of`).
+/// The density loop in the form the solver runs (`variants::density_form`).
 fn gen_density<K: Kernel, const D: usize>(s: &Set) -> Vec<density::Out> {
     let eff = handwritten::density::effects();
-    gen_density_with(s, variants::density_of::<K, D>(&eff).expect("density variant"))
+    gen_density_with(s, variants::density_form(kind::<K>(), D, &eff).expect("density variant"))
 }
 
-fn gen_density_with(s: &Set, f: density::EvalFn) -> Vec<density::Out> {
+fn gen_density_with(s: &Set, f: density::Form) -> Vec<density::Out> {
     let inp = s.density_inputs();
     (0..s.n())
-        .map(|a| f(&inp, &density::Params {}, &s.bnd, &inp.load_a(a), s.nl.of(a)))
+        .map(|a| f.eval(&inp, &density::Params {}, &s.bnd, &inp.load_a(a), s.nl.of(a)))
         .collect()
 }
 
@@ -548,11 +553,13 @@ fn compare_force<K: Kernel, const D: usize>(s: &Set, gen: &[force::Out], mode: M
     st
 }
 
+/// The force loop's specialised scalar form.
 fn gen_force<K: Kernel, const D: usize>(s: &Set, mode: Mode) -> Vec<force::Out> {
-    let f = variants::force_scalar_eval(K::NAME, D, &mode.effects()).expect("force variant");
+    let f = variants::force_form_in(kind::<K>(), D, &mode.effects(), None).expect("force variant");
+    assert!(f.is_specialised(), "{mode:?} is in variants::FORCE_TABLE");
     let inp = s.force_inputs();
     (0..s.n())
-        .map(|a| f(&inp, &s.par, &s.bnd, &inp.load_a(a), s.nl.of(a)))
+        .map(|a| f.eval(&inp, &s.par, &s.bnd, &inp.load_a(a), s.nl.of(a)))
         .collect()
 }
 
@@ -624,6 +631,7 @@ fn lanes_case<K: Kernel, const D: usize>(mode: Mode, periodic: bool, seed: u64, 
     let s = make_set::<K, D>(n_for(D), periodic, seed);
     let scalar = gen_force::<K, D>(&s, mode);
     let f = lanes(&mode.effects()).expect("force variant");
+    assert!(f.lanes().is_some(), "a lane form");
     let inp = s.force_inputs();
     let what = format!(
         "force {mode:?} {} {D}D periodic={periodic}: lane form against scalar form",
@@ -631,7 +639,7 @@ fn lanes_case<K: Kernel, const D: usize>(mode: Mode, periodic: bool, seed: u64, 
     );
     let mut st = Stats::default();
     for a in 0..s.n() {
-        let lanes = f(&inp, &s.par, &s.bnd, &inp.load_a(a), s.nl.of(a));
+        let lanes = f.eval(&inp, &s.par, &s.bnd, &inp.load_a(a), s.nl.of(a));
         let sc = force_scale::<K>(&s, a, mode);
         let (g, h) = (force_flat(&lanes), force_flat(&scalar[a]));
         for c in 0..NF {
@@ -694,11 +702,11 @@ fn density_m4_3d() {
     density_scalar_form::<3>();
 }
 
-/// For M4 in 2D and 3D the solver runs the lane form (`variants::density_eval`, which
+/// For M4 in 2D and 3D the solver runs the lane form (`variants::density_form`, which
 /// `density_case` checks); the scalar form against the twin too.
 fn density_scalar_form<const D: usize>() {
     let eff = handwritten::density::effects();
-    let scalar = variants::density_scalar_eval(M4::NAME, D, &eff).expect("density variant");
+    let scalar = variants::density_form_in(KernelKind::M4, D, &eff, None).expect("density variant");
     for (periodic, seed) in [(false, 7), (true, 8)] {
         let s = make_set::<M4, D>(n_for(D), periodic, seed);
         let what = format!("density M4 {D}D scalar form, periodic={periodic}");
@@ -780,8 +788,8 @@ fn run_helpers_match() {
     handwritten::density::run::<M4, 3>(&inp, &s.bnd, &s.nl, &mut hand).unwrap();
     let mut gen = vec![density::Out::default(); n];
     let eff = handwritten::density::effects();
-    let dens = variants::density_of::<M4, 3>(&eff).unwrap();
-    density::run_with(dens, &inp, &density::Params {}, &s.bnd, &s.nl, &mut gen).unwrap();
+    let dens = variants::density_form(KernelKind::M4, 3, &eff).unwrap();
+    density::run_with(&dens, &inp, &density::Params {}, &s.bnd, &s.nl, &mut gen).unwrap();
     for a in 0..n {
         let one = handwritten::density::eval::<M4, 3>(&inp, &s.bnd, &inp.load_a(a), s.nl.of(a));
         assert_eq!(hand[a], one, "density run vs eval, particle {a}");
@@ -797,8 +805,8 @@ fn run_helpers_match() {
         }
         .unwrap();
         let mut gen = vec![force::Out::default(); n];
-        let f = variants::force_scalar_eval(M4::NAME, 3, &mode.effects()).unwrap();
-        force::run_with(f, &inp, &s.par, &s.bnd, &s.nl, &mut gen).unwrap();
+        let f = variants::force_form_in(KernelKind::M4, 3, &mode.effects(), None).unwrap();
+        force::run_with(&f, &inp, &s.par, &s.bnd, &s.nl, &mut gen).unwrap();
         for a in 0..n {
             let ai = inp.load_a(a);
             let one = match mode {
@@ -882,14 +890,13 @@ fn negative_control_force() {
     compare_force::<M4, 3>(&s, &gen, Mode::FullMhd, "force").assert_ok("force (control)");
 }
 
-type LaneForm = fn(&force::Effects) -> Result<force::EvalFn, spmhd::rt::EffectError>;
+type LaneForm = fn(&force::Effects) -> Result<force::Form, spmhd::rt::EffectError>;
 
-/// The lane forms the solver compiled for M4 (`spmhd::variants`), which it runs in 2D and 3D. (1D is not instantiated: its ~300
-/// variants would be compiled for this test alone.)
+/// The lane forms the solver compiled for M4 (`spmhd::variants`), which it runs in 2D and 3D.
 #[test]
 fn force_lane_form_equals_scalar_form_2d_3d() {
-    let solver_2d: LaneForm = |e| variants::force_lanes_eval(M4::NAME, 2, e, LaneIsa::best());
-    let solver_3d: LaneForm = |e| variants::force_lanes_eval(M4::NAME, 3, e, LaneIsa::best());
+    let solver_2d: LaneForm = |e| variants::force_form_in(KernelKind::M4, 2, e, Some(LaneIsa::best()));
+    let solver_3d: LaneForm = |e| variants::force_form_in(KernelKind::M4, 3, e, Some(LaneIsa::best()));
     let mut n = 0;
     for mode in [Mode::FullMhd, Mode::Hydro] {
         for periodic in [false, true] {
@@ -900,7 +907,7 @@ fn force_lane_form_equals_scalar_form_2d_3d() {
     assert!(n > 0);
 }
 
-/// The other kernels' lane forms (3D, AVX2: `variants::LANE_FORMS`) against their scalar
+/// The other kernels' lane forms (3D, AVX2: `variants::lanes_compiled`) against their scalar
 /// forms, where this CPU has AVX2. `force_case` checks the form the solver runs against the
 /// twin; this checks it against the scalar form, per component.
 #[test]
@@ -909,9 +916,9 @@ fn force_lane_form_equals_scalar_form_other_kernels_3d() {
         eprintln!("this CPU has no AVX2: the other kernels' lane forms are not run here");
         return;
     }
-    let m6: LaneForm = |e| variants::force_lanes_eval(M6::NAME, 3, e, LaneIsa::Avx2);
-    let c2: LaneForm = |e| variants::force_lanes_eval(WendlandC2::NAME, 3, e, LaneIsa::Avx2);
-    let c4: LaneForm = |e| variants::force_lanes_eval(WendlandC4::NAME, 3, e, LaneIsa::Avx2);
+    let m6: LaneForm = |e| variants::force_form_in(KernelKind::M6, 3, e, Some(LaneIsa::Avx2));
+    let c2: LaneForm = |e| variants::force_form_in(KernelKind::WendlandC2, 3, e, Some(LaneIsa::Avx2));
+    let c4: LaneForm = |e| variants::force_form_in(KernelKind::WendlandC4, 3, e, Some(LaneIsa::Avx2));
     let mut n = 0;
     for mode in [Mode::FullMhd, Mode::Hydro] {
         n += lanes_case::<M6, 3>(mode, true, 11, m6);
@@ -920,9 +927,9 @@ fn force_lane_form_equals_scalar_form_other_kernels_3d() {
     }
     assert!(n > 0);
     // and the solver runs them: the widest compiled set is AVX2 for these, whatever the CPU has
-    for k in [M6::NAME, WendlandC2::NAME, WendlandC4::NAME] {
-        assert_eq!(variants::lane_isa(k, 3), Some(LaneIsa::Avx2), "{k} in 3D");
-        assert_eq!(variants::lane_isa(k, 2), None, "{k} in 2D runs the scalar form");
+    for k in [KernelKind::M6, KernelKind::WendlandC2, KernelKind::WendlandC4] {
+        assert_eq!(variants::lane_isa(k, 3), Some(LaneIsa::Avx2), "{k:?} in 3D");
+        assert_eq!(variants::lane_isa(k, 2), None, "{k:?} in 2D runs the scalar form");
     }
 }
 
@@ -938,12 +945,11 @@ fn lane_forms_same_bits_in_every_instruction_set() {
         assert!(compared > 0);
     }
     // the lane form is compiled only where the solver runs it; elsewhere a clear error
-    let err = variants::force_lanes_eval(M6::NAME, 3, &Mode::FullMhd.effects(), LaneIsa::Baseline)
+    let err = variants::force_form_in(KernelKind::M6, 3, &Mode::FullMhd.effects(), Some(LaneIsa::Baseline))
         .err()
         .expect("M6 refused");
     assert!(
-        err.0.contains("not compiled for `M6` in 3D")
-            && (!cfg!(target_arch = "x86_64") || err.0.contains("M6 3D AVX2")),
+        err.0.contains("not compiled for `M6` in 3D") && err.0.contains("lanes_compiled"),
         "{}",
         err.0
     );
@@ -978,22 +984,16 @@ fn same_bits_across_isas<const D: usize>(seed: u64) -> usize {
         // every particle for the two main ones and on a sample of 64 for the others
         let inp = s.force_inputs();
         let mut variants_seen = 0;
-        for bits in 0u32..1 << force::EFFECTS.len() {
-            let mut eff = force::Effects::default();
-            for (k, name) in force::EFFECTS.iter().enumerate() {
-                eff.set(name, bits >> k & 1 == 1).expect("effect");
-            }
-            let Ok(base) = variants::force_lanes_eval(M4::NAME, D, &eff, LaneIsa::Baseline) else {
-                continue; // not a valid combination
-            };
+        for eff in force::Effects::every() {
+            let base = variants::force_form_in(KernelKind::M4, D, &eff, Some(LaneIsa::Baseline)).expect("lane form");
             variants_seen += 1;
             let main = eff == Mode::FullMhd.effects() || eff == Mode::Hydro.effects();
             let step = if main { 1 } else { s.n().div_ceil(64) };
             for isa in wider() {
-                let f = variants::force_lanes_eval(M4::NAME, D, &eff, isa).expect("lane form");
+                let f = variants::force_form_in(KernelKind::M4, D, &eff, Some(isa)).expect("lane form");
                 for a in (0..s.n()).step_by(step) {
                     let (ai, nl) = (inp.load_a(a), s.nl.of(a));
-                    let (w, b) = (f(&inp, &s.par, &s.bnd, &ai, nl), base(&inp, &s.par, &s.bnd, &ai, nl));
+                    let (w, b) = (f.eval(&inp, &s.par, &s.bnd, &ai, nl), base.eval(&inp, &s.par, &s.bnd, &ai, nl));
                     let what = format!("force {:?} periodic={periodic}", eff.enabled());
                     compared += assert_same(&what, a, &FORCE_NAMES, &force_flat(&w), &force_flat(&b), isa);
                 }
@@ -1006,13 +1006,13 @@ fn same_bits_across_isas<const D: usize>(seed: u64) -> usize {
                 velocity_divergence,
                 velocity_curl,
             };
-            let eval = |isa| variants::density_lanes_eval(M4::NAME, D, &eff, isa).expect("lane form");
+            let eval = |isa| variants::density_form_in(KernelKind::M4, D, &eff, Some(isa)).expect("lane form");
             let base = eval(LaneIsa::Baseline);
             for isa in wider() {
                 let f = eval(isa);
                 for a in 0..s.n() {
                     let (ai, nl, par) = (inp.load_a(a), s.nl.of(a), density::Params {});
-                    let (w, b) = (f(&inp, &par, &s.bnd, &ai, nl), base(&inp, &par, &s.bnd, &ai, nl));
+                    let (w, b) = (f.eval(&inp, &par, &s.bnd, &ai, nl), base.eval(&inp, &par, &s.bnd, &ai, nl));
                     let what =
                         format!("density div_v={velocity_divergence} curl_v={velocity_curl} periodic={periodic}");
                     compared += assert_same(&what, a, &DENSITY_NAMES, &density_flat(&w), &density_flat(&b), isa);

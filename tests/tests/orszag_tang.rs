@@ -7,7 +7,7 @@ use spmhd::setups::problems;
 use spmhd_tests::{advance, sim};
 
 /// Smallest pair separation over the neighbour list, in units of the particle's h.
-fn min_separation(s: &Simulation<M4, 2>) -> f64 {
+fn min_separation(s: &Simulation<2>) -> f64 {
     let p = &s.p;
     let bnd = &s.domain.bnd;
     let mut m = f64::INFINITY;
@@ -22,7 +22,7 @@ fn min_separation(s: &Simulation<M4, 2>) -> f64 {
     m
 }
 
-fn run(cleaning: Option<Cleaning>, resistivity: bool) -> (Simulation<M4, 2>, f64) {
+fn run(cleaning: Option<Cleaning>, resistivity: bool) -> (Simulation<2>, f64) {
     let mut s = problems::orszag_tang_2d(64);
     s.physics.cleaning = cleaning;
     s.physics.resistivity = resistivity.then_some(Resistivity {

@@ -4,7 +4,6 @@
 //! separation r_ab / max(h_a, h_b) stays above 0.2, against about 1/hfact = 0.83 on the
 //! initial lattice); and the total energy bounded (within the stated fraction of its start).
 use spmhd::config::*;
-use spmhd::kernels::M4;
 use spmhd::setups::problems;
 use spmhd::study::{trace, Trace, TraceOptions};
 
@@ -53,7 +52,7 @@ fn orszag_tang_to_t_1_with_cleaning_and_no_resistivity() {
         sigma: 0.2,
         ..Default::default()
     });
-    let tr = trace::<M4, 2>("Orszag-Tang 64 to t = 1, no resistivity", s, &TraceOptions::to(1.0));
+    let tr = trace::<2>("Orszag-Tang 64 to t = 1, no resistivity", s, &TraceOptions::to(1.0));
     // shocks turn kinetic into thermal energy; the total is conserved up to the cleaning's
     // damping and the Borve term
     check_stable(&tr, 0.02);
@@ -66,14 +65,14 @@ fn low_beta_blast_stays_stable() {
     let s = problems::mhd_blast_2d(48, 5.0);
     let beta = 2.0 * 0.1 / 25.0;
     assert!(beta <= 0.01);
-    let tr = trace::<M4, 2>("MHD blast 48, beta 0.008", s, &TraceOptions::to(0.05));
+    let tr = trace::<2>("MHD blast 48, beta 0.008", s, &TraceOptions::to(0.05));
     check_stable(&tr, 0.02);
 }
 
 #[test]
 fn magnetised_blob_with_a_free_surface_stays_stable() {
     let s = problems::magnetised_blob_2d(64, 0.5);
-    let tr = trace::<M4, 2>("magnetised blob, free surface", s, &TraceOptions::to(0.1));
+    let tr = trace::<2>("magnetised blob, free surface", s, &TraceOptions::to(0.1));
     check_stable(&tr, 0.02);
     // it expands into vacuum: the kinetic energy has grown from zero
     assert!(tr.last().e_kin > 0.01 * tr.diags[0].e_tot);
@@ -87,7 +86,7 @@ fn ten_thousand_steps_of_divergence_advection() {
     s.physics.viscosity = Some(Viscosity::morris_monaghan());
     let mut to = TraceOptions::to(f64::INFINITY);
     to.max_steps = Some(10_000);
-    let tr = trace::<M4, 2>("divergence advection, 10 000 steps", s, &to);
+    let tr = trace::<2>("divergence advection, 10 000 steps", s, &to);
     assert_eq!(tr.steps, 10_000);
     check_stable(&tr, 0.01);
 }

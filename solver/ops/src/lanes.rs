@@ -518,6 +518,83 @@ impl LaneIsa {
     }
 }
 
+/// One evaluation in lane form, generic over the lane set, that a `LaneSet` runs: a
+/// generated loop's particle (`rt::LaneBody` is how the generated code hands it over
+/// without naming an instruction set).
+pub trait LaneBody {
+    type Out;
+    /// Run with the lane set of `lz`; inlined into the lane set's entry, so that the whole
+    /// body is compiled for that set's instructions.
+    fn run<V: LaneVec>(self, lz: V) -> Self::Out;
+}
+
+/// A lane set as a type, with its entry compiled for its instruction set. The list of
+/// instruction sets lives here and nowhere else: generated loops take one as a type
+/// parameter (`fixed_lanes::<.., S>`), and `spmhd_ops::variants` says which it compiles.
+pub trait LaneSet: 'static {
+    /// The instruction set it runs in.
+    const ISA: LaneIsa;
+    /// Run `body` in this lane set.
+    ///
+    /// # Safety
+    /// The CPU must have `Self::ISA` (`LaneIsa::available`).
+    unsafe fn run<B: LaneBody>(body: B) -> B::Out;
+}
+
+/// The baseline lane set (`BaselineLanes`: SSE2 registers on x86-64).
+pub struct BaselineSet;
+impl LaneSet for BaselineSet {
+    const ISA: LaneIsa = LaneIsa::Baseline;
+    #[inline]
+    unsafe fn run<B: LaneBody>(body: B) -> B::Out {
+        body.run(baseline_lanes())
+    }
+}
+
+/// AVX2: a lane group per 256-bit register (`Avx2Lanes`).
+#[cfg(target_arch = "x86_64")]
+pub struct Avx2Set;
+#[cfg(target_arch = "x86_64")]
+impl LaneSet for Avx2Set {
+    const ISA: LaneIsa = LaneIsa::Avx2;
+    #[inline]
+    unsafe fn run<B: LaneBody>(body: B) -> B::Out {
+        // SAFETY: the caller promises AVX2
+        unsafe { run_avx2(body) }
+    }
+}
+
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_avx2<B: LaneBody>(body: B) -> B::Out {
+    // SAFETY: the caller promises AVX2
+    body.run(unsafe { Avx2Lanes::new() })
+}
+
+/// AVX-512F: two lane groups per 512-bit register (`Avx512Lanes`), the same bits as AVX2.
+#[cfg(target_arch = "x86_64")]
+pub struct Avx512Set;
+#[cfg(target_arch = "x86_64")]
+impl LaneSet for Avx512Set {
+    const ISA: LaneIsa = LaneIsa::Avx512;
+    #[inline]
+    unsafe fn run<B: LaneBody>(body: B) -> B::Out {
+        // SAFETY: the caller promises AVX-512F
+        unsafe { run_avx512(body) }
+    }
+}
+
+/// # Safety
+/// The CPU must have AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn run_avx512<B: LaneBody>(body: B) -> B::Out {
+    // SAFETY: the caller promises AVX-512F
+    body.run(unsafe { Avx512Lanes::new() })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

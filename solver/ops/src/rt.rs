@@ -1,13 +1,19 @@
 //! Runtime support that generated loops refer to (`::spmhd::rt`): the kernel interface,
 //! boundaries, neighbour lists and error types. Nothing physical lives here.
-pub use crate::lanes::{baseline_lanes, fmax, fmin, BaselineLanes, LaneIsa, LaneMask, LaneVec, Lanes, Mask, LANES};
+pub use crate::lanes::{
+    baseline_lanes, fmax, fmin, BaselineLanes, BaselineSet, LaneBody, LaneIsa, LaneMask, LaneSet, LaneVec, Lanes, Mask,
+    LANES,
+};
 #[cfg(target_arch = "x86_64")]
-pub use crate::lanes::{Avx2Lanes, Avx2Mask, Avx512Lanes, Avx512Mask, Sse2Lanes, Sse2Mask};
+pub use crate::lanes::{Avx2Lanes, Avx2Mask, Avx2Set, Avx512Lanes, Avx512Mask, Avx512Set, Sse2Lanes, Sse2Mask};
 pub use rayon;
 
 /// A smoothing kernel W(r, h) = C_d h^-d w(r/h), with compact support of radius `RADIUS` (in h).
 pub trait Kernel: Copy + Send + Sync + 'static {
     const NAME: &'static str;
+    /// Which built-in kernel this is (`crate::variants` compiles its loops); none for a
+    /// kernel of one's own, which runs a loop instantiated for it by its caller.
+    const KIND: Option<crate::kernels::KernelKind> = None;
     const RADIUS: f64;
     /// h_fact giving this kernel the same standard deviation as M4 at 1.2 (SPEC.md 1.3).
     const DEFAULT_HFACT: f64;

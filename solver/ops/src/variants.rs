@@ -1,208 +1,345 @@
-//! Where the generated neighbour loops' variants are compiled: once, in this crate.
+//! Which variants of the generated neighbour loops are compiled, and which one a scene runs.
 //!
-//! `density::select::<K, D>` and `force::select::<K, D>` name every valid combination of
-//! their effects (about 300 for the force loop), and Rust compiles a generic function again in
-//! each crate that instantiates it. Generic solver code (a `Simulation<K, D>` stepped by a
-//! test, an example) that called them directly made every test binary compile all the force
-//! variants again. These functions are not generic: they dispatch on the kernel's name and the
-//! dimension, once per step, and link to the variants compiled here.
+//! Every valid combination of effects runs, in any kernel and dimension: in a specialised
+//! variant (the code of every effect that is off removed) where the tables below list the
+//! combination for that kernel and dimension, and in the general variant (the effects read
+//! once per particle, the terms of those that are off skipped by a branch) everywhere else.
+//! Both compute the same bits, so a scene's results do not depend on the tables; only its
+//! speed does. The tables hold what the built-in scenes, the studies and the benchmarks run
+//! (`solver/tests/variant_table.rs` checks that they do), so the build stays bounded as
+//! effects are added: each effect adds its terms to the general variant, not a doubling of
+//! the variants.
+//!
+//! The lane form (a lane group of neighbours at once) runs where `lanes_compiled` says, in
+//! the widest compiled instruction set the CPU has; the scalar form elsewhere. These
+//! functions are not generic: the variants are compiled once, in this crate, whatever crate
+//! calls them.
 use crate::kernels::KernelKind;
+use crate::ops::force::ResistivitySpeed;
 use crate::ops::{density, force};
-use crate::rt::{EffectError, Kernel, LaneIsa};
+use crate::rt::{BaselineSet, EffectError, Kernel, LaneIsa};
+#[cfg(target_arch = "x86_64")]
+use crate::rt::{Avx2Set, Avx512Set};
 
-/// The kernel a type stands for, or an error naming the fix.
-fn kind_of(name: &str) -> Result<KernelKind, EffectError> {
-    KernelKind::ALL.into_iter().find(|k| k.name() == name).ok_or_else(|| {
-        EffectError(format!(
-            "kernel `{name}` has no compiled loop variants: add it to `KernelKind` and to \
-             solver/ops/src/variants.rs"
-        ))
-    })
+/// Where a loop's lane form is compiled: M4 in 2D and 3D in every instruction set (so its
+/// bits do not depend on the CPU), the other kernels in 3D on AVX2, which every AVX-512 CPU
+/// also has (their 2D scalar forms run as fast as the hand-written twins:
+/// `examples/twin_counts.rs`). Elsewhere the scalar form runs. The two forms sum the
+/// neighbours in another order, so a 3D scene with those kernels gets other bits, within
+/// round-off, on a CPU without AVX2.
+pub const fn lanes_compiled(kind: KernelKind, d: usize, isa: LaneIsa) -> bool {
+    if !cfg!(target_arch = "x86_64") && !matches!(isa, LaneIsa::Baseline) {
+        return false;
+    }
+    match (kind, d) {
+        (KernelKind::M4, 2 | 3) => true,
+        (_, 3) => matches!(isa, LaneIsa::Avx2),
+        _ => false,
+    }
 }
 
-/// `$f::<K, D>($arg)` for the kernel named `$name` and the dimension `$d`.
-macro_rules! by_kernel_and_dim {
-    ($name:expr, $d:expr, $($f:ident)::+, $arg:expr) => {{
-        let kind = kind_of($name)?;
-        crate::with_kernel!(kind, K => match $d {
-            1 => $($f)::+::<K, 1>($arg),
-            2 => $($f)::+::<K, 2>($arg),
-            3 => $($f)::+::<K, 3>($arg),
-            d => Err(EffectError(format!("no loops are generated for {d}D (1, 2 or 3)"))),
-        })
-    }};
+/// The instruction set of the lane form the solver runs for `kind` in `d`: the widest
+/// compiled one this CPU has and `LaneIsa::limit_to` allows; none for the scalar form.
+pub fn lane_isa(kind: KernelKind, d: usize) -> Option<LaneIsa> {
+    lane_isas(kind, d).max_by_key(|&isa| isa as u8)
 }
 
-/// Every lane form compiled, as (kernel, dimension, instruction set, its `select_lanes_*`
-/// function), written once: `LANE_FORMS` and the dispatch to the generated functions are both
-/// made from this list, so the solver cannot offer a form that was not compiled.
-///
-/// Why these: M4 runs its lane form in 2D and 3D in every set (on the EPYC host the force
-/// loop's takes 0.24-0.45x its hand-written twin's time, bench_kernels). The other kernels'
-/// scalar 3D force loop with MHD took 1.05-1.08x its twin's instructions (twin_counts): 23
-/// accumulators spill on the 16 SSE2 registers. Their lane form, on AVX2 (which every
-/// AVX-512 CPU has too), takes 0.42-0.43x the twin's instructions (callgrind, on a copy of
-/// the 3D full-MHD loop) and 0.41-0.48x its time (bench_kernels, two runs). It costs a
-/// compile of about 300 more force variants per kernel (this crate's release compile went
-/// from 660 to 862 s, its test-profile peak from 12.0 to 17.0 GB), so it is compiled in 3D
-/// and on AVX2 only: another set would cost as much again, and in 2D their scalar forms run
-/// at 0.98-0.99x their twins' instructions. Elsewhere the scalar form runs. The two forms sum
-/// the neighbours in another order, so on a CPU without AVX2 (or not x86-64) a 3D scene with
-/// these kernels gets other bits, within round-off, than on one with it; M4's lane form has a
-/// copy in every set, so its bits do not depend on the CPU.
-macro_rules! lane_forms {
-    ($forms:tt) => {
-        lane_table!($forms);
-        /// Each loop's compiled lane forms (`compiled::<loop>::get`).
-        mod compiled {
-            lane_select!(density, $forms);
-            lane_select!(force, $forms);
-        }
-    };
+/// Every instruction set in which the lane form for `kind` in `d` is compiled and can run here.
+pub fn lane_isas(kind: KernelKind, d: usize) -> impl Iterator<Item = LaneIsa> {
+    let cap = LaneIsa::best() as u8;
+    LaneIsa::ALL
+        .into_iter()
+        .filter(move |&isa| lanes_compiled(kind, d, isa) && isa as u8 <= cap && isa.available())
 }
 
-/// `LANE_FORMS` from the list.
-macro_rules! lane_table {
-    ([$(($kind:ident, $d:literal, $isa:ident, $sel:ident $(, $cfg:meta)?)),* $(,)?]) => {
-        /// (kernel, dimension, instruction set) of every compiled lane form.
-        pub const LANE_FORMS: &[(KernelKind, usize, LaneIsa)] = &[
-            $($(#[$cfg])? (KernelKind::$kind, $d, LaneIsa::$isa),)*
+/// Defines the named effect sets of a loop and its table of specialised variants:
+/// `NAME = effects, for [(kernel, dimension), ...], "who runs it";`.
+macro_rules! table {
+    ($lp:ident, $table:ident, $in_table:ident, $dispatch:ident, $fixed:ident, $general:ident:
+     $($(#[$doc:meta])* $name:ident = $e:expr, for [$(($k:ident, $d:literal)),* $(,)?], $who:literal;)*) => {
+        $($(#[$doc])* pub const $name: $lp::Effects = $e;)*
+
+        /// (kernel, dimension, effects, who runs it) of every specialised variant.
+        pub const $table: &[(KernelKind, usize, $lp::Effects, &str)] = &[
+            $($((KernelKind::$k, $d, $name, $who),)*)*
         ];
-    };
-}
 
-/// `mod $lp { fn get }`: loop `$lp`'s compiled lane form for (kernel, d, isa), if it is one.
-macro_rules! lane_select {
-    ($lp:ident, [$(($kind:ident, $d:literal, $isa:ident, $sel:ident $(, $cfg:meta)?)),* $(,)?]) => {
-        pub mod $lp {
-            use crate::kernels::KernelKind;
-            use crate::ops::$lp::{EvalFn, Effects};
-            use crate::rt::{EffectError, LaneIsa};
-            pub fn get(kind: KernelKind, d: usize, e: &Effects, isa: LaneIsa) -> Option<Result<EvalFn, EffectError>> {
-                match (kind, d, isa) {
-                    $($(#[$cfg])? (KernelKind::$kind, $d, LaneIsa::$isa) =>
-                        Some(crate::ops::$lp::$sel::<crate::kernels::$kind, $d>(e)),)*
-                    _ => None,
+        const fn $in_table(kind: KernelKind, d: usize, key: u64) -> bool {
+            let mut i = 0;
+            while i < $table.len() {
+                let (k, dim, e, _) = $table[i];
+                if k as u8 == kind as u8 && dim == d && e.key() == key {
+                    return true;
                 }
+                i += 1;
             }
+            false
+        }
+
+        /// The form for `eff` in kernel `K`, dimension `D`: specialised where the table
+        /// lists it, else general; in lane form in `isa` if given (it must be compiled).
+        fn $dispatch<K: Kernel, const D: usize>(
+            kind: KernelKind,
+            eff: &$lp::Effects,
+            isa: Option<LaneIsa>,
+        ) -> Result<$lp::Form, EffectError> {
+            let key = eff.key();
+            $(
+                if key == $name.key() {
+                    // compiled only where the table lists it (`if const`: the other
+                    // kernels and dimensions do not instantiate it)
+                    if const { $in_table(kind_of::<K>(), D, $name.key()) } {
+                        return $fixed::<K, D, { $name.key() }>(eff, isa);
+                    }
+                }
+            )*
+            let _ = kind;
+            $general::<K, D>(eff, isa)
         }
     };
 }
 
-lane_forms!([
-    (M4, 2, Baseline, select_lanes_baseline),
-    (M4, 3, Baseline, select_lanes_baseline),
-    (M4, 2, Avx2, select_lanes_avx2, cfg(target_arch = "x86_64")),
-    (M4, 3, Avx2, select_lanes_avx2, cfg(target_arch = "x86_64")),
-    (M4, 2, Avx512, select_lanes_avx512, cfg(target_arch = "x86_64")),
-    (M4, 3, Avx512, select_lanes_avx512, cfg(target_arch = "x86_64")),
-    (M6, 3, Avx2, select_lanes_avx2, cfg(target_arch = "x86_64")),
-    (WendlandC2, 3, Avx2, select_lanes_avx2, cfg(target_arch = "x86_64")),
-    (WendlandC4, 3, Avx2, select_lanes_avx2, cfg(target_arch = "x86_64")),
-]);
+/// The built-in kernel `K` is (the tables' kernels are built in).
+const fn kind_of<K: Kernel>() -> KernelKind {
+    match K::KIND {
+        Some(k) => k,
+        None => panic!("the variant tables hold built-in kernels only"),
+    }
+}
 
-/// The error for a lane form that is not compiled, naming those that are.
-fn not_compiled(lp: &str, kernel: &str, d: usize, isa: LaneIsa) -> EffectError {
-    let forms: Vec<String> = LANE_FORMS
-        .iter()
-        .map(|(k, d, i)| format!("{} {d}D {}", k.name(), i.name()))
-        .collect();
+/// `fixed`/`fixed_lanes` and `general`/`general_lanes` of a loop in the form `isa` (none:
+/// scalar), each lane set instantiated only where `lanes_compiled` allows it (`if const`).
+macro_rules! forms {
+    ($lp:ident, $fixed:ident, $general:ident) => {
+        fn $fixed<K: Kernel, const D: usize, const KEY: u64>(
+            eff: &$lp::Effects,
+            isa: Option<LaneIsa>,
+        ) -> Result<$lp::Form, EffectError> {
+            let Some(isa) = isa else {
+                return $lp::fixed::<K, D, KEY>(eff);
+            };
+            let missing = || Err(not_compiled($lp::NAME, kind_of::<K>(), D, isa));
+            match isa {
+                LaneIsa::Baseline => {
+                    if const { lanes_compiled(kind_of::<K>(), D, LaneIsa::Baseline) } {
+                        return $lp::fixed_lanes::<K, D, KEY, BaselineSet>(eff);
+                    }
+                }
+                #[cfg(target_arch = "x86_64")]
+                LaneIsa::Avx2 => {
+                    if const { lanes_compiled(kind_of::<K>(), D, LaneIsa::Avx2) } {
+                        return $lp::fixed_lanes::<K, D, KEY, Avx2Set>(eff);
+                    }
+                }
+                #[cfg(target_arch = "x86_64")]
+                LaneIsa::Avx512 => {
+                    if const { lanes_compiled(kind_of::<K>(), D, LaneIsa::Avx512) } {
+                        return $lp::fixed_lanes::<K, D, KEY, Avx512Set>(eff);
+                    }
+                }
+                #[allow(unreachable_patterns)]
+                _ => {}
+            }
+            missing()
+        }
+
+        fn $general<K: Kernel, const D: usize>(
+            eff: &$lp::Effects,
+            isa: Option<LaneIsa>,
+        ) -> Result<$lp::Form, EffectError> {
+            let Some(isa) = isa else {
+                return $lp::general::<K, D>(eff);
+            };
+            let missing = || Err(not_compiled($lp::NAME, kind_of::<K>(), D, isa));
+            match isa {
+                LaneIsa::Baseline => {
+                    if const { lanes_compiled(kind_of::<K>(), D, LaneIsa::Baseline) } {
+                        return $lp::general_lanes::<K, D, BaselineSet>(eff);
+                    }
+                }
+                #[cfg(target_arch = "x86_64")]
+                LaneIsa::Avx2 => {
+                    if const { lanes_compiled(kind_of::<K>(), D, LaneIsa::Avx2) } {
+                        return $lp::general_lanes::<K, D, Avx2Set>(eff);
+                    }
+                }
+                #[cfg(target_arch = "x86_64")]
+                LaneIsa::Avx512 => {
+                    if const { lanes_compiled(kind_of::<K>(), D, LaneIsa::Avx512) } {
+                        return $lp::general_lanes::<K, D, Avx512Set>(eff);
+                    }
+                }
+                #[allow(unreachable_patterns)]
+                _ => {}
+            }
+            missing()
+        }
+    };
+}
+
+forms!(force, force_fixed, force_general);
+forms!(density, density_fixed, density_general);
+
+/// The error for a lane form that is not compiled, naming the rule.
+fn not_compiled(lp: &str, kind: KernelKind, d: usize, isa: LaneIsa) -> EffectError {
     EffectError(format!(
-        "the {lp} loop's lane form is not compiled for `{kernel}` in {d}D in {}: only for {} \
-         (solver/ops/src/variants.rs); use the scalar form",
-        isa.name(),
-        forms.join(", ")
+        "the {lp} loop's lane form is not compiled for `{}` in {d}D in {} (`variants::lanes_compiled`): \
+         use the scalar form",
+        kind.name(),
+        isa.name()
     ))
 }
 
-/// The instruction sets in which the lane form for `kernel` in `d` is compiled and can run
-/// here: this CPU has them and `LaneIsa::limit_to` allows them.
-pub fn lane_isas(kernel: &str, d: usize) -> impl Iterator<Item = LaneIsa> + '_ {
-    let cap = LaneIsa::best() as u8;
-    LANE_FORMS
-        .iter()
-        .filter(move |(k, dim, isa)| k.name() == kernel && *dim == d && *isa as u8 <= cap && isa.available())
-        .map(|&(_, _, isa)| isa)
+/// Full MHD with constrained cleaning and dissipation as the scenes write it (the resistivity's
+/// signal speed `wave`): Orszag-Tang and the MHD blasts.
+const MHD_SCENES: force::Effects = force::Effects {
+    mhd: true,
+    borve: true,
+    cleaning: true,
+    viscosity: true,
+    resistivity: true,
+    energy: true,
+    conductivity: true,
+    ..force::Effects::NONE
+};
+
+table! { force, FORCE_TABLE, in_force_table, force_dispatch, force_fixed, force_general:
+    /// Orszag-Tang and the MHD blasts as the built-in scenes run them.
+    FORCE_MHD_SCENES = MHD_SCENES, for [(M4, 2), (M4, 3)], "orszag_tang_*, mhd_blast_*, default scenes";
+    /// `Physics::mhd_default()` (Phantom's resistivity signal speed): `bench_steps`, the studies.
+    FORCE_MHD_DEFAULT = force::Effects { resistivity_speed: ResistivitySpeed::Phantom, ..MHD_SCENES },
+        for [(M4, 2), (M4, 3)], "bench_steps, Physics::mhd_default";
+    /// The hand-written twin's full MHD (`eval_full_mhd`): `bench_kernels`, `twin_counts`.
+    FORCE_TWIN_FULL_MHD = force::Effects {
+        resistivity_speed: ResistivitySpeed::Phantom,
+        field_gradients: true,
+        ..MHD_SCENES
+    }, for [(M4, 2), (M4, 3), (M6, 2), (M6, 3), (WendlandC2, 2), (WendlandC2, 3), (WendlandC4, 2), (WendlandC4, 3)],
+        "bench_kernels, twin_counts";
+    /// The hand-written twin's hydrodynamics (`eval_hydro`): `bench_kernels`, `twin_counts`.
+    FORCE_TWIN_HYDRO = force::Effects { viscosity: true, energy: true, conductivity: true, ..force::Effects::NONE },
+        for [(M4, 2), (M4, 3), (M6, 2), (M6, 3), (WendlandC2, 2), (WendlandC2, 3), (WendlandC4, 2), (WendlandC4, 3)],
+        "bench_kernels, twin_counts";
+    /// Brio-Wu: no cleaning, the Tricco-Price resistivity switch (grad B).
+    FORCE_BRIO_WU = force::Effects { cleaning: false, field_gradients: true, ..MHD_SCENES },
+        for [(M4, 1)], "brio_wu scene";
+    /// The Alfven waves: ideal MHD with the Borve correction.
+    FORCE_ALFVEN = force::Effects { mhd: true, borve: true, energy: true, ..force::Effects::NONE },
+        for [(M6, 2), (M6, 3), (M4, 2), (M4, 3), (WendlandC2, 2), (WendlandC4, 2)], "alfven_wave_* scenes, accuracy-cost study";
+    /// Divergence advection and the density jump: ideal MHD with cleaning.
+    FORCE_ADVECTION = force::Effects { mhd: true, cleaning: true, energy: true, ..force::Effects::NONE },
+        for [(M4, 2)], "divergence_advection*, density_jump scenes";
 }
 
-/// The lane form's instruction set where the solver runs it for `kernel` in `d`: the widest
-/// of `lane_isas`, or none (the scalar form).
-pub fn lane_isa(kernel: &str, d: usize) -> Option<LaneIsa> {
-    lane_isas(kernel, d).max_by_key(|&isa| isa as u8)
+table! { density, DENSITY_TABLE, in_density_table, density_dispatch, density_fixed, density_general:
+    /// No velocity derivatives (fixed viscosity, or none).
+    DENSITY_PLAIN = density::Effects::NONE,
+        for [(M4, 1), (M4, 2), (M4, 3), (M6, 2), (M6, 3), (WendlandC2, 2), (WendlandC2, 3), (WendlandC4, 2), (WendlandC4, 3)],
+        "every scene without a viscosity switch";
+    /// div v for the Morris-Monaghan switch.
+    DENSITY_DIV_V = density::Effects { velocity_divergence: true, ..density::Effects::NONE },
+        for [(M4, 2), (M4, 3)], "bench_steps (--switch mm)";
+    /// div v and curl v: the hand-written twin's set, and the gradients output.
+    DENSITY_GRADIENTS = density::Effects { velocity_divergence: true, velocity_curl: true },
+        for [(M4, 2), (M4, 3), (M6, 2), (M6, 3), (WendlandC2, 2), (WendlandC2, 3), (WendlandC4, 2), (WendlandC4, 3)],
+        "bench_kernels, twin_counts";
 }
 
-/// The density loop's variant for these effects, kernel `K::NAME`, dimension `d`: the lane
-/// form where one is compiled (`lane_isa`), in the widest such set the CPU has.
-pub fn density_eval(kernel: &str, d: usize, e: &density::Effects) -> Result<density::EvalFn, EffectError> {
-    if let Some(isa) = lane_isa(kernel, d) {
-        return density_lanes_eval(kernel, d, e, isa);
-    }
-    density_scalar_eval(kernel, d, e)
+/// The force loop's form for `eff` with kernel `kind` in `d`: specialised where
+/// `FORCE_TABLE` lists it, else general; in the lane form of `lane_isa` where there is one.
+pub fn force_form(kind: KernelKind, d: usize, eff: &force::Effects) -> Result<force::Form, EffectError> {
+    force_form_in(kind, d, eff, lane_isa(kind, d))
 }
 
-/// The density loop's variant in scalar form, for every kernel.
-pub fn density_scalar_eval(kernel: &str, d: usize, e: &density::Effects) -> Result<density::EvalFn, EffectError> {
-    by_kernel_and_dim!(kernel, d, density::select, e)
-}
-
-/// The density loop's lane form in an instruction set (the same bits in each).
-pub fn density_lanes_eval(
-    kernel: &str,
+/// `force_form` in a chosen form: `isa` the lane form's instruction set, none for the
+/// scalar form (benchmarks and tests compare them; the bits are the same in every set).
+pub fn force_form_in(
+    kind: KernelKind,
     d: usize,
-    e: &density::Effects,
-    isa: LaneIsa,
-) -> Result<density::EvalFn, EffectError> {
-    compiled::density::get(kind_of(kernel)?, d, e, isa).unwrap_or_else(|| Err(not_compiled("density", kernel, d, isa)))
+    eff: &force::Effects,
+    isa: Option<LaneIsa>,
+) -> Result<force::Form, EffectError> {
+    crate::with_kernel!(kind, K => match d {
+        1 => force_dispatch::<K, 1>(kind, eff, isa),
+        2 => force_dispatch::<K, 2>(kind, eff, isa),
+        3 => force_dispatch::<K, 3>(kind, eff, isa),
+        d => Err(no_dim(d)),
+    })
 }
 
-/// The force loop's variant: the lane form where one is compiled (`lane_isa`; on the step's list, whose
-/// margin leaves ~10% of its entries beyond the support), in the widest instruction set the
-/// CPU has; the scalar form elsewhere.
-pub fn force_eval(kernel: &str, d: usize, e: &force::Effects) -> Result<force::EvalFn, EffectError> {
-    if let Some(isa) = lane_isa(kernel, d) {
-        return force_lanes_eval(kernel, d, e, isa);
-    }
-    force_scalar_eval(kernel, d, e)
-}
-
-/// The force loop's lane form in an instruction set (the same bits in each; bench_kernels
-/// times both).
-pub fn force_lanes_eval(
-    kernel: &str,
+/// The general force variant (what runs every set the table does not list), in a chosen
+/// form, for tests and benchmarks that compare it with a specialised one.
+pub fn force_general_in(
+    kind: KernelKind,
     d: usize,
-    e: &force::Effects,
-    isa: LaneIsa,
-) -> Result<force::EvalFn, EffectError> {
-    compiled::force::get(kind_of(kernel)?, d, e, isa).unwrap_or_else(|| Err(not_compiled("force", kernel, d, isa)))
+    eff: &force::Effects,
+    isa: Option<LaneIsa>,
+) -> Result<force::Form, EffectError> {
+    crate::with_kernel!(kind, K => match d {
+        1 => force_general::<K, 1>(eff, isa),
+        2 => force_general::<K, 2>(eff, isa),
+        3 => force_general::<K, 3>(eff, isa),
+        d => Err(no_dim(d)),
+    })
 }
 
-/// The force loop's variant in scalar form (one neighbour at a time), for every kernel.
-pub fn force_scalar_eval(kernel: &str, d: usize, e: &force::Effects) -> Result<force::EvalFn, EffectError> {
-    by_kernel_and_dim!(kernel, d, force::select, e)
+/// The density loop's form, as `force_form` chooses.
+pub fn density_form(kind: KernelKind, d: usize, eff: &density::Effects) -> Result<density::Form, EffectError> {
+    density_form_in(kind, d, eff, lane_isa(kind, d))
 }
 
-/// The name of kernel type `K`, if it is the built-in kernel of that name (a kernel of one's
-/// own that took a built-in's name would otherwise run the built-in's loops).
-fn builtin_name<K: Kernel>() -> Result<&'static str, EffectError> {
-    let kind = kind_of(K::NAME)?;
+/// `density_form` in a chosen form.
+pub fn density_form_in(
+    kind: KernelKind,
+    d: usize,
+    eff: &density::Effects,
+    isa: Option<LaneIsa>,
+) -> Result<density::Form, EffectError> {
+    crate::with_kernel!(kind, K => match d {
+        1 => density_dispatch::<K, 1>(kind, eff, isa),
+        2 => density_dispatch::<K, 2>(kind, eff, isa),
+        3 => density_dispatch::<K, 3>(kind, eff, isa),
+        d => Err(no_dim(d)),
+    })
+}
+
+/// The general density variant in a chosen form.
+pub fn density_general_in(
+    kind: KernelKind,
+    d: usize,
+    eff: &density::Effects,
+    isa: Option<LaneIsa>,
+) -> Result<density::Form, EffectError> {
+    crate::with_kernel!(kind, K => match d {
+        1 => density_general::<K, 1>(eff, isa),
+        2 => density_general::<K, 2>(eff, isa),
+        3 => density_general::<K, 3>(eff, isa),
+        d => Err(no_dim(d)),
+    })
+}
+
+fn no_dim(d: usize) -> EffectError {
+    EffectError(format!("no loops are generated for {d}D (1, 2 or 3)"))
+}
+
+/// The built-in kernel that type `K` is, or an error naming the fix (a kernel of one's own
+/// runs loops its caller instantiates, as `ops::force::general::<K, D>`).
+pub fn builtin_kind<K: Kernel>() -> Result<KernelKind, EffectError> {
+    let kind = K::KIND.ok_or_else(|| {
+        EffectError(format!(
+            "kernel `{}` ({}) is not a built-in kernel, so the solver has no loops compiled for it: \
+             use M4, M6, WendlandC2 or WendlandC4",
+            K::NAME,
+            std::any::type_name::<K>()
+        ))
+    })?;
     let builtin = crate::with_kernel!(kind, B => std::any::TypeId::of::<B>());
-    if builtin == std::any::TypeId::of::<K>() {
-        Ok(K::NAME)
-    } else {
-        Err(EffectError(format!(
-            "kernel type {} is named `{}`, like a built-in kernel: give it a name of its own",
+    if builtin != std::any::TypeId::of::<K>() {
+        return Err(EffectError(format!(
+            "kernel type {} says it is the built-in `{}`: only the built-in type may",
             std::any::type_name::<K>(),
-            K::NAME
-        )))
+            kind.name()
+        )));
     }
-}
-
-/// `density_eval` for a kernel type.
-pub fn density_of<K: Kernel, const D: usize>(e: &density::Effects) -> Result<density::EvalFn, EffectError> {
-    density_eval(builtin_name::<K>()?, D, e)
-}
-
-/// `force_eval` for a kernel type.
-pub fn force_of<K: Kernel, const D: usize>(e: &force::Effects) -> Result<force::EvalFn, EffectError> {
-    force_eval(builtin_name::<K>()?, D, e)
+    Ok(kind)
 }

@@ -1,5 +1,6 @@
 //! The `spmhd` command line: run, validate and inspect scenes.
 use clap::{Parser, Subcommand};
+use spmhd::plan::Plan;
 use spmhd::scene;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -206,21 +207,12 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Cmd::Kernels { scene } => match scene::load(&scene) {
-            Ok(s) => {
-                let v = spmhd::derivs::Variants::of(&s.physics);
-                let d = s.dim();
-                let show = |src: &str, name: &str, eff: Vec<&str>| match sphdsl::show_loop(src, name, d, &eff) {
-                    Ok(code) => println!("{code}"),
-                    Err(e) => eprintln!("{name}: {e}"),
-                };
-                use spmhd::ops;
-                show(ops::density::SOURCE, "density", v.density.enabled());
-                show(ops::primitives::SOURCE, "primitives", v.primitives.enabled());
-                show(ops::force::SOURCE, "force", v.force.enabled());
-                if s.physics.cleaning.is_some() {
-                    show(ops::cleaning_rate::SOURCE, "cleaning_rate", v.cleaning_rate.enabled());
-                }
+        Cmd::Kernels { scene } => match scene::load(&scene).and_then(|s| {
+            let plan = Plan::new(&s.physics, s.numerics.kernel, s.dim()).map_err(|e| scene::SceneError(e.0))?;
+            Ok((s, plan))
+        }) {
+            Ok((s, plan)) => {
+                print_kernels(&s, &plan);
                 ExitCode::SUCCESS
             }
             Err(e) => {
@@ -256,8 +248,39 @@ fn print_plan(s: &scene::Scene) {
     for e in s.physics.effect_names() {
         println!("  - {e}");
     }
-    println!("fused loops:");
-    for l in spmhd::derivs::Variants::of(&s.physics).describe() {
-        println!("  - {l}");
+    match Plan::new(&s.physics, s.numerics.kernel, s.dim()) {
+        Ok(plan) => {
+            println!("fused loops:");
+            for l in plan.describe() {
+                println!("  - {l}");
+            }
+        }
+        Err(e) => println!("fused loops: {e}"),
+    }
+}
+
+/// The generated code of the loops the scene runs, in the form it runs them.
+fn print_kernels(s: &scene::Scene, plan: &Plan) {
+    use spmhd::ops;
+    let d = s.dim();
+    let show = |name: &str, code: Result<String, String>| match code {
+        Ok(code) => println!("{code}"),
+        Err(e) => eprintln!("{name}: {e}"),
+    };
+    // a neighbour loop in the form `Plan` chose: specialised or general, scalar or lanes
+    let pair = |src: &str, name: &str, specialised: bool, lanes: bool, on: Vec<&str>| match (specialised, lanes) {
+        (true, false) => sphdsl::show_loop(src, name, d, &on),
+        (true, true) => sphdsl::show_loop_lanes(src, name, d, &on),
+        (false, lanes) => sphdsl::show_general(src, name, d, lanes),
+    };
+    let e = &plan.effects;
+    println!("// {}", plan.describe().join("\n// "));
+    let (df, ff) = (&plan.density, &plan.force);
+    show("density", pair(ops::density::SOURCE, "density", df.is_specialised(), df.lanes().is_some(), e.density.enabled()));
+    // the particle-local loops run their general variant
+    show("primitives", sphdsl::show_general(ops::primitives::SOURCE, "primitives", d, false));
+    show("force", pair(ops::force::SOURCE, "force", ff.is_specialised(), ff.lanes().is_some(), e.force.enabled()));
+    if e.cleaning_rate.is_some() {
+        show("cleaning_rate", sphdsl::show_general(ops::cleaning_rate::SOURCE, "cleaning_rate", d, false));
     }
 }

@@ -13,7 +13,6 @@ pub use snapshot::{read_snapshot, write_snapshot, Snapshot};
 
 use crate::diagnostics::Diagnostics;
 use crate::integrate::Simulation;
-use crate::rt::Kernel;
 use crate::scene::Scene;
 use crate::setups::Setup;
 use std::path::{Path, PathBuf};
@@ -78,11 +77,11 @@ fn check_dimension(snap: &Snapshot, dim: usize, file: &str) -> Result<(), String
 /// the state the writing run built its own from, so that it is the same list (its extra
 /// candidates decide how the lane forms group the pairs, and so the bits of every sum), or,
 /// if the snapshot names none, at the next evaluation.
-pub fn restore<K: Kernel, const D: usize>(sim: &mut Simulation<K, D>, snap: &Snapshot) {
+pub fn restore<const D: usize>(sim: &mut Simulation<D>, snap: &Snapshot) {
     if snap.complete {
         sim.p = snap.particles.clone();
         match snap.list_origin() {
-            Some(o) => sim.ws.rebuild_list_from::<K, D>(o, &sim.domain),
+            Some(o) => sim.ws.rebuild_list_from::<D>(o, &sim.domain, sim.numerics.kernel.radius()),
             None => sim.ws.forget_list(),
         }
     }
@@ -92,7 +91,7 @@ pub fn restore<K: Kernel, const D: usize>(sim: &mut Simulation<K, D>, snap: &Sna
 
 /// For a `problem = "snapshot"` scene: read its snapshot again and `restore` it into `sim`
 /// (returns whether it did). Other scenes: nothing.
-pub fn resume<K: Kernel, const D: usize>(scene: &Scene, sim: &mut Simulation<K, D>) -> Result<bool, String> {
+pub fn resume<const D: usize>(scene: &Scene, sim: &mut Simulation<D>) -> Result<bool, String> {
     let Some(file) = restart_file(scene) else {
         return Ok(false);
     };
@@ -206,7 +205,7 @@ impl SnapshotSeries {
     }
 
     /// Write the next snapshot of the series (if snapshots are on).
-    pub fn write<K: Kernel, const D: usize>(&mut self, sim: &Simulation<K, D>) -> Result<(), String> {
+    pub fn write<const D: usize>(&mut self, sim: &Simulation<D>) -> Result<(), String> {
         if !self.enabled {
             return Ok(());
         }
@@ -219,7 +218,7 @@ impl SnapshotSeries {
     /// After a failed step, with the state before it put back into `sim`: write that state
     /// as `last_good.h5`, a snapshot to restart from. Returns the path of the
     /// last good snapshot: that one, or the last of the series if it cannot be written.
-    pub fn write_last_good<K: Kernel, const D: usize>(&mut self, sim: &Simulation<K, D>) -> Option<PathBuf> {
+    pub fn write_last_good<const D: usize>(&mut self, sim: &Simulation<D>) -> Option<PathBuf> {
         // the failed step may have rebuilt the list from its own state, or re-sorted the
         // particles, whose old order `sim.p` now has again: no list is kept, and a restart
         // builds one from this state
@@ -229,13 +228,13 @@ impl SnapshotSeries {
 
     /// A run stopped before its end (Ctrl-C, a step limit): write its state as `stopped.h5`,
     /// outside the numbered series so that a restart's outputs keep their numbers and times.
-    pub fn write_stopped<K: Kernel, const D: usize>(&mut self, sim: &Simulation<K, D>) -> Result<(), String> {
+    pub fn write_stopped<const D: usize>(&mut self, sim: &Simulation<D>) -> Result<(), String> {
         self.write_outside_series(sim, "stopped.h5", true)
     }
 
-    fn write_outside_series<K: Kernel, const D: usize>(
+    fn write_outside_series<const D: usize>(
         &mut self,
-        sim: &Simulation<K, D>,
+        sim: &Simulation<D>,
         name: &str,
         keep_list: bool,
     ) -> Result<(), String> {
@@ -247,9 +246,9 @@ impl SnapshotSeries {
 
     /// Write `sim`'s state to `path` (with the neighbour list's origin if `keep_list`), and
     /// make it the last good snapshot.
-    fn write_state<K: Kernel, const D: usize>(
+    fn write_state<const D: usize>(
         &mut self,
-        sim: &Simulation<K, D>,
+        sim: &Simulation<D>,
         path: PathBuf,
         keep_list: bool,
     ) -> Result<(), String> {

@@ -189,16 +189,14 @@ impl Scene {
                         "global" => CleaningSpeed::Global,
                         _ => CleaningSpeed::PerParticle,
                     },
-                    div_b: match choice(
+                    // the force loop's own values (`effect div_b` in force_ops.rs)
+                    div_b: DivBOperator::parse(choice(
                         origin,
                         "physics.cleaning.div_b",
                         &c.div_b,
-                        &["difference", "symmetric", "non_conjugate"],
-                    )? {
-                        "symmetric" => DivBOperator::Symmetric,
-                        "non_conjugate" => DivBOperator::NonConjugate,
-                        _ => DivBOperator::Difference,
-                    },
+                        &DivBOperator::ALL.map(|v| v.name()),
+                    )?)
+                    .expect("one of its own names"),
                 })
             }
         };
@@ -256,10 +254,13 @@ impl Scene {
                         "tricco_price" => ResistivitySwitch::TriccoPrice,
                         _ => ResistivitySwitch::Constant,
                     },
-                    signal: match choice(origin, "physics.resistivity.signal", &r.signal, &["wave", "phantom"])? {
-                        "phantom" => ResistivitySignal::Phantom,
-                        _ => ResistivitySignal::Wave,
-                    },
+                    signal: ResistivitySignal::parse(choice(
+                        origin,
+                        "physics.resistivity.signal",
+                        &r.signal,
+                        &ResistivitySignal::ALL.map(|v| v.name()),
+                    )?)
+                    .expect("one of its own names"),
                 })
             }
         };

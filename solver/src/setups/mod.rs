@@ -22,12 +22,17 @@ pub struct Setup {
 }
 
 impl Setup {
-    /// The simulation this setup starts.
+    /// The simulation this setup starts, with kernel `K`.
     pub fn start<K: crate::rt::Kernel, const D: usize>(
-        self,
-    ) -> Result<crate::integrate::Simulation<K, D>, crate::derivs::SolverError> {
-        let mut sim =
-            crate::integrate::Simulation::<K, D>::new(self.particles, self.physics, self.numerics, self.domain)?;
+        mut self,
+    ) -> Result<crate::integrate::Simulation<D>, crate::derivs::SolverError> {
+        self.numerics.kernel = crate::variants::builtin_kind::<K>()?;
+        self.start_in::<D>()
+    }
+
+    /// The simulation this setup starts, with its own kernel (`numerics.kernel`).
+    pub fn start_in<const D: usize>(self) -> Result<crate::integrate::Simulation<D>, crate::derivs::SolverError> {
+        let mut sim = crate::integrate::Simulation::<D>::new(self.particles, self.physics, self.numerics, self.domain)?;
         if let Some(f) = self.relax {
             f(&mut sim.p);
             sim.evaluate()?;

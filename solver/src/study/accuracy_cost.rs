@@ -9,7 +9,6 @@ use crate::analysis::alfven::alfven_l1;
 use crate::config::*;
 use crate::io::pictures::{self, Curve};
 use crate::kernels::KernelKind;
-use crate::rt::Kernel;
 use crate::setups::{problems, Setup};
 
 /// One configuration's measurements.
@@ -50,7 +49,7 @@ fn with_hfact(mut s: Setup, kernel: KernelKind, hfact: f64) -> Setup {
     s
 }
 
-fn measure<K: Kernel, const D: usize>(
+fn measure<const D: usize>(
     sweep: &str,
     setting: &str,
     nx: usize,
@@ -62,7 +61,7 @@ fn measure<K: Kernel, const D: usize>(
     crate::memory::reset_peak();
     let mut to = TraceOptions::to(t_end);
     to.keep_at = vec![t_end];
-    let tr = trace::<K, D>("", setup, &to);
+    let tr = trace::<D>("", setup, &to);
     let peak = crate::memory::peak_mb();
     let error = match (&tr.failure, tr.kept.last()) {
         (None, Some((_, p))) => score(&tr, p),
@@ -105,11 +104,11 @@ pub fn alfven(
         "dissipation".to_string()
     };
     let score = move |_: &super::Trace, p: &crate::particles::Particles| alfven_l1(p, dim, 1.0);
-    crate::with_kernel!(kernel, K => if dim == 3 {
-        measure::<K, 3>(&sweep, setting, nx, s, 1.0, score)
+    if dim == 3 {
+        measure::<3>(&sweep, setting, nx, s, 1.0, score)
     } else {
-        measure::<K, 2>(&sweep, setting, nx, s, 1.0, score)
-    })
+        measure::<2>(&sweep, setting, nx, s, 1.0, score)
+    }
 }
 
 /// The moving divergence advection to t = 0.5 with a cleaning setting (None: off).
@@ -124,7 +123,7 @@ pub fn cleaning(nx: usize, c: Option<(f64, f64)>) -> Point {
         None => "no cleaning".to_string(),
         Some((sg, f)) => format!("σ {sg} over-clean {f}"),
     };
-    measure::<crate::kernels::M4, 2>("cleaning", &setting, nx, s, 0.5, |tr, _| time_average_div_b(tr))
+    measure::<2>("cleaning", &setting, nx, s, 0.5, |tr, _| time_average_div_b(tr))
 }
 
 /// Indices of the points on the Pareto front of (wall, error): none is both faster and

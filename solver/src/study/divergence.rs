@@ -6,7 +6,6 @@
 use super::{trace, Report, StudyOptions, Trace, TraceOptions};
 use crate::config::*;
 use crate::io::pictures::{self, Curve};
-use crate::kernels::M4;
 use crate::setups::{problems, Setup};
 
 // ------------------------------------------------------------------------------------------
@@ -92,7 +91,7 @@ pub fn orszag_tang(nx: usize, t_end: f64, which: &[usize], opt: &StudyOptions) -
         let mut to = TraceOptions::to(t_end);
         to.keep_at = vec![t_end];
         opt.say(&format!("  Orszag-Tang {nx}: {}", OT_VARIANTS[v]));
-        let tr = trace::<M4, 2>(OT_VARIANTS[v], s, &to);
+        let tr = trace::<2>(OT_VARIANTS[v], s, &to);
         let d = tr.last();
         out.at_end.push((OT_VARIANTS[v].to_string(), d.div_b_mean, d.div_b_max));
         out.traces.push(tr);
@@ -129,7 +128,7 @@ pub fn blast(nx: usize, b0: f64, t_end: f64, opt: &StudyOptions) -> BlastNumbers
         let mut to = TraceOptions::to(t_end);
         to.keep_at = vec![t_end];
         opt.say(&format!("  blast {nx}: {label}"));
-        traces.push(trace::<M4, 2>(label, s, &to));
+        traces.push(trace::<2>(label, s, &to));
     }
     BlastNumbers {
         e_mag0: traces[0].diags[0].e_mag,
@@ -178,7 +177,7 @@ pub fn advection(nx: usize, t_end: f64, keep_at: &[f64], opt: &StudyOptions) -> 
         let mut to = TraceOptions::to(t_end);
         to.keep_at = keep_at.to_vec();
         opt.say(&format!("  advection {nx}: {label}"));
-        trace::<M4, 2>(label, advection_setup(nx, c), &to)
+        trace::<2>(label, advection_setup(nx, c), &to)
     })
     .collect()
 }
@@ -195,7 +194,7 @@ pub fn sigma_sweep(nx: usize, t_end: f64, sigmas: &[f64], opt: &StudyOptions) ->
         .iter()
         .map(|&sg| {
             opt.say(&format!("  sweep {nx}: sigma = {sg}"));
-            let tr = trace::<M4, 2>("", advection_setup(nx, Some(sg)), &TraceOptions::to(t_end));
+            let tr = trace::<2>("", advection_setup(nx, Some(sg)), &TraceOptions::to(t_end));
             (sg, time_average_div_b(&tr))
         })
         .collect();
@@ -253,7 +252,7 @@ pub fn density_jump(nx: usize, steps: u64, sigma: f64, opt: &StudyOptions) -> Ve
             ..Default::default()
         });
         opt.say(&format!("  density jump {nx}: {label}"));
-        energy_numbers(trace::<M4, 2>(label, s, &cleaning_only(steps)), |d| d.e_mag + d.e_psi)
+        energy_numbers(trace::<2>(label, s, &cleaning_only(steps)), |d| d.e_mag + d.e_psi)
     })
     .collect()
 }
@@ -293,7 +292,7 @@ pub fn variable_ch(nx: usize, t_end: f64, sigma: f64, opt: &StudyOptions) -> Vec
     .into_iter()
     .map(|(label, form)| {
         opt.say(&format!("  variable c_h {nx}: {label}"));
-        let tr = trace::<M4, 2>(label, variable_ch_setup(nx, form, sigma), &TraceOptions::to(t_end));
+        let tr = trace::<2>(label, variable_ch_setup(nx, form, sigma), &TraceOptions::to(t_end));
         energy_numbers(tr, |d| d.e_tot)
     })
     .collect()

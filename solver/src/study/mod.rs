@@ -11,7 +11,6 @@ pub use report::Report;
 use crate::diagnostics::{self, Diagnostics};
 use crate::integrate::Simulation;
 use crate::particles::Particles;
-use crate::rt::Kernel;
 use crate::setups::Setup;
 use std::time::Instant;
 
@@ -78,8 +77,9 @@ impl Trace {
 
 /// Smallest r_ab / max(h_a, h_b) over the pairs of the simulation's neighbour list (pairs
 /// outside the kernel are left out): particle pairing shows as this falling towards 0.
-pub fn min_separation<K: Kernel, const D: usize>(sim: &Simulation<K, D>) -> f64 {
+pub fn min_separation<const D: usize>(sim: &Simulation<D>) -> f64 {
     let (p, bnd) = (&sim.p, &sim.domain.bnd);
+    let radius = sim.radius();
     let nl = sim.ws.force_list();
     let mut m = f64::INFINITY;
     for a in 0..p.len() {
@@ -87,7 +87,7 @@ pub fn min_separation<K: Kernel, const D: usize>(sim: &Simulation<K, D>) -> f64 
             let b = b as usize;
             let r2 = bnd.r2::<D>(&p.x[a], &p.x[b]);
             let h = p.h[a].max(p.h[b]);
-            if r2 < (K::RADIUS * h).powi(2) {
+            if r2 < (radius * h).powi(2) {
                 m = m.min(r2.sqrt() / h);
             }
         }
@@ -95,8 +95,9 @@ pub fn min_separation<K: Kernel, const D: usize>(sim: &Simulation<K, D>) -> f64 
     m
 }
 
-/// Run a setup and record it (see `Trace`). A failed step ends the trace with its reason.
-pub fn trace<K: Kernel, const D: usize>(label: &str, setup: Setup, opt: &TraceOptions) -> Trace {
+/// Run a setup with its kernel and record it (see `Trace`). A failed step ends the trace
+/// with its reason.
+pub fn trace<const D: usize>(label: &str, setup: Setup, opt: &TraceOptions) -> Trace {
     let start = Instant::now();
     let domain = setup.domain.clone();
     let n = setup.particles.len();
@@ -112,7 +113,7 @@ pub fn trace<K: Kernel, const D: usize>(label: &str, setup: Setup, opt: &TraceOp
         min_separation: f64::INFINITY,
         failure: None,
     };
-    let mut sim = match setup.start::<K, D>() {
+    let mut sim = match setup.start_in::<D>() {
         Ok(s) => s,
         Err(e) => {
             out.failure = Some(format!("start: {e}"));
@@ -122,7 +123,7 @@ pub fn trace<K: Kernel, const D: usize>(label: &str, setup: Setup, opt: &TraceOp
     let mut keep: Vec<f64> = opt.keep_at.clone();
     keep.sort_by(f64::total_cmp);
     let mut next_keep = 0;
-    let record = |sim: &Simulation<K, D>, out: &mut Trace| {
+    let record = |sim: &Simulation<D>, out: &mut Trace| {
         out.diags.push(diagnostics::compute(&sim.p, &sim.physics, sim.t));
     };
     record(&sim, &mut out);

@@ -19,6 +19,7 @@ pub struct WendlandC4;
 
 impl Kernel for M4 {
     const NAME: &'static str = "M4";
+    const KIND: Option<KernelKind> = Some(KernelKind::M4);
     const RADIUS: f64 = 2.0;
     const DEFAULT_HFACT: f64 = 1.2;
     #[inline(always)]
@@ -61,6 +62,7 @@ fn m4_w_dw<T: Real>(q: T) -> (T, T) {
 
 impl Kernel for M6 {
     const NAME: &'static str = "M6";
+    const KIND: Option<KernelKind> = Some(KernelKind::M6);
     const RADIUS: f64 = 3.0;
     const DEFAULT_HFACT: f64 = 1.0;
     #[inline(always)]
@@ -98,6 +100,7 @@ impl Kernel for M6 {
 
 impl Kernel for WendlandC2 {
     const NAME: &'static str = "WendlandC2";
+    const KIND: Option<KernelKind> = Some(KernelKind::WendlandC2);
     const RADIUS: f64 = 2.0;
     const DEFAULT_HFACT: f64 = 1.3;
     #[inline(always)]
@@ -128,6 +131,7 @@ impl Kernel for WendlandC2 {
 
 impl Kernel for WendlandC4 {
     const NAME: &'static str = "WendlandC4";
+    const KIND: Option<KernelKind> = Some(KernelKind::WendlandC4);
     const RADIUS: f64 = 2.0;
     const DEFAULT_HFACT: f64 = 1.5;
     #[inline(always)]

@@ -22,17 +22,18 @@ sph_ops! {
         effect borve requires mhd;
         /// hyperbolic cleaning: grad psi in the induction equation
         effect cleaning requires mhd;
-        /// non-conjugate option: difference grad psi instead of the symmetric (conjugate) one
-        effect grad_psi_diff requires cleaning;
-        /// cleaning with the symmetric div B in the psi equation, paired with its conjugate,
-        /// the difference grad psi
-        effect sym_div_clean requires grad_psi_diff;
+        /// the div B that drives psi and the grad psi of the induction equation:
+        /// `difference` div B with the symmetric grad psi (conjugate; the default),
+        /// `symmetric` div B with the difference grad psi (conjugate), or `non_conjugate`:
+        /// difference div B with the difference grad psi (Price & Monaghan 2005)
+        effect div_b: difference | symmetric | non_conjugate requires cleaning;
         /// artificial viscosity (Monaghan 1997 signal-velocity form, Phantom's pairing)
         effect viscosity;
-        /// artificial resistivity (Price & Monaghan 2005 form), v_sig,B = (v_wave,a + v_wave,b)/2 + |v_ab . rhat|
+        /// artificial resistivity (Price & Monaghan 2005 form)
         effect resistivity requires mhd;
-        /// Phantom's resistivity signal speed v_sig,B = |v_ab x rhat| instead
-        effect resistivity_phantom_speed requires resistivity;
+        /// its signal speed: `wave`, v_sig,B = (v_wave,a + v_wave,b)/2 + |v_ab . rhat|
+        /// (ndspmhd with the TP13 switch), or `phantom`, v_sig,B = |v_ab x rhat|
+        effect resistivity_speed: wave | phantom requires resistivity;
         /// evolve the thermal energy (adiabatic EOS)
         effect energy;
         /// artificial thermal conductivity
@@ -52,7 +53,7 @@ sph_ops! {
             sum dvdt += m[b] * (stress(a) * gradW(h[a]) + stress(b) * gradW(h[b]));
         }
         /// (\nabla\cdot B)^{sym}_a = \rho_a\sum_b m_b\left[\frac{B_a\cdot\nabla_a W_{ab}(h_a)}{\Omega_a\rho_a^2} + \frac{B_b\cdot\nabla_a W_{ab}(h_b)}{\Omega_b\rho_b^2}\right]
-        op div_b_symmetric if borve || sym_div_clean {
+        op div_b_symmetric if borve || div_b == symmetric {
             out div_b_sym: scalar;
             let bw(s) = dot(B[s], gradW(h[s])) / (omega[s] * rho[s]^2);
             sum div_b_sym += m[b] * (bw(a) + bw(b));
@@ -68,12 +69,12 @@ sph_ops! {
             sum dbevol -= m[b] * (v[a] - v[b]) * dot(B[a], gradW(h[a])) / (omega[a] * rho[a]^2);
         }
         /// \frac{d(B/\rho)_a}{dt} \mathrel{-}= \frac{(\nabla\psi)^{sym}_a}{\rho_a} = \sum_b m_b\left[\frac{\psi_a}{\Omega_a\rho_a^2}\nabla_a W_{ab}(h_a) + \frac{\psi_b}{\Omega_b\rho_b^2}\nabla_a W_{ab}(h_b)\right]
-        op grad_psi_symmetric if cleaning && !grad_psi_diff {
+        op grad_psi_symmetric if cleaning && div_b == difference {
             let pw(s) = psi[s] / (omega[s] * rho[s]^2);
             sum dbevol -= m[b] * (pw(a) * gradW(h[a]) + pw(b) * gradW(h[b]));
         }
         /// \frac{d(B/\rho)_a}{dt} \mathrel{-}= \frac{(\nabla\psi)^{diff}_a}{\rho_a} = \frac{1}{\Omega_a\rho_a^2}\sum_b m_b (\psi_b - \psi_a)\nabla_a W_{ab}(h_a)
-        op grad_psi_difference if grad_psi_diff {
+        op grad_psi_difference if div_b != difference {
             sum dbevol -= m[b] * (psi[b] - psi[a]) * gradW(h[a]) / (omega[a] * rho[a]^2);
         }
         /// (\nabla\cdot B)^{diff}_a = -\frac{1}{\Omega_a\rho_a}\sum_b m_b (B_a - B_b)\cdot\nabla_a W_{ab}(h_a)
@@ -119,27 +120,27 @@ sph_ops! {
             sum dudt += if vr < 0 { 0.5 * m[b] * vsig_a / rho[a] * vr^2 * F(h[a]) / omega[a] } else { 0 };
         }
         /// \frac{d(B/\rho)_a}{dt} \mathrel{-}= \sum_b \tfrac12\bar\alpha_B v_{sig,B} K_{ab}(B_a - B_b),\ K_{ab} = \frac{m_b F_{ab}(h_a)}{\Omega_a\rho_a^2} + \frac{m_b F_{ab}(h_b)}{\Omega_b\rho_b^2},\ v_{sig,B} = \tfrac12(v_{wave,a} + v_{wave,b}) + |v_{ab}\cdot\hat r| (ndspmhd with the TP13 switch)
-        op artificial_resistivity if resistivity && !resistivity_phantom_speed {
+        op artificial_resistivity if resistivity && resistivity_speed == wave {
             let vsigb = 0.5 * (vwave[a] + vwave[b]) + abs(dot(v[a] - v[b], rhat));
             let kab = m[b] * (F(h[a]) / (omega[a] * rho[a]^2) + F(h[b]) / (omega[b] * rho[b]^2));
             let coef = 0.25 * (alpha_b[a] + alpha_b[b]) * vsigb * kab;
             sum dbevol -= coef * (B[a] - B[b]);
         }
         /// the same with Phantom's v_{sig,B} = |v_{ab}\times\hat r|
-        op artificial_resistivity_phantom if resistivity_phantom_speed {
+        op artificial_resistivity_phantom if resistivity_speed == phantom {
             let vsigb = norm(cross(v[a] - v[b], rhat));
             let kab = m[b] * (F(h[a]) / (omega[a] * rho[a]^2) + F(h[b]) / (omega[b] * rho[b]^2));
             let coef = 0.25 * (alpha_b[a] + alpha_b[b]) * vsigb * kab;
             sum dbevol -= coef * (B[a] - B[b]);
         }
         /// \frac{du_a}{dt} \mathrel{+}= \sum_b \tfrac14\bar\alpha_B v_{sig,B} K_{ab}|B_a - B_b|^2 (the magnetic energy the resistivity removes)
-        op resistive_heating if resistivity && energy && !resistivity_phantom_speed {
+        op resistive_heating if resistivity && energy && resistivity_speed == wave {
             let vsigb = 0.5 * (vwave[a] + vwave[b]) + abs(dot(v[a] - v[b], rhat));
             let kab = m[b] * (F(h[a]) / (omega[a] * rho[a]^2) + F(h[b]) / (omega[b] * rho[b]^2));
             sum dudt += 0.125 * (alpha_b[a] + alpha_b[b]) * vsigb * kab * norm2(B[a] - B[b]);
         }
         /// resistive heating with Phantom's signal speed
-        op resistive_heating_phantom if resistivity_phantom_speed && energy {
+        op resistive_heating_phantom if resistivity_speed == phantom && energy {
             let vsigb = norm(cross(v[a] - v[b], rhat));
             let kab = m[b] * (F(h[a]) / (omega[a] * rho[a]^2) + F(h[b]) / (omega[b] * rho[b]^2));
             sum dudt += 0.125 * (alpha_b[a] + alpha_b[b]) * vsigb * kab * norm2(B[a] - B[b]);

@@ -3,8 +3,8 @@
 //!
 //! Two configurations:
 //! - [`eval_full_mhd`]: effects `mhd`, `borve` (which brings the symmetric ∇·B), `cleaning`
-//!   (symmetric ∇ψ), `viscosity`, `resistivity`, `energy`, `conductivity` and
-//!   `field_gradients` (∇B and ∇×B) on; `grad_psi_diff` (and with it `sym_div_clean`) off;
+//!   with `div_b = difference` (symmetric ∇ψ), `viscosity`, `resistivity` with
+//!   `resistivity_speed = phantom`, `energy`, `conductivity` and `field_gradients` (∇B and ∇×B);
 //! - [`eval_hydro`]: effects `viscosity`, `energy`, `conductivity` only.
 //!
 //! Written as in Phantom's `compute_forces`: with F_ab(h) = −C_d h^{−(d+1)} w′(q) ≥ 0 and
@@ -27,8 +27,8 @@
 //!   ¼ᾱ_B v_sig,B K_ab |B_ab|² − ½ α_u v_sig,u (u_a − u_b) m_b [F_a/(Ω_a ρ_a) + F_b/(Ω_b ρ_b)],
 //!   v_sig,u = √(|P_a − P_b|/(½(ρ_a + ρ_b)));
 //! - v_sig,max = max(0, max_b [max(v_wave,a, v_wave,b) − β v_r]).
-use crate::ops::force::{Effects, Inputs, Out, Params, A};
-use crate::rt::{Boundary, EffectError, Kernel, NeighbourList};
+use spmhd_ops::ops::force::{Effects, Inputs, Out, Params, ResistivitySpeed, A};
+use spmhd_ops::rt::{Boundary, EffectError, Kernel, NeighbourList};
 use rayon::prelude::*;
 
 /// The effects [`eval_full_mhd`] computes: `mhd`, `borve` (which brings the symmetric div B),
@@ -42,11 +42,11 @@ pub fn full_mhd_effects() -> Effects {
         cleaning: true,
         viscosity: true,
         resistivity: true,
-        resistivity_phantom_speed: true,
+        resistivity_speed: ResistivitySpeed::Phantom,
         energy: true,
         conductivity: true,
         field_gradients: true,
-        ..Default::default()
+        ..Effects::NONE
     }
 }
 
@@ -56,7 +56,7 @@ pub fn hydro_effects() -> Effects {
         viscosity: true,
         energy: true,
         conductivity: true,
-        ..Default::default()
+        ..Effects::NONE
     }
 }
 

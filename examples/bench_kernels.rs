@@ -12,13 +12,13 @@
 //! "general" rows time the general variant (what runs every combination of effects that
 //! `variants::FORCE_TABLE` does not list) against the specialised one, in the form the
 //! solver runs.
-use spmhd_twins as handwritten;
 use spmhd::integrate::Simulation;
 use spmhd::kernels::{KernelKind, M4};
 use spmhd::neighbours::{CellGrid, PairRule};
 use spmhd::ops::{density, force};
 use spmhd::rt::{Kernel, LaneIsa, NeighbourList};
 use spmhd::setups::problems;
+use spmhd_twins as handwritten;
 use std::time::Instant;
 
 /// Times of several loops measured in alternation, so that a burst of load on this shared
@@ -60,7 +60,6 @@ fn best(reps: usize, mut f: impl FnMut()) -> f64 {
     Interleaved::run(reps, &mut [&mut f]).best(0)
 }
 
-
 struct Row {
     name: String,
     n: usize,
@@ -71,12 +70,7 @@ struct Row {
     paired: Option<[f64; 3]>,
 }
 
-fn bench<K: Kernel, const D: usize>(
-    label: &str,
-    sim: &Simulation<D>,
-    reps: usize,
-    rows: &mut Vec<Row>,
-) {
+fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<D>, reps: usize, rows: &mut Vec<Row>) {
     let kind = sim.numerics.kernel;
     let lane_form = |e: &force::Effects, isa: LaneIsa| spmhd::variants::force_form_in(kind, D, e, Some(isa));
     let p = &sim.p;
@@ -240,7 +234,10 @@ fn bench<K: Kernel, const D: usize>(
     let special = |e: &force::Effects| spmhd::variants::force_form_in(kind, D, e, wide).unwrap();
     for (what, e) in [("full MHD + cleaning", eff), ("hydro only", hydro)] {
         let (g, sp) = (general(&e), special(&e));
-        assert!(sp.is_specialised() && !g.is_specialised(), "{what}: not in variants::FORCE_TABLE");
+        assert!(
+            sp.is_specialised() && !g.is_specialised(),
+            "{what}: not in variants::FORCE_TABLE"
+        );
         let (mut og, mut os) = (vec![force::Out::default(); n], vec![force::Out::default(); n]);
         let t = Interleaved::run(
             reps,
@@ -254,7 +251,10 @@ fn bench<K: Kernel, const D: usize>(
             "{what}: the general variant gave other bits than the specialised one"
         );
         rows.push(Row {
-            name: format!("{label} force, {what}: general variant ({}) / specialised", g.describe()),
+            name: format!(
+                "{label} force, {what}: general variant ({}) / specialised",
+                g.describe()
+            ),
             n,
             pairs: nl.pairs(),
             gen: t.best(0),

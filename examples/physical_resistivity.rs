@@ -71,8 +71,7 @@ impl<const D: usize> Extension<D> for Ohmic {
 /// Magnetic energy of the wave (E_mag minus the uniform B_par = 1 part) at t = 0 and t_end.
 fn run(eta: Option<f64>, t_end: f64) -> (f64, f64) {
     let s = problems::alfven_wave_2d(24);
-    let mut sim =
-        Simulation::<2>::new(s.particles, s.physics.clone(), s.numerics.clone(), s.domain.clone()).unwrap();
+    let mut sim = Simulation::<2>::new(s.particles, s.physics.clone(), s.numerics.clone(), s.domain.clone()).unwrap();
     if let Some(eta) = eta {
         sim.add_extension(Box::new(Ohmic { eta, out: Vec::new() })).unwrap();
     }

@@ -20,12 +20,12 @@
 //! the closure called through `FnOnce::call_once`). Without valgrind the program only checks that each generated
 //! kernel and its twin agree to 1e-9 of the largest output magnitude (a coarse check; the
 //! twin tests are the precise one), and that neither gives a NaN or infinity the other lacks.
-use spmhd_twins as handwritten;
 use spmhd::kernels::{KernelKind, M4};
 use spmhd::neighbours::{filter_max_h, CellGrid, PairRule};
 use spmhd::ops::{density, force};
 use spmhd::rt::{Boundary, Kernel, NeighbourList};
 use spmhd::setups::problems;
+use spmhd_twins as handwritten;
 
 /// The inputs one kernel pass needs.
 struct Case<'a> {
@@ -170,7 +170,8 @@ fn run<K: Kernel, const D: usize>(label: &str, sim: &spmhd::integrate::Simulatio
     for (name, eff, twin, pass) in pairs {
         let form = spmhd::variants::force_form_in(kind, D, &eff, None).unwrap();
         assert!(form.is_specialised(), "{name}: not in variants::FORCE_TABLE");
-        let gen = |i: &force::Inputs, p: &force::Params, b: &Boundary, a: &force::A, l: &[u32]| form.eval(i, p, b, a, l);
+        let gen =
+            |i: &force::Inputs, p: &force::Params, b: &Boundary, a: &force::A, l: &[u32]| form.eval(i, p, b, a, l);
         let (mut o1, mut o2) = (vec![force::Out::default(); n], vec![force::Out::default(); n]);
         pass(&gen, &c, &par, &mut o1);
         order.push(format!("{label} force, {name}, generated (scalar form)"));
@@ -188,7 +189,8 @@ fn run<K: Kernel, const D: usize>(label: &str, sim: &spmhd::integrate::Simulatio
     let deff = handwritten::density::effects();
     let form = spmhd::variants::density_form_in(kind, D, &deff, None).unwrap();
     let gen = |i: &density::Inputs, b: &Boundary, a: &density::A, l: &[u32]| form.eval(i, &density::Params {}, b, a, l);
-    let twin = |i: &density::Inputs, b: &Boundary, a: &density::A, l: &[u32]| handwritten::density::eval::<K, D>(i, b, a, l);
+    let twin =
+        |i: &density::Inputs, b: &Boundary, a: &density::A, l: &[u32]| handwritten::density::eval::<K, D>(i, b, a, l);
     let (mut d1, mut d2) = (vec![density::Out::default(); n], vec![density::Out::default(); n]);
     pass_density(&gen, &c, &mut d1);
     order.push(format!("{label} density, generated (scalar form)"));

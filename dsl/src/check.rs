@@ -173,7 +173,13 @@ fn check_loop(_m: &Module, l: &Loop, errs: &mut Errors) {
         for v in &e.values {
             let atom = format!("{}_is_{}", e.name, v);
             if effects.contains_key(&atom) {
-                errs.push(v.span(), format!("value `{v}` of `{}` clashes with the effect `{atom}`: rename one", e.name));
+                errs.push(
+                    v.span(),
+                    format!(
+                        "value `{v}` of `{}` clashes with the effect `{atom}`: rename one",
+                        e.name
+                    ),
+                );
             }
         }
     }

@@ -9,7 +9,9 @@
 //! Both compute the same bits. Lane forms (`fixed_lanes`, `general_lanes`) take the lane set
 //! as a type of the runtime (`rt::LaneSet`), which owns the list of instruction sets.
 use crate::ast::*;
-use crate::emit::{effect_const, effect_enum, elem_ty, emit_eval, pair_cost, usage, value_variant, variant_costs, Mode};
+use crate::emit::{
+    effect_const, effect_enum, elem_ty, emit_eval, pair_cost, usage, value_variant, variant_costs, Mode,
+};
 use crate::lower::LoopIr;
 use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
@@ -176,8 +178,18 @@ fn effects_items(lp: &Loop, kr: &TokenStream) -> TokenStream {
         }
     }
     let n_atoms = atoms.len() as u32;
-    let switch_names: Vec<String> = lp.effects.iter().filter(|e| e.values.is_empty()).map(|e| e.name.to_string()).collect();
-    let switch_fields: Vec<&syn::Ident> = lp.effects.iter().filter(|e| e.values.is_empty()).map(|e| &e.name).collect();
+    let switch_names: Vec<String> = lp
+        .effects
+        .iter()
+        .filter(|e| e.values.is_empty())
+        .map(|e| e.name.to_string())
+        .collect();
+    let switch_fields: Vec<&syn::Ident> = lp
+        .effects
+        .iter()
+        .filter(|e| e.values.is_empty())
+        .map(|e| &e.name)
+        .collect();
     let valued: Vec<&EffectDecl> = lp.effects.iter().filter(|e| !e.values.is_empty()).collect();
     let valued_names: Vec<String> = valued.iter().map(|e| e.name.to_string()).collect();
     let valued_fields: Vec<&syn::Ident> = valued.iter().map(|e| &e.name).collect();
@@ -358,8 +370,12 @@ pub fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str, kr: &Token
         quote!(par, ai)
     };
     let mut bodies = TokenStream::new();
-    let (mut fixed_arms, mut general_arms, mut fixed_lane_arms, mut general_lane_arms) =
-        (TokenStream::new(), TokenStream::new(), TokenStream::new(), TokenStream::new());
+    let (mut fixed_arms, mut general_arms, mut fixed_lane_arms, mut general_lane_arms) = (
+        TokenStream::new(),
+        TokenStream::new(),
+        TokenStream::new(),
+        TokenStream::new(),
+    );
     for ir in irs {
         let d = ir.dim;
         let (fl, kc) = pair_cost(lp, ir);
@@ -391,7 +407,8 @@ pub fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str, kr: &Token
             let flg = format_ident!("eval_lanes_general_d{}", d);
             let body = emit_eval(m, lp, ir, &Mode::Generic, kr, true);
             let gbody = emit_eval(m, lp, ir, &Mode::Runtime, kr, true);
-            let fdoc = format!("`{name_str}` in {d}D, lane form: the pair terms of a lane group of neighbours at once.");
+            let fdoc =
+                format!("`{name_str}` in {d}D, lane form: the pair terms of a lane group of neighbours at once.");
             // always inlined, so that a lane set's entry (`rt::LaneSet::run`) compiles the
             // whole body in its instruction set
             bodies.extend(quote! {
@@ -416,7 +433,10 @@ pub fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str, kr: &Token
         flops[ir.dim] = f;
         kcalls[ir.dim] = k;
     }
-    let no_dim = quote!(panic!("loop `{}` is not generated for {}D (it has {:?})", NAME, D, DIMS));
+    let no_dim = quote!(panic!(
+        "loop `{}` is not generated for {}D (it has {:?})",
+        NAME, D, DIMS
+    ));
     let ops_meta: Vec<TokenStream> = lp
         .ops
         .iter()
@@ -435,7 +455,11 @@ pub fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str, kr: &Token
             quote!((#a, #b),)
         })
         .collect();
-    let runner = if gather { gather_items(lp, irs, kr, lanes, &fixed_lane_arms, &general_lane_arms) } else { local_items(kr) };
+    let runner = if gather {
+        gather_items(lp, irs, kr, lanes, &fixed_lane_arms, &general_lane_arms)
+    } else {
+        local_items(kr)
+    };
     let (fn_ty, select_generics, dgen) = if gather {
         (
             quote!(for<'i> fn(&Effects, &Inputs<'i>, &Params, &#kr::rt::Boundary, &A, &[u32]) -> Out),
@@ -443,7 +467,11 @@ pub fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str, kr: &Token
             quote!(K: #kr::rt::Kernel, const D: usize),
         )
     } else {
-        (quote!(fn(&Effects, &Params, &A) -> Out), quote!(const D: usize), quote!(const D: usize))
+        (
+            quote!(fn(&Effects, &Params, &A) -> Out),
+            quote!(const D: usize),
+            quote!(const D: usize),
+        )
     };
     quote! {
         #[doc = #doc]
@@ -605,7 +633,10 @@ fn gather_items(
         })
         .collect();
     let args = quote!(inp: &Inputs<'_>, par: &Params, bnd: &#kr::rt::Boundary, ai: &A, nbrs: &[u32]);
-    let no_dim = quote!(panic!("loop `{}` is not generated for {}D (it has {:?})", NAME, D, DIMS));
+    let no_dim = quote!(panic!(
+        "loop `{}` is not generated for {}D (it has {:?})",
+        NAME, D, DIMS
+    ));
     let lane_items = if lanes {
         quote! {
             /// Evaluate one particle in dimension `D` in lane form, specialised to `KEY`.

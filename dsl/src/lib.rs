@@ -10,8 +10,8 @@ pub mod branches;
 pub mod check;
 pub mod emit;
 pub mod ir;
-pub mod lower;
 pub mod items;
+pub mod lower;
 pub mod parse;
 pub mod segments;
 
@@ -89,9 +89,10 @@ pub fn valid_effect_sets(lp: &Loop) -> Vec<Vec<bool>> {
     (0..1usize << n)
         .map(|bits| (0..n).map(|i| bits >> i & 1 == 1).collect::<Vec<bool>>())
         .filter(|on| {
-            atoms.iter().enumerate().all(|(i, a)| {
-                !on[i] || (a.requires.iter().all(|&r| on[r]) && a.conflicts.iter().all(|&c| !on[c]))
-            })
+            atoms
+                .iter()
+                .enumerate()
+                .all(|(i, a)| !on[i] || (a.requires.iter().all(|&r| on[r]) && a.conflicts.iter().all(|&c| !on[c])))
         })
         .collect()
 }
@@ -136,7 +137,13 @@ pub fn show_general(source: &str, loop_name: &str, dim: usize, lanes: bool) -> R
     show_form(source, loop_name, dim, None, lanes)
 }
 
-fn show_form(source: &str, loop_name: &str, dim: usize, effects: Option<&[&str]>, lanes: bool) -> Result<String, String> {
+fn show_form(
+    source: &str,
+    loop_name: &str,
+    dim: usize,
+    effects: Option<&[&str]>,
+    lanes: bool,
+) -> Result<String, String> {
     let tokens: TokenStream = source
         .parse()
         .map_err(|e| format!("cannot tokenize the DSL source: {e}"))?;
@@ -164,15 +171,19 @@ fn show_form(source: &str, loop_name: &str, dim: usize, effects: Option<&[&str]>
     let mut doc = loop_doc(lp, &c.loops[li]);
     let (mode, suffix) = match effects {
         None => {
-            doc.push_str(&format!("\nThis variant: {dim}D, the general one (any valid effects, read once per particle).\n"));
+            doc.push_str(&format!(
+                "\nThis variant: {dim}D, the general one (any valid effects, read once per particle).\n"
+            ));
             (Mode::Runtime, "_general")
         }
         Some(effects) => {
             let mut on = vec![false; atoms.len()];
             for e in effects {
+                // `div_b = symmetric`, `div_b=symmetric` or the atom's name
+                let plain = |x: &str| x.replace(' ', "");
                 let i = atoms
                     .iter()
-                    .position(|a| a.label == *e || a.name == e)
+                    .position(|a| plain(&a.label) == plain(e) || a.name == e)
                     .ok_or_else(|| format!("loop `{loop_name}` has no effect `{e}`"))?;
                 on[i] = true;
             }
@@ -191,7 +202,11 @@ fn show_form(source: &str, loop_name: &str, dim: usize, effects: Option<&[&str]>
     };
     let body = emit_eval(&c.module, lp, ir, &mode, &kr, lanes);
     let f = format_ident!("{}_d{}{}{}", lp.name, dim, suffix, if lanes { "_lanes" } else { "" });
-    let eff = if matches!(mode, Mode::Runtime) { quote!(eff: &Effects,) } else { quote!() };
+    let eff = if matches!(mode, Mode::Runtime) {
+        quote!(eff: &Effects,)
+    } else {
+        quote!()
+    };
     let args = if lanes {
         quote!(<K: Kernel, V: LaneVec>(lz: V, #eff inp: &Inputs<'_>, par: &Params, bnd: &Boundary, ai: &A, nbrs: &[u32]))
     } else if lp.kind == LoopKind::Gather {

@@ -217,7 +217,10 @@ pub fn runtime_segments(
                 f
             }
         };
-        let vars: Vec<TokenStream> = outs.iter().map(|id| expr[*id as usize].clone().expect("a named value")).collect();
+        let vars: Vec<TokenStream> = outs
+            .iter()
+            .map(|id| expr[*id as usize].clone().expect("a named value"))
+            .collect();
         let holes: Vec<TokenStream> = outs.iter().map(|id| placeholder(g, *id, lanes)).collect();
         out.extend(quote! {
             let (#(#vars,)*) = if #flag { #body (#(#vars,)*) } else { (#(#holes,)*) };

@@ -3,9 +3,9 @@
 //! local rates) and moves their outputs into particle storage.
 use crate::config::*;
 use crate::neighbours::{filter_max_h, CellGrid, PairRule};
-use crate::plan::{Plan, PsiSource};
 #[cfg(test)]
 use crate::plan::LoopEffects;
+use crate::plan::{Plan, PsiSource};
 
 /// Margin on h of the neighbour list (its radius is R h_margin max(h_a, h_b)), kept across
 /// steps while `relative_drift` shows that it still holds every pair. A particle whose h
@@ -309,7 +309,18 @@ pub fn evaluate<const D: usize>(
                 let a = c * DENSITY_CHUNK + i;
                 // the list holds every b within R h_margin h_a0 - drift_a of a
                 let reach = h_margin::<D>() * cand_h[a] - drift[a] / radius;
-                let (ha, o, it) = solve_h::<D>(a, &inp, &dom.bnd, &grid, cand.of(a), reach, dens_eval, hfact, tol, radius)?;
+                let (ha, o, it) = solve_h::<D>(
+                    a,
+                    &inp,
+                    &dom.bnd,
+                    &grid,
+                    cand.of(a),
+                    reach,
+                    dens_eval,
+                    hfact,
+                    tol,
+                    radius,
+                )?;
                 hn[i] = ha;
                 rho[i] = o.rho;
                 omega[i] = o.omega;

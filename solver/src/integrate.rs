@@ -3,9 +3,10 @@
 //! alpha) gets the same kicks.
 use crate::config::*;
 use crate::derivs::{evaluate, Domain, SolverError, Workspace};
-use crate::plan::Plan;
-use crate::particles::Particles;
 use crate::kernels::KernelKind;
+use crate::ordering::{hilbert_order, scattered_share};
+use crate::particles::Particles;
+use crate::plan::Plan;
 use crate::rt::NeighbourList;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -27,9 +28,82 @@ pub trait Extension<const D: usize>: Send {
     ) -> Result<(), SolverError>;
 }
 
-/// A running simulation: particles, time, and everything the loops need. Its kernel is
-/// `numerics.kernel`; the plan of its scheme is made from `physics` (`plan`).
+/// A running simulation in D dimensions: the state and its advance (a `Run`, which it
+/// derefs to: `sim.p`, `sim.t`, `sim.timestep()`), plus the extensions plugged into it.
+/// Its methods are thin: the work is in `Run`, compiled once in this crate for every
+/// dimension, so that a crate that steps a `Simulation<D>` does not compile the solver again.
 pub struct Simulation<const D: usize> {
+    run: Run,
+    pub extensions: Vec<Box<dyn Extension<D>>>,
+}
+
+impl<const D: usize> std::ops::Deref for Simulation<D> {
+    type Target = Run;
+    fn deref(&self) -> &Run {
+        &self.run
+    }
+}
+
+impl<const D: usize> std::ops::DerefMut for Simulation<D> {
+    fn deref_mut(&mut self) -> &mut Run {
+        &mut self.run
+    }
+}
+
+impl<const D: usize> Simulation<D> {
+    /// Set up, with the kernel `numerics.kernel`, and evaluate the first derivatives.
+    pub fn new(p: Particles, physics: Physics, numerics: Numerics, domain: Domain) -> Result<Self, SolverError> {
+        let mut s = Simulation {
+            run: Run::new(D, p, physics, numerics, domain)?,
+            extensions: Vec::new(),
+        };
+        s.evaluate()?;
+        Ok(s)
+    }
+
+    /// Every derivative: the solver's loops, then the extensions'.
+    pub fn evaluate(&mut self) -> Result<(), SolverError> {
+        self.run.evaluate_loops()?;
+        let kernel = self.run.numerics.kernel;
+        for e in &mut self.extensions {
+            e.add_rates(kernel, &mut self.run.p, self.run.ws.force_list(), &self.run.domain)?;
+        }
+        Ok(())
+    }
+
+    /// The run without its extensions (its state, to keep).
+    pub fn into_run(self) -> Run {
+        self.run
+    }
+
+    /// Plug in an extension and re-evaluate the rates with it.
+    pub fn add_extension(&mut self, e: Box<dyn Extension<D>>) -> Result<(), SolverError> {
+        self.extensions.push(e);
+        self.evaluate()
+    }
+
+    /// One KDK step of size dt.
+    pub fn step(&mut self, dt: f64) -> Result<(), SolverError> {
+        self.run.predict(dt)?;
+        self.evaluate()?;
+        self.run.correct(dt);
+        Ok(())
+    }
+
+    /// One KDK step of the cleaning subsystem alone (TPB16's machine-precision test): the
+    /// fluid is frozen (positions, velocities, u fixed) and only B/rho and psi evolve.
+    pub fn cleaning_step(&mut self, dt: f64) -> Result<(), SolverError> {
+        let half = self.run.cleaning_kick(dt);
+        self.evaluate()?;
+        self.run.cleaning_finish(dt, half);
+        Ok(())
+    }
+}
+
+/// The state of a run and what advances it, in any dimension (`dim`): particles, time, the
+/// plan of its scheme and the work space its loops keep.
+pub struct Run {
+    dim: usize,
     pub p: Particles,
     pub physics: Physics,
     pub numerics: Numerics,
@@ -37,7 +111,6 @@ pub struct Simulation<const D: usize> {
     pub t: f64,
     pub steps: u64,
     pub ws: Workspace,
-    pub extensions: Vec<Box<dyn Extension<D>>>,
     /// the scheme of `physics` and `numerics.kernel`, and the two it was made from (remade
     /// when either changes)
     plan: (Plan, Physics, KernelKind),
@@ -45,11 +118,35 @@ pub struct Simulation<const D: usize> {
     half: Vec<HalfStep>,
 }
 
-impl<const D: usize> Simulation<D> {
-    /// Set up, with the kernel `numerics.kernel`, and evaluate the first derivatives.
-    pub fn new(p: Particles, physics: Physics, numerics: Numerics, domain: Domain) -> Result<Self, SolverError> {
-        let plan = (Plan::new(&physics, numerics.kernel, D)?, physics.clone(), numerics.kernel);
-        let mut s = Simulation {
+/// `$f::<D>($args)` for the run's dimension.
+macro_rules! in_dim {
+    ($dim:expr, $f:ident($($arg:expr),*)) => {
+        match $dim {
+            1 => $f::<1>($($arg),*),
+            2 => $f::<2>($($arg),*),
+            _ => $f::<3>($($arg),*),
+        }
+    };
+}
+
+impl Run {
+    fn new(
+        dim: usize,
+        p: Particles,
+        physics: Physics,
+        numerics: Numerics,
+        domain: Domain,
+    ) -> Result<Self, SolverError> {
+        if !(1..=3).contains(&dim) {
+            return Err(SolverError::Variant(format!("no solver in {dim}D (1, 2 or 3)")));
+        }
+        let plan = (
+            Plan::new(&physics, numerics.kernel, dim)?,
+            physics.clone(),
+            numerics.kernel,
+        );
+        let mut s = Run {
+            dim,
             p,
             physics,
             numerics,
@@ -57,7 +154,6 @@ impl<const D: usize> Simulation<D> {
             t: 0.0,
             steps: 0,
             ws: Workspace::default(),
-            extensions: Vec::new(),
             plan,
             half: Vec::new(),
         };
@@ -65,15 +161,19 @@ impl<const D: usize> Simulation<D> {
         if let Some(v) = &s.physics.viscosity {
             s.p.alpha.iter_mut().for_each(|a| *a = v.alpha);
         }
-        s.evaluate()?;
         Ok(s)
+    }
+
+    /// The dimension.
+    pub fn dim(&self) -> usize {
+        self.dim
     }
 
     /// The scheme the run simulates (`crate::plan`).
     pub fn plan(&mut self) -> Result<&Plan, SolverError> {
         if self.plan.1 != self.physics || self.plan.2 != self.numerics.kernel {
             self.plan = (
-                Plan::new(&self.physics, self.numerics.kernel, D)?,
+                Plan::new(&self.physics, self.numerics.kernel, self.dim)?,
                 self.physics.clone(),
                 self.numerics.kernel,
             );
@@ -86,19 +186,40 @@ impl<const D: usize> Simulation<D> {
         self.numerics.kernel.radius()
     }
 
-    pub fn evaluate(&mut self) -> Result<(), SolverError> {
+    /// The derivatives of the solver's own loops (a `Simulation` adds its extensions').
+    pub fn evaluate_loops(&mut self) -> Result<(), SolverError> {
         let plan = *self.plan()?;
-        evaluate::<D>(&mut self.p, &self.physics, &plan, &self.numerics, &self.domain, &mut self.ws)?;
-        for e in &mut self.extensions {
-            e.add_rates(plan.kernel, &mut self.p, self.ws.force_list(), &self.domain)?;
-        }
-        Ok(())
+        let Run {
+            p,
+            physics,
+            numerics,
+            domain,
+            ws,
+            ..
+        } = self;
+        in_dim!(self.dim, evaluate(p, physics, &plan, numerics, domain, ws))
     }
 
-    /// Plug in an extension and re-evaluate the rates with it.
-    pub fn add_extension(&mut self, e: Box<dyn Extension<D>>) -> Result<(), SolverError> {
-        self.extensions.push(e);
-        self.evaluate()
+    /// Build the neighbour list from the positions and h of a snapshot's `list_origin`, as
+    /// the run that wrote it had built its own (a restart).
+    pub fn rebuild_list_from(&mut self, origin: crate::derivs::ListOrigin<'_>) {
+        let (r, dom, ws) = (self.radius(), &self.domain, &mut self.ws);
+        match self.dim {
+            1 => ws.rebuild_list_from::<1>(origin, dom, r),
+            2 => ws.rebuild_list_from::<2>(origin, dom, r),
+            _ => ws.rebuild_list_from::<3>(origin, dom, r),
+        }
+    }
+
+    /// Mean number of neighbours within R max(h_a, h_b) (a statistic).
+    pub fn mean_neighbours(&self) -> f64 {
+        let (x, h, r, bnd) = (&self.p.x, &self.p.h, self.radius(), &self.domain.bnd);
+        let ws = &self.ws;
+        match self.dim {
+            1 => ws.mean_neighbours::<1>(x, h, r, bnd),
+            2 => ws.mean_neighbours::<2>(x, h, r, bnd),
+            _ => ws.mean_neighbours::<3>(x, h, r, bnd),
+        }
     }
 
     /// Bytes held by the run's arrays: particles, workspace (with the neighbour list), half step.
@@ -144,7 +265,7 @@ impl<const D: usize> Simulation<D> {
     /// particles by place, is rebuilt at the next evaluation.
     pub fn reorder(&mut self) {
         let t = Instant::now();
-        let order = crate::ordering::hilbert_order::<D>(&self.p.x);
+        let order = in_dim!(self.dim, hilbert_order(&self.p.x));
         self.p
             .permute(&order)
             .expect("hilbert_order gives a permutation of the particles");
@@ -152,163 +273,187 @@ impl<const D: usize> Simulation<D> {
         self.ws.times.neighbours += t.elapsed().as_secs_f64();
     }
 
-    /// One KDK step of size dt.
-    pub fn step(&mut self, dt: f64) -> Result<(), SolverError> {
+    /// The first half of a KDK step of size dt: a re-sort where due, the half kick, the
+    /// drift and the prediction of the end-of-step values; the derivatives come next.
+    fn predict(&mut self, dt: f64) -> Result<(), SolverError> {
         // by the step count and the state, which a snapshot keeps: a restarted run re-sorts
         // at the same steps
         if self.numerics.reorder_every > 0 && self.steps % self.numerics.reorder_every == 0 {
             let t = Instant::now();
-            let scattered = crate::ordering::scattered_share::<D>(&self.p.x, &self.p.h, self.radius(), &self.domain.bnd);
+            let (x, h, r, bnd) = (&self.p.x, &self.p.h, self.radius(), &self.domain.bnd);
+            let scattered = in_dim!(self.dim, scattered_share(x, h, r, bnd));
             self.ws.times.neighbours += t.elapsed().as_secs_f64();
             if scattered > crate::ordering::SCATTERED_LIMIT {
                 self.reorder();
             }
         }
         let t0 = Instant::now();
-        let hdt = 0.5 * dt;
         let ev = self.plan()?.evolved;
-        let (mhd, clean, energy, mm) = (ev.b, ev.psi, ev.u, ev.alpha);
-        let n = self.p.len();
+        let (n, domain) = (self.p.len(), &self.domain);
         self.half.resize(n, HalfStep::default());
-        let domain = &self.domain;
-        let Particles {
-            x,
-            v,
-            u,
-            bevol,
-            psi_ev,
-            alpha,
-            h,
-            dvdt,
-            dudt,
-            dbevol,
-            dpsi,
-            dalpha,
-            rho,
-            drhodt,
-            d2hdt2,
-            ..
-        } = &mut self.p;
-        let (dvdt, dudt, dbevol, dpsi, dalpha, rho, drhodt, d2hdt2) =
-            (&*dvdt, &*dudt, &*dbevol, &*dpsi, &*dalpha, &*rho, &*drhodt, &*d2hdt2);
-        // half kick, drift, and prediction of the end-of-step values with the old rates
-        (
-            self.half.par_chunks_mut(CHUNK),
-            x.par_chunks_mut(CHUNK),
-            v.par_chunks_mut(CHUNK),
-            u.par_chunks_mut(CHUNK),
-            bevol.par_chunks_mut(CHUNK),
-            psi_ev.par_chunks_mut(CHUNK),
-            alpha.par_chunks_mut(CHUNK),
-            h.par_chunks_mut(CHUNK),
-        )
-            .into_par_iter()
-            .enumerate()
-            .for_each(|(c, (half, x, v, u, bevol, psi_ev, alpha, h))| {
-                for i in 0..half.len() {
-                    let a = c * CHUNK + i;
-                    let hs = &mut half[i];
-                    for k in 0..3 {
-                        hs.v[k] = v[i][k] + hdt * dvdt[a][k];
-                    }
-                    for k in 0..D {
-                        x[i][k] += dt * hs.v[k];
-                    }
-                    for k in 0..3 {
-                        v[i][k] = hs.v[k] + hdt * dvdt[a][k];
-                    }
-                    if energy {
-                        hs.u = u[i] + hdt * dudt[a];
-                        u[i] = hs.u + hdt * dudt[a];
-                    }
-                    if mhd {
-                        for k in 0..3 {
-                            hs.bevol[k] = bevol[i][k] + hdt * dbevol[a][k];
-                            bevol[i][k] = hs.bevol[k] + hdt * dbevol[a][k];
-                        }
-                    }
-                    if clean {
-                        hs.psi = psi_ev[i] + hdt * dpsi[a];
-                        psi_ev[i] = hs.psi + hdt * dpsi[a];
-                    }
-                    if let Some((lo, hi)) = mm {
-                        hs.alpha = (alpha[i] + hdt * dalpha[a]).clamp(lo, hi);
-                        alpha[i] = (hs.alpha + hdt * dalpha[a]).clamp(lo, hi);
-                    }
-                    // predicted h from the continuity equation, as the iteration's first guess:
-                    // to second order with the last step's d^2h/dt^2 (2D Orszag-Tang, 20 steps:
-                    // 1.29 -> 1.00 density evaluations per particle), else to first order
-                    let dhdt = rate_of_h::<D>(h[i], rho[a], drhodt[a]);
-                    hs.hdot = dhdt;
-                    let first = h[i] + dt * dhdt;
-                    let second = first + 0.5 * dt * dt * d2hdt2[a];
-                    let near = |hp: f64| hp > 0.5 * h[i] && hp < 2.0 * h[i];
-                    if near(second) {
-                        h[i] = second;
-                    } else if near(first) {
-                        h[i] = first;
-                    }
-                }
-                domain.wrap_positions(x);
-            });
+        in_dim!(self.dim, kick_drift(&mut self.p, &mut self.half, ev, domain, dt));
         self.ws.times.integrate += t0.elapsed().as_secs_f64();
-        self.evaluate()?;
-        let t1 = Instant::now();
-        let p = &mut self.p;
-        let (dvdt, dudt, dbevol, dpsi, dalpha) = (&p.dvdt, &p.dudt, &p.dbevol, &p.dpsi, &p.dalpha);
-        let (h, rho, drhodt) = (&p.h, &p.rho, &p.drhodt);
-        // corrector: second half kick with the new rates; d^2h/dt^2 from the rates of h at
-        // the step's two ends
-        (
-            self.half.par_chunks(CHUNK),
-            p.v.par_chunks_mut(CHUNK),
-            p.u.par_chunks_mut(CHUNK),
-            p.bevol.par_chunks_mut(CHUNK),
-            p.psi_ev.par_chunks_mut(CHUNK),
-            p.alpha.par_chunks_mut(CHUNK),
-            p.d2hdt2.par_chunks_mut(CHUNK),
-        )
-            .into_par_iter()
-            .enumerate()
-            .for_each(|(c, (half, v, u, bevol, psi_ev, alpha, d2hdt2))| {
-                for (i, hs) in half.iter().enumerate() {
-                    let a = c * CHUNK + i;
-                    d2hdt2[i] = (rate_of_h::<D>(h[a], rho[a], drhodt[a]) - hs.hdot) / dt;
-                    for k in 0..3 {
-                        v[i][k] = hs.v[k] + hdt * dvdt[a][k];
-                    }
-                    if energy {
-                        u[i] = hs.u + hdt * dudt[a];
-                    }
-                    if mhd {
-                        for k in 0..3 {
-                            bevol[i][k] = hs.bevol[k] + hdt * dbevol[a][k];
-                        }
-                    }
-                    if clean {
-                        psi_ev[i] = hs.psi + hdt * dpsi[a];
-                    }
-                    if let Some((lo, hi)) = mm {
-                        alpha[i] = (hs.alpha + hdt * dalpha[a]).clamp(lo, hi);
-                    }
-                }
-            });
-        self.t += dt;
-        self.steps += 1;
-        self.ws.times.integrate += t1.elapsed().as_secs_f64();
         Ok(())
     }
 }
 
-impl<const D: usize> Simulation<D> {
-    /// One KDK step of the cleaning subsystem alone (TPB16's machine-precision test): the
-    /// fluid is frozen (positions, velocities, u fixed) and only B/rho and psi evolve.
-    pub fn cleaning_step(&mut self, dt: f64) -> Result<(), SolverError> {
+/// The half kick, the drift and the prediction of the end-of-step values with the old rates.
+fn kick_drift<const D: usize>(
+    p: &mut Particles,
+    half: &mut [HalfStep],
+    ev: crate::plan::Evolved,
+    domain: &Domain,
+    dt: f64,
+) {
+    let hdt = 0.5 * dt;
+    let (mhd, clean, energy, mm) = (ev.b, ev.psi, ev.u, ev.alpha);
+    let Particles {
+        x,
+        v,
+        u,
+        bevol,
+        psi_ev,
+        alpha,
+        h,
+        dvdt,
+        dudt,
+        dbevol,
+        dpsi,
+        dalpha,
+        rho,
+        drhodt,
+        d2hdt2,
+        ..
+    } = p;
+    let (dvdt, dudt, dbevol, dpsi, dalpha, rho, drhodt, d2hdt2) =
+        (&*dvdt, &*dudt, &*dbevol, &*dpsi, &*dalpha, &*rho, &*drhodt, &*d2hdt2);
+    // half kick, drift, and prediction of the end-of-step values with the old rates
+    (
+        half.par_chunks_mut(CHUNK),
+        x.par_chunks_mut(CHUNK),
+        v.par_chunks_mut(CHUNK),
+        u.par_chunks_mut(CHUNK),
+        bevol.par_chunks_mut(CHUNK),
+        psi_ev.par_chunks_mut(CHUNK),
+        alpha.par_chunks_mut(CHUNK),
+        h.par_chunks_mut(CHUNK),
+    )
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(c, (half, x, v, u, bevol, psi_ev, alpha, h))| {
+            for i in 0..half.len() {
+                let a = c * CHUNK + i;
+                let hs = &mut half[i];
+                for k in 0..3 {
+                    hs.v[k] = v[i][k] + hdt * dvdt[a][k];
+                }
+                for k in 0..D {
+                    x[i][k] += dt * hs.v[k];
+                }
+                for k in 0..3 {
+                    v[i][k] = hs.v[k] + hdt * dvdt[a][k];
+                }
+                if energy {
+                    hs.u = u[i] + hdt * dudt[a];
+                    u[i] = hs.u + hdt * dudt[a];
+                }
+                if mhd {
+                    for k in 0..3 {
+                        hs.bevol[k] = bevol[i][k] + hdt * dbevol[a][k];
+                        bevol[i][k] = hs.bevol[k] + hdt * dbevol[a][k];
+                    }
+                }
+                if clean {
+                    hs.psi = psi_ev[i] + hdt * dpsi[a];
+                    psi_ev[i] = hs.psi + hdt * dpsi[a];
+                }
+                if let Some((lo, hi)) = mm {
+                    hs.alpha = (alpha[i] + hdt * dalpha[a]).clamp(lo, hi);
+                    alpha[i] = (hs.alpha + hdt * dalpha[a]).clamp(lo, hi);
+                }
+                // predicted h from the continuity equation, as the iteration's first guess:
+                // to second order with the last step's d^2h/dt^2 (2D Orszag-Tang, 20 steps:
+                // 1.29 -> 1.00 density evaluations per particle), else to first order
+                let dhdt = rate_of_h::<D>(h[i], rho[a], drhodt[a]);
+                hs.hdot = dhdt;
+                let first = h[i] + dt * dhdt;
+                let second = first + 0.5 * dt * dt * d2hdt2[a];
+                let near = |hp: f64| hp > 0.5 * h[i] && hp < 2.0 * h[i];
+                if near(second) {
+                    h[i] = second;
+                } else if near(first) {
+                    h[i] = first;
+                }
+            }
+            domain.wrap_positions(x);
+        });
+}
+
+impl Run {
+    /// The second half of a KDK step of size dt, with the new rates: the corrector.
+    fn correct(&mut self, dt: f64) {
+        let t1 = Instant::now();
+        let ev = self.plan.0.evolved;
+        in_dim!(self.dim, kick_correct(&mut self.p, &self.half, ev, dt));
+        self.t += dt;
+        self.steps += 1;
+        self.ws.times.integrate += t1.elapsed().as_secs_f64();
+    }
+}
+
+/// The corrector of every evolved value, with the new rates; d^2h/dt^2 from the rates of h
+/// at the step's two ends.
+fn kick_correct<const D: usize>(p: &mut Particles, half: &[HalfStep], ev: crate::plan::Evolved, dt: f64) {
+    let hdt = 0.5 * dt;
+    let (mhd, clean, energy, mm) = (ev.b, ev.psi, ev.u, ev.alpha);
+    let (dvdt, dudt, dbevol, dpsi, dalpha) = (&p.dvdt, &p.dudt, &p.dbevol, &p.dpsi, &p.dalpha);
+    let (h, rho, drhodt) = (&p.h, &p.rho, &p.drhodt);
+    // corrector: second half kick with the new rates; d^2h/dt^2 from the rates of h at
+    // the step's two ends
+    (
+        half.par_chunks(CHUNK),
+        p.v.par_chunks_mut(CHUNK),
+        p.u.par_chunks_mut(CHUNK),
+        p.bevol.par_chunks_mut(CHUNK),
+        p.psi_ev.par_chunks_mut(CHUNK),
+        p.alpha.par_chunks_mut(CHUNK),
+        p.d2hdt2.par_chunks_mut(CHUNK),
+    )
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(c, (half, v, u, bevol, psi_ev, alpha, d2hdt2))| {
+            for (i, hs) in half.iter().enumerate() {
+                let a = c * CHUNK + i;
+                d2hdt2[i] = (rate_of_h::<D>(h[a], rho[a], drhodt[a]) - hs.hdot) / dt;
+                for k in 0..3 {
+                    v[i][k] = hs.v[k] + hdt * dvdt[a][k];
+                }
+                if energy {
+                    u[i] = hs.u + hdt * dudt[a];
+                }
+                if mhd {
+                    for k in 0..3 {
+                        bevol[i][k] = hs.bevol[k] + hdt * dbevol[a][k];
+                    }
+                }
+                if clean {
+                    psi_ev[i] = hs.psi + hdt * dpsi[a];
+                }
+                if let Some((lo, hi)) = mm {
+                    alpha[i] = (hs.alpha + hdt * dalpha[a]).clamp(lo, hi);
+                }
+            }
+        });
+}
+
+impl Run {
+    /// The first half kick of a cleaning-only step: B/rho and psi to the end of the step with
+    /// the old rates; returns their half-step values.
+    fn cleaning_kick(&mut self, dt: f64) -> (Vec<[f64; 3]>, Vec<f64>) {
         let hdt = 0.5 * dt;
-        let n = self.p.len();
         let mut half_b = self.p.bevol.clone();
         let mut half_psi = self.p.psi_ev.clone();
-        for a in 0..n {
+        for a in 0..self.p.len() {
             for k in 0..3 {
                 half_b[a][k] += hdt * self.p.dbevol[a][k];
                 self.p.bevol[a][k] = half_b[a][k] + hdt * self.p.dbevol[a][k];
@@ -316,8 +461,13 @@ impl<const D: usize> Simulation<D> {
             half_psi[a] += hdt * self.p.dpsi[a];
             self.p.psi_ev[a] = half_psi[a] + hdt * self.p.dpsi[a];
         }
-        self.evaluate()?;
-        for a in 0..n {
+        (half_b, half_psi)
+    }
+
+    /// The second half kick of a cleaning-only step, with the new rates.
+    fn cleaning_finish(&mut self, dt: f64, (half_b, half_psi): (Vec<[f64; 3]>, Vec<f64>)) {
+        let hdt = 0.5 * dt;
+        for a in 0..self.p.len() {
             for k in 0..3 {
                 self.p.bevol[a][k] = half_b[a][k] + hdt * self.p.dbevol[a][k];
             }
@@ -325,7 +475,6 @@ impl<const D: usize> Simulation<D> {
         }
         self.t += dt;
         self.steps += 1;
-        Ok(())
     }
 }
 

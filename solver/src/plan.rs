@@ -136,7 +136,11 @@ impl Plan {
     pub fn describe(&self) -> Vec<String> {
         let e = &self.effects;
         vec![
-            format!("density (h iteration): {:?} [{}]", e.density.enabled(), self.density.describe()),
+            format!(
+                "density (h iteration): {:?} [{}]",
+                e.density.enabled(),
+                self.density.describe()
+            ),
             format!("primitives: {:?}", e.primitives.enabled()),
             format!("force: {:?} [{}]", e.force.enabled(), self.force.describe()),
             match &e.cleaning_rate {

@@ -112,11 +112,7 @@ impl RunOptions {
 }
 
 /// Run a scene's setup to its end time in D dimensions, with the setup's kernel.
-pub fn run_setup<const D: usize>(
-    scene: &Scene,
-    setup: Setup,
-    opt: &RunOptions,
-) -> Result<RunSummary, RunError> {
+pub fn run_setup<const D: usize>(scene: &Scene, setup: Setup, opt: &RunOptions) -> Result<RunSummary, RunError> {
     std::fs::create_dir_all(&opt.out_dir)
         .map_err(|e| RunError::Io(format!("cannot create {}: {e}", opt.out_dir.display())))?;
     let n = setup.particles.len();

@@ -91,7 +91,7 @@ fn runs_give_the_same_bits_with_one_and_two_threads() {
                 let dt = sim.timestep();
                 sim.step(dt).unwrap();
             }
-            sim.p
+            sim.into_run().p
         })
     };
     let (one, two) = (go(1), go(2));

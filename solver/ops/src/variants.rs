@@ -17,9 +17,9 @@
 use crate::kernels::KernelKind;
 use crate::ops::force::ResistivitySpeed;
 use crate::ops::{density, force};
-use crate::rt::{BaselineSet, EffectError, Kernel, LaneIsa};
 #[cfg(target_arch = "x86_64")]
 use crate::rt::{Avx2Set, Avx512Set};
+use crate::rt::{BaselineSet, EffectError, Kernel, LaneIsa};
 
 /// Where a loop's lane form is compiled: M4 in 2D and 3D in every instruction set (so its
 /// bits do not depend on the CPU), the other kernels in 3D on AVX2, which every AVX-512 CPU

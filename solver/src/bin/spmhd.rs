@@ -259,28 +259,49 @@ fn print_plan(s: &scene::Scene) {
     }
 }
 
-/// The generated code of the loops the scene runs, in the form it runs them.
+/// The loops the scene runs: each with its effects, the form that runs (specialised or
+/// general, scalar or lanes) and its operators with their formulas. The generated code
+/// itself, formatted, comes from the DSL compiler, which this binary does not link:
+/// `examples/show_kernels.rs --scene`.
 fn print_kernels(s: &scene::Scene, plan: &Plan) {
     use spmhd::ops;
-    let d = s.dim();
-    let show = |name: &str, code: Result<String, String>| match code {
-        Ok(code) => println!("{code}"),
-        Err(e) => eprintln!("{name}: {e}"),
-    };
-    // a neighbour loop in the form `Plan` chose: specialised or general, scalar or lanes
-    let pair = |src: &str, name: &str, specialised: bool, lanes: bool, on: Vec<&str>| match (specialised, lanes) {
-        (true, false) => sphdsl::show_loop(src, name, d, &on),
-        (true, true) => sphdsl::show_loop_lanes(src, name, d, &on),
-        (false, lanes) => sphdsl::show_general(src, name, d, lanes),
+    println!(
+        "scene {}: {}D, kernel {}",
+        s.file.scene.name,
+        s.dim(),
+        plan.kernel.name()
+    );
+    let list = |name: &str, form: String, ops: &[spmhd::rt::Operator]| {
+        println!("\n{name} loop: {form}");
+        for op in ops {
+            println!("  - {} (when {}): {}", op.name, op.when, op.formula.replace('\n', " "));
+        }
     };
     let e = &plan.effects;
-    println!("// {}", plan.describe().join("\n// "));
-    let (df, ff) = (&plan.density, &plan.force);
-    show("density", pair(ops::density::SOURCE, "density", df.is_specialised(), df.lanes().is_some(), e.density.enabled()));
-    // the particle-local loops run their general variant
-    show("primitives", sphdsl::show_general(ops::primitives::SOURCE, "primitives", d, false));
-    show("force", pair(ops::force::SOURCE, "force", ff.is_specialised(), ff.lanes().is_some(), e.force.enabled()));
-    if e.cleaning_rate.is_some() {
-        show("cleaning_rate", sphdsl::show_general(ops::cleaning_rate::SOURCE, "cleaning_rate", d, false));
+    list(
+        "density",
+        format!("{:?}, {}", e.density.enabled(), plan.density.describe()),
+        ops::density::OPERATORS,
+    );
+    list(
+        "primitives",
+        format!("{:?}, general (particle-local)", e.primitives.enabled()),
+        ops::primitives::OPERATORS,
+    );
+    list(
+        "force",
+        format!("{:?}, {}", e.force.enabled(), plan.force.describe()),
+        ops::force::OPERATORS,
+    );
+    if let Some(c) = &e.cleaning_rate {
+        list(
+            "cleaning_rate",
+            format!("{:?}, general (particle-local)", c.enabled()),
+            ops::cleaning_rate::OPERATORS,
+        );
     }
+    println!(
+        "\nthe generated code of these forms, formatted:\n  cargo run --release -p spmhd-examples --example show_kernels -- --scene {}",
+        s.file.scene.name
+    );
 }

@@ -12,7 +12,7 @@ pub mod snapshot;
 pub use snapshot::{read_snapshot, write_snapshot, Snapshot};
 
 use crate::diagnostics::Diagnostics;
-use crate::integrate::Simulation;
+use crate::integrate::Run;
 use crate::scene::Scene;
 use crate::setups::Setup;
 use std::path::{Path, PathBuf};
@@ -77,11 +77,11 @@ fn check_dimension(snap: &Snapshot, dim: usize, file: &str) -> Result<(), String
 /// the state the writing run built its own from, so that it is the same list (its extra
 /// candidates decide how the lane forms group the pairs, and so the bits of every sum), or,
 /// if the snapshot names none, at the next evaluation.
-pub fn restore<const D: usize>(sim: &mut Simulation<D>, snap: &Snapshot) {
+pub fn restore(sim: &mut Run, snap: &Snapshot) {
     if snap.complete {
         sim.p = snap.particles.clone();
         match snap.list_origin() {
-            Some(o) => sim.ws.rebuild_list_from::<D>(o, &sim.domain, sim.numerics.kernel.radius()),
+            Some(o) => sim.rebuild_list_from(o),
             None => sim.ws.forget_list(),
         }
     }
@@ -91,12 +91,12 @@ pub fn restore<const D: usize>(sim: &mut Simulation<D>, snap: &Snapshot) {
 
 /// For a `problem = "snapshot"` scene: read its snapshot again and `restore` it into `sim`
 /// (returns whether it did). Other scenes: nothing.
-pub fn resume<const D: usize>(scene: &Scene, sim: &mut Simulation<D>) -> Result<bool, String> {
+pub fn resume(scene: &Scene, sim: &mut Run) -> Result<bool, String> {
     let Some(file) = restart_file(scene) else {
         return Ok(false);
     };
     let snap = read_snapshot(Path::new(file))?;
-    check_dimension(&snap, D, file)?;
+    check_dimension(&snap, sim.dim(), file)?;
     restore(sim, &snap);
     Ok(true)
 }
@@ -205,7 +205,7 @@ impl SnapshotSeries {
     }
 
     /// Write the next snapshot of the series (if snapshots are on).
-    pub fn write<const D: usize>(&mut self, sim: &Simulation<D>) -> Result<(), String> {
+    pub fn write(&mut self, sim: &Run) -> Result<(), String> {
         if !self.enabled {
             return Ok(());
         }
@@ -218,7 +218,7 @@ impl SnapshotSeries {
     /// After a failed step, with the state before it put back into `sim`: write that state
     /// as `last_good.h5`, a snapshot to restart from. Returns the path of the
     /// last good snapshot: that one, or the last of the series if it cannot be written.
-    pub fn write_last_good<const D: usize>(&mut self, sim: &Simulation<D>) -> Option<PathBuf> {
+    pub fn write_last_good(&mut self, sim: &Run) -> Option<PathBuf> {
         // the failed step may have rebuilt the list from its own state, or re-sorted the
         // particles, whose old order `sim.p` now has again: no list is kept, and a restart
         // builds one from this state
@@ -228,16 +228,11 @@ impl SnapshotSeries {
 
     /// A run stopped before its end (Ctrl-C, a step limit): write its state as `stopped.h5`,
     /// outside the numbered series so that a restart's outputs keep their numbers and times.
-    pub fn write_stopped<const D: usize>(&mut self, sim: &Simulation<D>) -> Result<(), String> {
+    pub fn write_stopped(&mut self, sim: &Run) -> Result<(), String> {
         self.write_outside_series(sim, "stopped.h5", true)
     }
 
-    fn write_outside_series<const D: usize>(
-        &mut self,
-        sim: &Simulation<D>,
-        name: &str,
-        keep_list: bool,
-    ) -> Result<(), String> {
+    fn write_outside_series(&mut self, sim: &Run, name: &str, keep_list: bool) -> Result<(), String> {
         if !self.enabled {
             return Ok(());
         }
@@ -246,14 +241,18 @@ impl SnapshotSeries {
 
     /// Write `sim`'s state to `path` (with the neighbour list's origin if `keep_list`), and
     /// make it the last good snapshot.
-    fn write_state<const D: usize>(
-        &mut self,
-        sim: &Simulation<D>,
-        path: PathBuf,
-        keep_list: bool,
-    ) -> Result<(), String> {
+    fn write_state(&mut self, sim: &Run, path: PathBuf, keep_list: bool) -> Result<(), String> {
         let list = sim.ws.list_origin().filter(|_| keep_list);
-        write_snapshot(&path, &sim.p, sim.t, sim.steps, D, &sim.domain, &self.scene_text, list)?;
+        write_snapshot(
+            &path,
+            &sim.p,
+            sim.t,
+            sim.steps,
+            sim.dim(),
+            &sim.domain,
+            &self.scene_text,
+            list,
+        )?;
         self.last_good = Some(path);
         self.written_at = Some(sim.steps);
         Ok(())

@@ -925,7 +925,7 @@ mod tests {
         let s = crate::setups::problems::orszag_tang_2d(n);
         let dom = s.domain.clone();
         let sim = s.start::<M4, 2>().unwrap();
-        (sim.p, dom)
+        (sim.into_run().p, dom)
     }
 
     #[test]
@@ -949,7 +949,7 @@ mod tests {
         let s = crate::setups::problems::orszag_tang_3d(16);
         let dom = s.domain.clone();
         let sim = s.start::<M4, 3>().unwrap();
-        let p = sim.p;
+        let p = sim.into_run().p;
         let mean = p.rho.iter().sum::<f64>() / p.len() as f64;
         let g = render_field(&p, 3, &dom, &p.rho, 60, 60, 0.5 * (dom.lo[2] + dom.hi[2]));
         for v in &g.data {

@@ -98,6 +98,19 @@ pub fn min_separation<const D: usize>(sim: &Simulation<D>) -> f64 {
 /// Run a setup with its kernel and record it (see `Trace`). A failed step ends the trace
 /// with its reason.
 pub fn trace<const D: usize>(label: &str, setup: Setup, opt: &TraceOptions) -> Trace {
+    // compiled here for each dimension, not again in every crate that traces a run
+    trace_in_dim(D, label, setup, opt)
+}
+
+fn trace_in_dim(dim: usize, label: &str, setup: Setup, opt: &TraceOptions) -> Trace {
+    match dim {
+        1 => trace_d::<1>(label, setup, opt),
+        2 => trace_d::<2>(label, setup, opt),
+        _ => trace_d::<3>(label, setup, opt),
+    }
+}
+
+fn trace_d<const D: usize>(label: &str, setup: Setup, opt: &TraceOptions) -> Trace {
     let start = Instant::now();
     let domain = setup.domain.clone();
     let n = setup.particles.len();

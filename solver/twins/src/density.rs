@@ -11,9 +11,9 @@
 //! - (∇×v)_a = 1/(Ω_a ρ_a) Σ_b m_b v_ab × ∇_a W_ab(h_a)
 //!
 //! with ∇_a W_ab(h) = r̂_ab C_d h^{−(d+1)} w′(q), r̂_ab = (x_a − x_b)/r.
+use rayon::prelude::*;
 use spmhd_ops::ops::density::{Effects, Inputs, Out, A};
 use spmhd_ops::rt::{Boundary, EffectError, Kernel, NeighbourList};
-use rayon::prelude::*;
 
 /// The effects [`eval`] computes: div v and curl v.
 pub fn effects() -> Effects {

@@ -1,7 +1,11 @@
 //! Hand-written twins of the generated `force` loop (SPEC.md 2-4). They exist only to check
 //! and benchmark the generated kernel; the solver never calls them.
 //!
-//! Two configurations:
+//! One loop, [`eval`], written once for every combination of the loop's effects: the terms
+//! it computes are those of a [`Terms`], either a fixed set whose tests the compiler folds
+//! away (as a hand-written loop with Phantom's compile-time switches would have them) or
+//! any `Effects` read at run time, the reference for every combination
+//! (`solver/tests/every_variant.rs`). The two fixed sets that the benchmarks time:
 //! - [`eval_full_mhd`]: effects `mhd`, `borve` (which brings the symmetric ∇·B), `cleaning`
 //!   with `div_b = difference` (symmetric ∇ψ), `viscosity`, `resistivity` with
 //!   `resistivity_speed = phantom`, `energy`, `conductivity` and `field_gradients` (∇B and ∇×B);
@@ -27,15 +31,15 @@
 //!   ¼ᾱ_B v_sig,B K_ab |B_ab|² − ½ α_u v_sig,u (u_a − u_b) m_b [F_a/(Ω_a ρ_a) + F_b/(Ω_b ρ_b)],
 //!   v_sig,u = √(|P_a − P_b|/(½(ρ_a + ρ_b)));
 //! - v_sig,max = max(0, max_b [max(v_wave,a, v_wave,b) − β v_r]).
-use spmhd_ops::ops::force::{Effects, Inputs, Out, Params, ResistivitySpeed, A};
-use spmhd_ops::rt::{Boundary, EffectError, Kernel, NeighbourList};
 use rayon::prelude::*;
+use spmhd_ops::ops::force::{DivB, Effects, Inputs, Out, Params, ResistivitySpeed, A};
+use spmhd_ops::rt::{Boundary, EffectError, Kernel, NeighbourList};
 
 /// The effects [`eval_full_mhd`] computes: `mhd`, `borve` (which brings the symmetric div B),
 /// `cleaning` with the symmetric grad psi, `viscosity`, `resistivity` with Phantom's
 /// v_sig,B = |v_ab x rhat|, `energy`, `conductivity` and `field_gradients` (grad B and curl B);
 /// every other effect off.
-pub fn full_mhd_effects() -> Effects {
+pub const fn full_mhd_effects() -> Effects {
     Effects {
         mhd: true,
         borve: true,
@@ -51,12 +55,45 @@ pub fn full_mhd_effects() -> Effects {
 }
 
 /// The effects [`eval_hydro`] computes: `viscosity`, `energy` and `conductivity`.
-pub fn hydro_effects() -> Effects {
+pub const fn hydro_effects() -> Effects {
     Effects {
         viscosity: true,
         energy: true,
         conductivity: true,
         ..Effects::NONE
+    }
+}
+
+/// Which terms [`eval`] computes.
+pub trait Terms: Copy {
+    fn effects(self) -> Effects;
+}
+
+/// Any effects, read at run time.
+impl Terms for Effects {
+    #[inline(always)]
+    fn effects(self) -> Effects {
+        self
+    }
+}
+
+/// The fixed set of [`eval_full_mhd`].
+#[derive(Clone, Copy)]
+pub struct FullMhd;
+impl Terms for FullMhd {
+    #[inline(always)]
+    fn effects(self) -> Effects {
+        full_mhd_effects()
+    }
+}
+
+/// The fixed set of [`eval_hydro`].
+#[derive(Clone, Copy)]
+pub struct Hydro;
+impl Terms for Hydro {
+    #[inline(always)]
+    fn effects(self) -> Effects {
+        hydro_effects()
     }
 }
 
@@ -68,6 +105,30 @@ pub fn eval_full_mhd<K: Kernel, const D: usize>(
     ai: &A,
     nbrs: &[u32],
 ) -> Out {
+    eval::<K, D, FullMhd>(FullMhd, inp, par, bnd, ai, nbrs)
+}
+
+/// One particle of the force loop, pure hydro: effects `viscosity`, `energy`, `conductivity`.
+pub fn eval_hydro<K: Kernel, const D: usize>(inp: &Inputs, par: &Params, bnd: &Boundary, ai: &A, nbrs: &[u32]) -> Out {
+    eval::<K, D, Hydro>(Hydro, inp, par, bnd, ai, nbrs)
+}
+
+/// One particle of the force loop with the effects of `terms`.
+#[inline]
+pub fn eval<K: Kernel, const D: usize, T: Terms>(
+    terms: T,
+    inp: &Inputs,
+    par: &Params,
+    bnd: &Boundary,
+    ai: &A,
+    nbrs: &[u32],
+) -> Out {
+    let e = terms.effects();
+    let mhd = e.mhd;
+    let sym_div_b = e.borve || (e.cleaning && e.div_b == DivB::Symmetric);
+    let grad_psi_sym = e.cleaning && e.div_b == DivB::Difference;
+    let grad_psi_diff = e.cleaning && e.div_b != DivB::Difference;
+    let phantom_speed = e.resistivity_speed == ResistivitySpeed::Phantom;
     let cnorm = K::norm(D);
     let beta = par.beta_av;
     let alpha_u = par.alpha_u;
@@ -83,7 +144,7 @@ pub fn eval_full_mhd<K: Kernel, const D: usize>(
     let fo_a = omega1_a * rho1_a * rho1_a;
     let ba = ai.B;
     let b2_a = ba[0] * ba[0] + ba[1] * ba[1] + ba[2] * ba[2];
-    let pro2_a = (ai.P + 0.5 * b2_a) * fo_a;
+    let pro2_a = if mhd { (ai.P + 0.5 * b2_a) * fo_a } else { ai.P * fo_a };
     let psio_a = ai.psi * fo_a;
     let avisc_a = ai.alpha * ai.vwave;
     let va = ai.v;
@@ -143,73 +204,112 @@ pub fn eval_full_mhd<K: Kernel, const D: usize>(
         let fo_b = 1.0 / (omega_b * rho_b * rho_b);
         let bb = inp.B[b];
         let b2_b = bb[0] * bb[0] + bb[1] * bb[1] + bb[2] * bb[2];
-        let pro2_b = (inp.P[b] + 0.5 * b2_b) * fo_b;
-        let bra = ba[0] * rx + ba[1] * ry + ba[2] * rz;
-        let brb = bb[0] * rx + bb[1] * ry + bb[2] * rz;
+        let pro2_b = if mhd {
+            (inp.P[b] + 0.5 * b2_b) * fo_b
+        } else {
+            inp.P[b] * fo_b
+        };
 
         // artificial viscosity and its heating, approaching pairs only
         let mut qa = 0.0;
         let mut qb = 0.0;
-        if vr < 0.0 {
+        if e.viscosity && vr < 0.0 {
             let vsig_a = (avisc_a - beta * vr).max(0.0);
             let vsig_b = (inp.alpha[b] * inp.vwave[b] - beta * vr).max(0.0);
             qa = -0.5 * vsig_a * vr * omega1_a * rho1_a;
             qb = -0.5 * vsig_b * vr / (omega_b * rho_b);
-            dudt += 0.5 * mb * vsig_a * rho1_a * vr * vr * f_a * omega1_a;
+            if e.energy {
+                dudt += 0.5 * mb * vsig_a * rho1_a * vr * vr * f_a * omega1_a;
+            }
         }
 
         // momentum: isotropic (pressure + magnetic pressure + AV) and anisotropic stress
         let iso = mb * ((pro2_a + qa) * f_a + (pro2_b + qb) * f_b);
-        let ani_a = mb * bra * fo_a * f_a;
-        let ani_b = mb * brb * fo_b * f_b;
-        fx += iso * rx - ani_a * ba[0] - ani_b * bb[0];
-        fy += iso * ry - ani_a * ba[1] - ani_b * bb[1];
-        fz += iso * rz - ani_a * ba[2] - ani_b * bb[2];
+        fx += iso * rx;
+        fy += iso * ry;
+        fz += iso * rz;
+        if mhd {
+            let bra = ba[0] * rx + ba[1] * ry + ba[2] * rz;
+            let brb = bb[0] * rx + bb[1] * ry + bb[2] * rz;
+            let ani_a = mb * bra * fo_a * f_a;
+            let ani_b = mb * brb * fo_b * f_b;
+            fx -= ani_a * ba[0] + ani_b * bb[0];
+            fy -= ani_a * ba[1] + ani_b * bb[1];
+            fz -= ani_a * ba[2] + ani_b * bb[2];
 
-        // symmetric div B (divided by rho_a)
-        divbsym -= ani_a + ani_b;
+            // symmetric div B (divided by rho_a)
+            if sym_div_b {
+                divbsym -= ani_a + ani_b;
+            }
 
-        // induction and symmetric grad psi
-        let gpsi = mb * (psio_a * f_a + inp.psi[b] * fo_b * f_b);
-        dbx += ani_a * dvx + gpsi * rx;
-        dby += ani_a * dvy + gpsi * ry;
-        dbz += ani_a * dvz + gpsi * rz;
+            // induction
+            dbx += ani_a * dvx;
+            dby += ani_a * dvy;
+            dbz += ani_a * dvz;
+            // grad psi: symmetric (conjugate to the difference div B) or difference
+            if grad_psi_sym {
+                let gpsi = mb * (psio_a * f_a + inp.psi[b] * fo_b * f_b);
+                dbx += gpsi * rx;
+                dby += gpsi * ry;
+                dbz += gpsi * rz;
+            }
+            if grad_psi_diff {
+                let gpsi = mb * (inp.psi[b] - ai.psi) * f_a * fo_a;
+                dbx += gpsi * rx;
+                dby += gpsi * ry;
+                dbz += gpsi * rz;
+            }
 
-        // artificial resistivity, v_sig,B = |v_ab x rhat| = |v_ab - v_r rhat|
-        let dbvx = ba[0] - bb[0];
-        let dbvy = ba[1] - bb[1];
-        let dbvz = ba[2] - bb[2];
-        let tx = dvx - vr * rx;
-        let ty = dvy - vr * ry;
-        let tz = dvz - vr * rz;
-        let vsig_bfield = (tx * tx + ty * ty + tz * tz).sqrt();
-        let kab = mb * (fo_a * f_a + fo_b * f_b);
-        let abar = 0.5 * (ai.alpha_b + inp.alpha_b[b]);
-        let resfac = 0.5 * abar * vsig_bfield * kab;
-        dbx -= resfac * dbvx;
-        dby -= resfac * dbvy;
-        dbz -= resfac * dbvz;
-        dudt += 0.5 * resfac * (dbvx * dbvx + dbvy * dbvy + dbvz * dbvz);
+            let dbvx = ba[0] - bb[0];
+            let dbvy = ba[1] - bb[1];
+            let dbvz = ba[2] - bb[2];
+            // artificial resistivity: v_sig,B = |v_ab x rhat| = |v_ab - v_r rhat| (Phantom),
+            // or (v_wave,a + v_wave,b)/2 + |v_r|
+            if e.resistivity {
+                let vsig_bfield = if phantom_speed {
+                    let tx = dvx - vr * rx;
+                    let ty = dvy - vr * ry;
+                    let tz = dvz - vr * rz;
+                    (tx * tx + ty * ty + tz * tz).sqrt()
+                } else {
+                    0.5 * (ai.vwave + inp.vwave[b]) + vr.abs()
+                };
+                let kab = mb * (fo_a * f_a + fo_b * f_b);
+                let abar = 0.5 * (ai.alpha_b + inp.alpha_b[b]);
+                let resfac = 0.5 * abar * vsig_bfield * kab;
+                dbx -= resfac * dbvx;
+                dby -= resfac * dbvy;
+                dbz -= resfac * dbvz;
+                if e.energy {
+                    dudt += 0.5 * resfac * (dbvx * dbvx + dbvy * dbvy + dbvz * dbvz);
+                }
+            }
 
-        // difference div B, grad B tensor, curl B and continuity, all with grad W(h_a)
-        let gk = mb * f_a;
-        let dbr = dbvx * rx + dbvy * ry + dbvz * rz;
-        divb += gk * dbr;
-        let dbv = [dbvx, dbvy, dbvz];
-        let rh = [rx, ry, rz];
-        for i in 0..3 {
-            for jj in 0..D {
-                gradb[i * 3 + jj] += gk * dbv[i] * rh[jj];
+            // difference div B, grad B tensor and curl B, all with grad W(h_a)
+            let gk = mb * f_a;
+            divb += gk * (dbvx * rx + dbvy * ry + dbvz * rz);
+            if e.field_gradients {
+                let dbv = [dbvx, dbvy, dbvz];
+                let rh = [rx, ry, rz];
+                for i in 0..3 {
+                    for jj in 0..D {
+                        gradb[i * 3 + jj] += gk * dbv[i] * rh[jj];
+                    }
+                }
+                curlbx -= gk * (dbvy * rz - dbvz * ry);
+                curlby -= gk * (dbvz * rx - dbvx * rz);
+                curlbz -= gk * (dbvx * ry - dbvy * rx);
             }
         }
-        curlbx -= gk * (dbvy * rz - dbvz * ry);
-        curlby -= gk * (dbvz * rx - dbvx * rz);
-        curlbz -= gk * (dbvx * ry - dbvy * rx);
-        drhodt -= gk * vr;
+        // continuity
+        drhodt -= mb * f_a * vr;
 
         // artificial conductivity
-        let vsigu = ((ai.P - inp.P[b]).abs() / (0.5 * (rho_a + rho_b))).sqrt();
-        dudt -= 0.5 * alpha_u * vsigu * (ai.u - inp.u[b]) * mb * (f_a * omega1_a * rho1_a + f_b / (omega_b * rho_b));
+        if e.conductivity {
+            let vsigu = ((ai.P - inp.P[b]).abs() / (0.5 * (rho_a + rho_b))).sqrt();
+            dudt -=
+                0.5 * alpha_u * vsigu * (ai.u - inp.u[b]) * mb * (f_a * omega1_a * rho1_a + f_b / (omega_b * rho_b));
+        }
 
         // timestep signal speed
         vsigmax = vsigmax.max(ai.vwave.max(inp.vwave[b]) - beta * vr);
@@ -217,7 +317,7 @@ pub fn eval_full_mhd<K: Kernel, const D: usize>(
 
     // finish (Phantom's finish_cell_and_store_results)
     let orho_a = omega1_a * rho1_a;
-    let fb = ai.f_borve * divbsym;
+    let fb = if e.borve { ai.f_borve * divbsym } else { 0.0 };
     let drhodt = drhodt * omega1_a;
     let mut grad_b = [0.0f64; 9];
     for i in 0..9 {
@@ -231,97 +331,12 @@ pub fn eval_full_mhd<K: Kernel, const D: usize>(
         grad_b,
         curl_b: [curlbx * orho_a, curlby * orho_a, curlbz * orho_a],
         drhodt,
-        dudt: dudt + ai.P * rho1_a * rho1_a * drhodt,
+        dudt: if e.energy {
+            dudt + ai.P * rho1_a * rho1_a * drhodt
+        } else {
+            0.0
+        },
         vsig_max: vsigmax,
-    }
-}
-
-/// One particle of the force loop, pure hydro: effects `viscosity`, `energy`, `conductivity`.
-pub fn eval_hydro<K: Kernel, const D: usize>(inp: &Inputs, par: &Params, bnd: &Boundary, ai: &A, nbrs: &[u32]) -> Out {
-    let cnorm = K::norm(D);
-    let beta = par.beta_av;
-    let alpha_u = par.alpha_u;
-
-    let h_a = ai.h;
-    let hi_a = 1.0 / h_a;
-    let dwfac_a = cnorm * hi_a.powi(D as i32 + 1);
-    let rad2_a = (K::RADIUS * h_a) * (K::RADIUS * h_a);
-    let rho_a = ai.rho;
-    let rho1_a = 1.0 / rho_a;
-    let omega1_a = 1.0 / ai.omega;
-    let pro_a = ai.P * omega1_a * rho1_a * rho1_a;
-    let avisc_a = ai.alpha * ai.vwave;
-    let va = ai.v;
-
-    let mut fx = 0.0;
-    let mut fy = 0.0;
-    let mut fz = 0.0;
-    let mut drhodt = 0.0;
-    let mut dudt = 0.0;
-    let mut vsigmax = 0.0f64;
-
-    for &j in nbrs {
-        let b = j as usize;
-        let xb = inp.x[b];
-        let mut dx = [0.0f64; 3];
-        let mut r2 = 0.0;
-        for k in 0..D {
-            dx[k] = bnd.wrap(k, ai.x[k] - xb[k]);
-            r2 += dx[k] * dx[k];
-        }
-        let h_b = inp.h[b];
-        let rad2_b = (K::RADIUS * h_b) * (K::RADIUS * h_b);
-        if r2 >= rad2_a.max(rad2_b) {
-            continue;
-        }
-        let r = r2.sqrt();
-        let rinv = if r > 0.0 { 1.0 / r } else { 0.0 };
-        let rx = dx[0] * rinv;
-        let ry = dx[1] * rinv;
-        let rz = dx[2] * rinv;
-
-        let (_, dw_a) = K::w_dw(r * hi_a, D);
-        let f_a = -dwfac_a * dw_a;
-        let hi_b = 1.0 / h_b;
-        let (_, dw_b) = K::w_dw(r * hi_b, D);
-        let f_b = -cnorm * hi_b.powi(D as i32 + 1) * dw_b;
-
-        let mb = inp.m[b];
-        let vb = inp.v[b];
-        let vr = (va[0] - vb[0]) * rx + (va[1] - vb[1]) * ry + (va[2] - vb[2]) * rz;
-        let rho_b = inp.rho[b];
-        let omega_b = inp.omega[b];
-        let pro_b = inp.P[b] / (omega_b * rho_b * rho_b);
-
-        let mut qa = 0.0;
-        let mut qb = 0.0;
-        if vr < 0.0 {
-            let vsig_a = (avisc_a - beta * vr).max(0.0);
-            let vsig_b = (inp.alpha[b] * inp.vwave[b] - beta * vr).max(0.0);
-            qa = -0.5 * vsig_a * vr * omega1_a * rho1_a;
-            qb = -0.5 * vsig_b * vr / (omega_b * rho_b);
-            dudt += 0.5 * mb * vsig_a * rho1_a * vr * vr * f_a * omega1_a;
-        }
-        let iso = mb * ((pro_a + qa) * f_a + (pro_b + qb) * f_b);
-        fx += iso * rx;
-        fy += iso * ry;
-        fz += iso * rz;
-
-        drhodt -= mb * f_a * vr;
-
-        let vsigu = ((ai.P - inp.P[b]).abs() / (0.5 * (rho_a + rho_b))).sqrt();
-        dudt -= 0.5 * alpha_u * vsigu * (ai.u - inp.u[b]) * mb * (f_a * omega1_a * rho1_a + f_b / (omega_b * rho_b));
-
-        vsigmax = vsigmax.max(ai.vwave.max(inp.vwave[b]) - beta * vr);
-    }
-
-    let drhodt = drhodt * omega1_a;
-    Out {
-        dvdt: [fx, fy, fz],
-        drhodt,
-        dudt: dudt + ai.P * rho1_a * rho1_a * drhodt,
-        vsig_max: vsigmax,
-        ..Out::default()
     }
 }
 

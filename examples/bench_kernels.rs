@@ -230,7 +230,9 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<D>, reps: usiz
     }
     // the general variant against the specialised one, in the form the solver runs
     // ("hand-written" columns: the specialised variant)
-    let general = |e: &force::Effects| spmhd::variants::force_general_in(kind, D, e, wide).unwrap();
+    let general = |e: &force::Effects| {
+        spmhd::variants::force_general_in(kind, D, e, spmhd::variants::general_lane_isa(kind, D)).unwrap()
+    };
     let special = |e: &force::Effects| spmhd::variants::force_form_in(kind, D, e, wide).unwrap();
     for (what, e) in [("full MHD + cleaning", eff), ("hydro only", hydro)] {
         let (g, sp) = (general(&e), special(&e));

@@ -484,9 +484,12 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
     for a in lp.atoms() {
         used_names.insert(effect_local(&a.name).to_string());
     }
-    // the general variant's group flags (`segments`)
+    // the general variant's group flags (`segments`) and fold flags
     for k in 0..64 {
         used_names.insert(format!("live_{k}"));
+    }
+    for k in 0..g.nodes.len() {
+        used_names.insert(format!("fold_{k}"));
     }
     // field slices and parameters keep their names
     for f in &m.fields {
@@ -602,10 +605,31 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
                 };
                 (bin(&names, x, den, quote!(/)), bin(&names, a, b, quote!(*)))
             };
-            let tname = format_ident!("FOLD_{}", i);
-            let n = t.len();
-            fold_tables.extend(quote!(const #tname: [u64; #n] = [#(#t),*];));
-            quote!(if #tname[fold_variant / 64] >> (fold_variant % 64) & 1 == 1 { #quotient } else { #product })
+            // whether this variant folds it, once per particle: a constant in a specialised
+            // variant; in the general one a decision over the atoms, which folds where they
+            // are fixed
+            let flag = format_ident!("fold_{}", i);
+            let value = match mode {
+                Mode::Runtime => {
+                    let members: Vec<(Vec<bool>, bool)> = crate::valid_effect_sets(lp)
+                        .into_iter()
+                        .map(|on| {
+                            let key: usize = on.iter().enumerate().map(|(k, &b)| (b as usize) << k).sum();
+                            let folds = t[key / 64] >> (key % 64) & 1 == 1;
+                            (on, folds)
+                        })
+                        .collect();
+                    crate::segments::decision(&members, 0, &atoms)
+                }
+                _ => {
+                    let tname = format_ident!("FOLD_{}", i);
+                    let n = t.len();
+                    fold_tables.extend(quote!(const #tname: [u64; #n] = [#(#t),*];));
+                    quote!(#tname[fold_variant / 64] >> (fold_variant % 64) & 1 == 1)
+                }
+            };
+            fold_tables.extend(quote!(let #flag: bool = #value;));
+            quote!(if #flag { #quotient } else { #product })
         } else if let Some((a, c, x)) = gated_sub {
             let ct = cond_tokens(&atoms, &g.conds[c]);
             let (a, x) = if lane {
@@ -736,7 +760,7 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             Mode::Runtime => quote!(eff.key()),
             _ => quote!(KEY),
         };
-        pre = quote!(#fold_tables let fold_variant: usize = #key as usize; #pre);
+        pre = quote!(let fold_variant: usize = #key as usize; #fold_tables #pre);
     }
     // pair statements, with conditional terms inside branches on their condition
     let arrange = |stmts: &std::collections::BTreeMap<Id, TokenStream>, roots: &[Id]| {
@@ -760,34 +784,10 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             crate::branches::arrange(g, &seen, |id| is_off_gate(g, mode, id), stmts, &sel, &names.expr, roots)
         }
     };
-    let pair = if let Mode::Runtime = mode {
-        let (prelude, segments) =
-            crate::segments::runtime_segments(lp, ir, &pair_stmts, &roots, &names.expr, lanes, &atoms, arrange);
-        pre = quote!(#prelude #pre);
-        segments
-    } else {
-        arrange(&pair_stmts, &roots)
-    };
-    if let Mode::Runtime = mode {
-        // the general variant reads each atom once per particle
-        let lets = lp.atoms().into_iter().map(|a| {
-            let local = effect_local(&a.name);
-            let e = &lp.effects[a.effect];
-            let field = &e.name;
-            let value = match a.value {
-                None => quote!(eff.#field),
-                Some(v) => {
-                    let (ty, var) = (effect_enum(&e.name), value_variant(&e.values[v]));
-                    quote!(eff.#field == #ty::#var)
-                }
-            };
-            quote!(let #local: bool = #value;)
-        });
-        pre = quote!(#(#lets)* #pre);
-    }
     // accumulators
     let mut accs = TokenStream::new();
-    let mut adds = TokenStream::new();
+    // each contribution's accumulation: (output, the values it adds, its statements)
+    let mut add_blocks: Vec<(usize, Vec<Id>, TokenStream)> = Vec::new();
     // lane form: the partial sums of the lanes, reduced after the pair loop
     let mut reduce = TokenStream::new();
     for (oi, o) in ir.outputs.iter().enumerate() {
@@ -813,12 +813,14 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
         }
         for c in active {
             let mut body = TokenStream::new();
+            let mut read = Vec::new();
             for (comp, v) in c.values.iter().enumerate() {
                 if g.const_value(*v) == Some(0.0) {
                     continue;
                 }
                 let acc = format_ident!("acc_{}_{}", o.name, comp);
                 let (minus, v) = summand(g, o.reduce, *v);
+                read.push(v);
                 let minus = minus && !negated.contains(&(c.out, comp));
                 let v = if lanes {
                     // a lane outside the kernel's support, or past the list's end, adds 0
@@ -836,14 +838,46 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
                     (Reduce::Add, true) => quote!(#acc -= #v;),
                 });
             }
-            match mode.active(&g.conds[c.cond]) {
-                Some(true) => adds.extend(body),
+            let block = match mode.active(&g.conds[c.cond]) {
+                Some(true) => body,
                 _ => {
                     let ct = cond_tokens(&atoms, &g.conds[c.cond]);
-                    adds.extend(quote!(if #ct { #body }));
+                    quote!(if #ct { #body })
                 }
-            }
+            };
+            add_blocks.push((oi, read, block));
         }
+    }
+    let adds: TokenStream;
+    let pair = if let Mode::Runtime = mode {
+        let (prelude, segments, rest) =
+            crate::segments::runtime_segments(lp, ir, &pair_stmts, &names.expr, lanes, &atoms, &add_blocks, arrange);
+        pre = quote!(#prelude #pre);
+        adds = rest;
+        segments
+    } else {
+        adds = add_blocks.into_iter().map(|b| b.2).collect();
+        arrange(&pair_stmts, &roots)
+    };
+
+    if let Mode::Runtime = mode {
+        // the general variant reads each atom once per particle
+        let lets = lp.atoms().into_iter().map(|a| {
+            let local = effect_local(&a.name);
+            let e = &lp.effects[a.effect];
+            let field = &e.name;
+            let value = match a.value {
+                None => quote!(eff.#field),
+                Some(v) => {
+                    let (ty, var) = (effect_enum(&e.name), value_variant(&e.values[v]));
+                    quote!(eff.#field == #ty::#var)
+                }
+            };
+            // an atom of the variant's mask is a constant (`general_in`), the others are read
+            let c = effect_const(&a.name);
+            quote!(let #local: bool = if Key::<MASK>::#c { Key::<BITS>::#c } else { #value };)
+        });
+        pre = quote!(#(#lets)* #pre);
     }
     let mut out_fields = TokenStream::new();
     for o in &ir.outputs {

@@ -389,7 +389,9 @@ pub fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str, kr: &Token
         let body = emit_eval(m, lp, ir, &Mode::Generic, kr, false);
         let gbody = emit_eval(m, lp, ir, &Mode::Runtime, kr, false);
         let fdoc = format!("`{name_str}` in {d}D, specialised to the effects of `KEY`.{cost}");
-        let gdoc = format!("`{name_str}` in {d}D for any valid effects (the general variant).");
+        let gdoc = format!(
+            "`{name_str}` in {d}D for any valid effects (the general variant), those of `MASK` fixed to `BITS`."
+        );
         bodies.extend(quote! {
             #[doc = #fdoc]
             #[inline]
@@ -398,10 +400,10 @@ pub fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str, kr: &Token
             #[doc = #gdoc]
             #[inline]
             #[allow(non_snake_case, unused_variables, unused_mut, unused_parens, clippy::all)]
-            pub fn #fg<#kgen>(eff: &Effects, #args_decl) -> Out { #gbody }
+            pub fn #fg<#kgen const MASK: u64, const BITS: u64>(eff: &Effects, #args_decl) -> Out { #gbody }
         });
         fixed_arms.extend(quote!(#d => #f::<#kuse KEY>(#args_use),));
-        general_arms.extend(quote!(#d => #fg::<#kuse>(eff, #args_use),));
+        general_arms.extend(quote!(#d => #fg::<#kuse MASK, BITS>(eff, #args_use),));
         if lanes {
             let fl = format_ident!("eval_lanes_d{}", d);
             let flg = format_ident!("eval_lanes_general_d{}", d);
@@ -419,10 +421,10 @@ pub fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str, kr: &Token
                 #[doc = #fdoc]
                 #[inline(always)]
                 #[allow(non_snake_case, unused_variables, unused_mut, unused_parens, clippy::all)]
-                pub fn #flg<K: #kr::rt::Kernel, V: #kr::rt::LaneVec>(lz: V, eff: &Effects, #args_decl) -> Out { #gbody }
+                pub fn #flg<K: #kr::rt::Kernel, V: #kr::rt::LaneVec, const MASK: u64, const BITS: u64>(lz: V, eff: &Effects, #args_decl) -> Out { #gbody }
             });
             fixed_lane_arms.extend(quote!(#d => #fl::<K, V, KEY>(lz, #args_use),));
-            general_lane_arms.extend(quote!(#d => #flg::<K, V>(lz, eff, #args_use),));
+            general_lane_arms.extend(quote!(#d => #flg::<K, V, MASK, BITS>(lz, eff, #args_use),));
         }
     }
     let dims = &lp.dims;
@@ -535,10 +537,11 @@ pub fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str, kr: &Token
                 match D { #fixed_arms _ => #no_dim }
             }
 
-            /// Evaluate one particle in dimension `D`, any valid effects (general variant).
+            /// Evaluate one particle in dimension `D`, any valid effects (general variant),
+            /// the atoms of `MASK` fixed to `BITS`.
             #[inline]
             #[allow(unused_variables)]
-            pub fn eval_general<#kgen const D: usize>(eff: &Effects, #args_decl) -> Out {
+            pub fn eval_general<#kgen const D: usize, const MASK: u64, const BITS: u64>(eff: &Effects, #args_decl) -> Out {
                 match D { #general_arms _ => #no_dim }
             }
 
@@ -555,8 +558,8 @@ pub fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str, kr: &Token
                 eval::<#kuse D, KEY>(#args_use)
             }
 
-            fn general_entry<#dgen>(eff: &Effects, #args_decl) -> Out {
-                eval_general::<#kuse D>(eff, #args_use)
+            fn general_entry<#dgen, const MASK: u64, const BITS: u64>(eff: &Effects, #args_decl) -> Out {
+                eval_general::<#kuse D, MASK, BITS>(eff, #args_use)
             }
 
             /// The variant specialised to `KEY` (which must be `eff.key()`: a specialised
@@ -572,8 +575,28 @@ pub fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str, kr: &Token
 
             /// The general variant: every valid set of effects, read once per particle.
             pub fn general<#select_generics>(eff: &Effects) -> Result<Form, #kr::rt::EffectError> {
+                general_in::<#kuse D, 0, 0>(eff)
+            }
+
+            /// The general variant with the atoms of `MASK` fixed to `BITS` (their code
+            /// removed where they are off, as in a specialised variant), the others read
+            /// once per particle: every set of effects whose key has `BITS` under `MASK`.
+            pub fn general_in<#select_generics, const MASK: u64, const BITS: u64>(eff: &Effects) -> Result<Form, #kr::rt::EffectError> {
+                const { assert!(BITS & !MASK == 0, "the fixed atoms' bits lie inside their mask") };
                 check_variant::<D>(eff)?;
-                Ok(Form { f: general_entry::<#kuse D>, eff: *eff, specialised: false, lanes: None })
+                check_mask(eff, MASK, BITS)?;
+                Ok(Form { f: general_entry::<#kuse D, MASK, BITS>, eff: *eff, specialised: false, lanes: None })
+            }
+
+            /// A general variant with atoms fixed takes only effects that have them so.
+            fn check_mask(eff: &Effects, mask: u64, bits: u64) -> Result<(), #kr::rt::EffectError> {
+                if eff.key() & mask != bits {
+                    return Err(#kr::rt::EffectError(format!(
+                        "loop `{}`: effects {:?} are not those of the general variant with {:#x} fixed to {:#x}",
+                        NAME, eff.enabled(), mask, bits
+                    )));
+                }
+                Ok(())
             }
 
             /// The variant for these effects that every caller can have without naming a
@@ -646,15 +669,18 @@ fn gather_items(
                 match D { #fixed_lane_arms _ => #no_dim }
             }
 
-            /// Evaluate one particle in dimension `D` in lane form, any valid effects.
+            /// Evaluate one particle in dimension `D` in lane form, any valid effects, the
+            /// atoms of `MASK` fixed to `BITS`.
             #[inline(always)]
             #[allow(unused_variables)]
-            pub fn eval_lanes_general<K: #kr::rt::Kernel, V: #kr::rt::LaneVec, const D: usize>(lz: V, eff: &Effects, #args) -> Out {
+            pub fn eval_lanes_general<K: #kr::rt::Kernel, V: #kr::rt::LaneVec, const D: usize, const MASK: u64, const BITS: u64>(lz: V, eff: &Effects, #args) -> Out {
                 match D { #general_lane_arms _ => #no_dim }
             }
 
-            /// One particle's evaluation in lane form, handed to a lane set to run.
-            struct LaneCall<'c, 'i, K, const D: usize, const KEY: u64> {
+            /// One particle's evaluation in lane form, handed to a lane set to run: the
+            /// variant specialised to `KEY` where `MASK` is `SPECIALISED`, else the general
+            /// one with the atoms of `MASK` fixed to `KEY`.
+            struct LaneCall<'c, 'i, K, const D: usize, const KEY: u64, const MASK: u64> {
                 eff: &'c Effects,
                 inp: &'c Inputs<'i>,
                 par: &'c Params,
@@ -664,35 +690,35 @@ fn gather_items(
                 kernel: std::marker::PhantomData<K>,
             }
 
-            /// The key of a `LaneCall` that runs the general variant.
-            const GENERAL: u64 = u64::MAX;
+            /// The mask of a `LaneCall` that runs a specialised variant.
+            const SPECIALISED: u64 = u64::MAX;
 
-            impl<K: #kr::rt::Kernel, const D: usize, const KEY: u64> #kr::rt::LaneBody for LaneCall<'_, '_, K, D, KEY> {
+            impl<K: #kr::rt::Kernel, const D: usize, const KEY: u64, const MASK: u64> #kr::rt::LaneBody for LaneCall<'_, '_, K, D, KEY, MASK> {
                 type Out = Out;
                 #[inline(always)]
                 fn run<V: #kr::rt::LaneVec>(self, lz: V) -> Out {
-                    if const { KEY == GENERAL } {
-                        eval_lanes_general::<K, V, D>(lz, self.eff, self.inp, self.par, self.bnd, self.ai, self.nbrs)
-                    } else {
+                    if const { MASK == SPECIALISED } {
                         eval_lanes::<K, V, D, KEY>(lz, self.inp, self.par, self.bnd, self.ai, self.nbrs)
+                    } else {
+                        eval_lanes_general::<K, V, D, MASK, KEY>(lz, self.eff, self.inp, self.par, self.bnd, self.ai, self.nbrs)
                     }
                 }
             }
 
-            fn lanes_entry<K: #kr::rt::Kernel, const D: usize, const KEY: u64, S: #kr::rt::LaneSet>(eff: &Effects, #args) -> Out {
-                let call = LaneCall::<K, D, KEY> { eff, inp, par, bnd, ai, nbrs, kernel: std::marker::PhantomData };
+            fn lanes_entry<K: #kr::rt::Kernel, const D: usize, const KEY: u64, const MASK: u64, S: #kr::rt::LaneSet>(eff: &Effects, #args) -> Out {
+                let call = LaneCall::<K, D, KEY, MASK> { eff, inp, par, bnd, ai, nbrs, kernel: std::marker::PhantomData };
                 // SAFETY: `fixed_lanes` and `general_lanes` hand this out only where the CPU
                 // has the lane set's instructions (`LaneIsa::available`)
                 unsafe { S::run(call) }
             }
 
-            fn lanes_form<K: #kr::rt::Kernel, const D: usize, const KEY: u64, S: #kr::rt::LaneSet>(eff: &Effects, specialised: bool) -> Result<Form, #kr::rt::EffectError> {
+            fn lanes_form<K: #kr::rt::Kernel, const D: usize, const KEY: u64, const MASK: u64, S: #kr::rt::LaneSet>(eff: &Effects) -> Result<Form, #kr::rt::EffectError> {
                 if !S::ISA.available() {
                     return Err(#kr::rt::EffectError(format!(
                         "loop `{}`: this CPU cannot run the {} lane form (use LaneIsa::best())", NAME, S::ISA.name()
                     )));
                 }
-                Ok(Form { f: lanes_entry::<K, D, KEY, S>, eff: *eff, specialised, lanes: Some(S::ISA) })
+                Ok(Form { f: lanes_entry::<K, D, KEY, MASK, S>, eff: *eff, specialised: MASK == SPECIALISED, lanes: Some(S::ISA) })
             }
 
             /// The variant specialised to `KEY` in lane form, in lane set `S` (the same terms
@@ -700,18 +726,25 @@ fn gather_items(
             /// on a list entry beyond the support costs a whole pair, where the scalar form
             /// skips it cheaply, so it pays on lists with few such entries.
             pub fn fixed_lanes<K: #kr::rt::Kernel, const D: usize, const KEY: u64, S: #kr::rt::LaneSet>(eff: &Effects) -> Result<Form, #kr::rt::EffectError> {
-                const { assert!(is_valid(KEY) && KEY != GENERAL, "a specialised variant's key must be a valid combination of effects") };
+                const { assert!(is_valid(KEY), "a specialised variant's key must be a valid combination of effects") };
                 check_variant::<D>(eff)?;
                 if eff.key() != KEY {
                     return Err(#kr::rt::EffectError(format!("loop `{}`: effects {:?} are not the variant of key {:#x}", NAME, eff.enabled(), KEY)));
                 }
-                lanes_form::<K, D, KEY, S>(eff, true)
+                lanes_form::<K, D, KEY, SPECIALISED, S>(eff)
             }
 
             /// The general variant in lane form, in lane set `S`.
             pub fn general_lanes<K: #kr::rt::Kernel, const D: usize, S: #kr::rt::LaneSet>(eff: &Effects) -> Result<Form, #kr::rt::EffectError> {
+                general_lanes_in::<K, D, 0, 0, S>(eff)
+            }
+
+            /// `general_in` in lane form, in lane set `S`.
+            pub fn general_lanes_in<K: #kr::rt::Kernel, const D: usize, const MASK: u64, const BITS: u64, S: #kr::rt::LaneSet>(eff: &Effects) -> Result<Form, #kr::rt::EffectError> {
+                const { assert!(BITS & !MASK == 0 && MASK != SPECIALISED, "the fixed atoms' bits lie inside their mask") };
                 check_variant::<D>(eff)?;
-                lanes_form::<K, D, GENERAL, S>(eff, false)
+                check_mask(eff, MASK, BITS)?;
+                lanes_form::<K, D, BITS, MASK, S>(eff)
             }
         }
     } else {

@@ -207,10 +207,17 @@ fn show_form(
     } else {
         quote!()
     };
+    let mask = if matches!(mode, Mode::Runtime) {
+        quote!(, const MASK: u64, const BITS: u64)
+    } else {
+        quote!()
+    };
     let args = if lanes {
-        quote!(<K: Kernel, V: LaneVec>(lz: V, #eff inp: &Inputs<'_>, par: &Params, bnd: &Boundary, ai: &A, nbrs: &[u32]))
+        quote!(<K: Kernel, V: LaneVec #mask>(lz: V, #eff inp: &Inputs<'_>, par: &Params, bnd: &Boundary, ai: &A, nbrs: &[u32]))
     } else if lp.kind == LoopKind::Gather {
-        quote!(<K: Kernel>(#eff inp: &Inputs<'_>, par: &Params, bnd: &Boundary, ai: &A, nbrs: &[u32]))
+        quote!(<K: Kernel #mask>(#eff inp: &Inputs<'_>, par: &Params, bnd: &Boundary, ai: &A, nbrs: &[u32]))
+    } else if matches!(mode, Mode::Runtime) {
+        quote!(<const MASK: u64, const BITS: u64>(#eff par: &Params, ai: &A))
     } else {
         quote!((#eff par: &Params, ai: &A))
     };

@@ -35,12 +35,16 @@ fn force_every<K: Kernel, const D: usize>(seed: u64) -> usize {
             combos += 1;
             let what = format!("force {} {D}D periodic={periodic} {:?}", kind.name(), eff.enabled());
             let form = variants::force_form(kind, D, &eff).unwrap_or_else(|e| panic!("{what}: {}", e.0));
-            let general = variants::force_general_in(kind, D, &eff, form.lanes()).expect("the general variant");
+            let general_isa = variants::general_lane_isa(kind, D);
+            let general = variants::force_general_in(kind, D, &eff, general_isa).expect("the general variant");
+            // the lane forms give the same bits in every instruction set; a scalar and a lane
+            // form sum in other orders
+            let same_order = general.lanes().is_some() == form.lanes().is_some();
             let mut st = Stats::default();
             for a in (0..s.n()).step_by(step) {
                 let (ai, nl) = (inp.load_a(a), s.nl.of(a));
                 let got = form.eval(&inp, &s.par, &s.bnd, &ai, nl);
-                if form.is_specialised() {
+                if form.is_specialised() && same_order {
                     let g = general.eval(&inp, &s.par, &s.bnd, &ai, nl);
                     assert_eq!(
                         format!("{got:?}"),

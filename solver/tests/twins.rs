@@ -499,7 +499,7 @@ fn lane_forms_same_bits_in_every_instruction_set() {
     );
 }
 
-/// Every output of both lane-form loops, in every variant, in each wider instruction set
+/// Every output of both lane-form loops, in every specialised variant, in each wider instruction set
 /// against the baseline, bit for bit; the number of values compared.
 fn same_bits_across_isas<const D: usize>(seed: u64) -> usize {
     let wider = || {
@@ -528,7 +528,14 @@ fn same_bits_across_isas<const D: usize>(seed: u64) -> usize {
         // every particle for the two main ones and on a sample of 64 for the others
         let inp = s.force_inputs();
         let mut variants_seen = 0;
-        for eff in force::Effects::every() {
+        // every specialised variant (each is compiled on its own for each set); the general
+        // variant has its lane form in AVX2 alone, and `every_variant.rs` holds it to the
+        // specialised ones' bits
+        let table = variants::FORCE_TABLE
+            .iter()
+            .filter(|(k, d, _, _)| *k == KernelKind::M4 && *d == D);
+        for (_, _, eff, _) in table {
+            let eff = *eff;
             let base = variants::force_form_in(KernelKind::M4, D, &eff, Some(LaneIsa::Baseline)).expect("lane form");
             variants_seen += 1;
             let main = eff == Mode::FullMhd.effects() || eff == Mode::Hydro.effects();
@@ -546,14 +553,14 @@ fn same_bits_across_isas<const D: usize>(seed: u64) -> usize {
                 }
             }
         }
-        assert!(variants_seen > 100, "only {variants_seen} force variants found");
+        assert!(variants_seen >= 3, "only {variants_seen} force variants found");
         let inp = s.density_inputs();
-        for (velocity_divergence, velocity_curl) in [(false, false), (true, false), (false, true), (true, true)] {
-            let eff = density::Effects {
-                velocity_divergence,
-                velocity_curl,
-            };
-            let eval = |isa| variants::density_form_in(KernelKind::M4, D, &eff, Some(isa)).expect("lane form");
+        for (_, _, eff, _) in variants::DENSITY_TABLE
+            .iter()
+            .filter(|(k, d, _, _)| *k == KernelKind::M4 && *d == D)
+        {
+            let (velocity_divergence, velocity_curl) = (eff.velocity_divergence, eff.velocity_curl);
+            let eval = |isa| variants::density_form_in(KernelKind::M4, D, eff, Some(isa)).expect("lane form");
             let base = eval(LaneIsa::Baseline);
             for isa in wider() {
                 let f = eval(isa);

@@ -44,6 +44,13 @@ pub fn lane_isa(kind: KernelKind, d: usize) -> Option<LaneIsa> {
     lane_isas(kind, d).max_by_key(|&isa| isa as u8)
 }
 
+/// The instruction set of the general variant's lane form for `kind` in `d`: AVX2, where
+/// `lanes_compiled` has a lane form and this CPU (and `LaneIsa::limit_to`) allows it; none
+/// for the scalar form. AVX-512 CPUs run it too, with the same bits as their own set.
+pub fn general_lane_isa(kind: KernelKind, d: usize) -> Option<LaneIsa> {
+    lane_isas(kind, d).find(|&isa| isa == LaneIsa::Avx2)
+}
+
 /// Every instruction set in which the lane form for `kind` in `d` is compiled and can run here.
 pub fn lane_isas(kind: KernelKind, d: usize) -> impl Iterator<Item = LaneIsa> {
     let cap = LaneIsa::best() as u8;
@@ -107,10 +114,12 @@ const fn kind_of<K: Kernel>() -> KernelKind {
     }
 }
 
-/// `fixed`/`fixed_lanes` and `general`/`general_lanes` of a loop in the form `isa` (none:
-/// scalar), each lane set instantiated only where `lanes_compiled` allows it (`if const`).
+/// `fixed`/`fixed_lanes` and `general_in`/`general_lanes_in` of a loop in the form `isa`
+/// (none: scalar), each lane set instantiated only where `lanes_compiled` allows it (`if
+/// const`); and the general variant for any effects, compiled with the atoms of `$coarse`
+/// fixed (one copy per valid value of them).
 macro_rules! forms {
-    ($lp:ident, $fixed:ident, $general:ident) => {
+    ($lp:ident, $coarse:ident, $fixed:ident, $general_in:ident, $general:ident) => {
         fn $fixed<K: Kernel, const D: usize, const KEY: u64>(
             eff: &$lp::Effects,
             isa: Option<LaneIsa>,
@@ -143,42 +152,127 @@ macro_rules! forms {
             missing()
         }
 
-        fn $general<K: Kernel, const D: usize>(
+        fn $general_in<K: Kernel, const D: usize, const MASK: u64, const BITS: u64>(
             eff: &$lp::Effects,
             isa: Option<LaneIsa>,
         ) -> Result<$lp::Form, EffectError> {
             let Some(isa) = isa else {
-                return $lp::general::<K, D>(eff);
+                return $lp::general_in::<K, D, MASK, BITS>(eff);
             };
             let missing = || Err(not_compiled($lp::NAME, kind_of::<K>(), D, isa));
-            match isa {
-                LaneIsa::Baseline => {
-                    if const { lanes_compiled(kind_of::<K>(), D, LaneIsa::Baseline) } {
-                        return $lp::general_lanes::<K, D, BaselineSet>(eff);
-                    }
-                }
-                #[cfg(target_arch = "x86_64")]
-                LaneIsa::Avx2 => {
-                    if const { lanes_compiled(kind_of::<K>(), D, LaneIsa::Avx2) } {
-                        return $lp::general_lanes::<K, D, Avx2Set>(eff);
-                    }
-                }
-                #[cfg(target_arch = "x86_64")]
-                LaneIsa::Avx512 => {
-                    if const { lanes_compiled(kind_of::<K>(), D, LaneIsa::Avx512) } {
-                        return $lp::general_lanes::<K, D, Avx512Set>(eff);
-                    }
-                }
-                #[allow(unreachable_patterns)]
-                _ => {}
+            // the general variant's lane form is compiled in AVX2 alone (`general_lanes`)
+            #[cfg(target_arch = "x86_64")]
+            if isa == LaneIsa::Avx2 && const { lanes_compiled(kind_of::<K>(), D, LaneIsa::Avx2) } {
+                return $lp::general_lanes_in::<K, D, MASK, BITS, Avx2Set>(eff);
             }
             missing()
+        }
+
+        /// The general variant for `eff`: the copy compiled for its value of `$coarse`.
+        fn $general<K: Kernel, const D: usize>(
+            eff: &$lp::Effects,
+            isa: Option<LaneIsa>,
+        ) -> Result<$lp::Form, EffectError> {
+            let bits = eff.key() & $coarse;
+            macro_rules! copy {
+                ($i:literal) => {
+                    // compiled only if it is a subset and some valid key has it
+                    if const {
+                        let (bits, mut key, mut used) = (subset($coarse, $i), 0u64, false);
+                        while $i >> $coarse.count_ones() == 0 && key < 1 << $lp::ATOMS.len() {
+                            used |= key & $coarse == bits && $lp::is_valid(key);
+                            key += 1;
+                        }
+                        used
+                    } {
+                        if bits == subset($coarse, $i) {
+                            return $general_in::<K, D, $coarse, { subset($coarse, $i) }>(eff, isa);
+                        }
+                    }
+                };
+            }
+            copy!(0);
+            copy!(1);
+            copy!(2);
+            copy!(3);
+            copy!(4);
+            copy!(5);
+            copy!(6);
+            copy!(7);
+            copy!(8);
+            copy!(9);
+            copy!(10);
+            copy!(11);
+            copy!(12);
+            copy!(13);
+            copy!(14);
+            copy!(15);
+            copy!(16);
+            copy!(17);
+            copy!(18);
+            copy!(19);
+            copy!(20);
+            copy!(21);
+            copy!(22);
+            copy!(23);
+            copy!(24);
+            copy!(25);
+            copy!(26);
+            copy!(27);
+            copy!(28);
+            copy!(29);
+            copy!(30);
+            copy!(31);
+            eff.validate()?;
+            Err(EffectError(format!(
+                "{}: no general variant for {:?}",
+                $lp::NAME,
+                eff.enabled()
+            )))
         }
     };
 }
 
-forms!(force, force_fixed, force_general);
-forms!(density, density_fixed, density_general);
+/// The `i`-th subset of the bits of `mask` (bit j of `i` takes `mask`'s j-th set bit).
+const fn subset(mask: u64, i: u64) -> u64 {
+    let (mut out, mut bit, mut j) = (0, 0, 0);
+    while bit < 64 {
+        if mask >> bit & 1 == 1 {
+            if i >> j & 1 == 1 {
+                out |= 1 << bit;
+            }
+            j += 1;
+        }
+        bit += 1;
+    }
+    out
+}
+
+/// The atoms the force loop's general variant is compiled with fixed (a copy per valid
+/// value): the effects with the most arithmetic and accumulators (MHD: 16 of the 23
+/// accumulators; the field gradients: 12; viscosity and resistivity: about 30 flops per
+/// pair each). The others are read at run time.
+const FORCE_COARSE: u64 = force::Effects {
+    mhd: true,
+    cleaning: true,
+    viscosity: true,
+    resistivity: true,
+    field_gradients: true,
+    ..force::Effects::NONE
+}
+.key();
+
+/// The density loop's general variant fixes nothing.
+const DENSITY_COARSE: u64 = 0;
+
+forms!(force, FORCE_COARSE, force_fixed, force_general_form, force_general);
+forms!(
+    density,
+    DENSITY_COARSE,
+    density_fixed,
+    density_general_form,
+    density_general
+);
 
 /// The error for a lane form that is not compiled, naming the rule.
 fn not_compiled(lp: &str, kind: KernelKind, d: usize, isa: LaneIsa) -> EffectError {
@@ -246,9 +340,16 @@ table! { density, DENSITY_TABLE, in_density_table, density_dispatch, density_fix
 }
 
 /// The force loop's form for `eff` with kernel `kind` in `d`: specialised where
-/// `FORCE_TABLE` lists it, else general; in the lane form of `lane_isa` where there is one.
+/// `FORCE_TABLE` lists it, in the lane form of `lane_isa` where there is one; else general,
+/// in the lane form of `general_lane_isa` where there is one.
 pub fn force_form(kind: KernelKind, d: usize, eff: &force::Effects) -> Result<force::Form, EffectError> {
-    force_form_in(kind, d, eff, lane_isa(kind, d))
+    let listed = FORCE_TABLE.iter().any(|(k, dim, e, _)| (*k, *dim, e) == (kind, d, eff));
+    let isa = if listed {
+        lane_isa(kind, d)
+    } else {
+        general_lane_isa(kind, d)
+    };
+    force_form_in(kind, d, eff, isa)
 }
 
 /// `force_form` in a chosen form: `isa` the lane form's instruction set, none for the
@@ -285,7 +386,15 @@ pub fn force_general_in(
 
 /// The density loop's form, as `force_form` chooses.
 pub fn density_form(kind: KernelKind, d: usize, eff: &density::Effects) -> Result<density::Form, EffectError> {
-    density_form_in(kind, d, eff, lane_isa(kind, d))
+    let listed = DENSITY_TABLE
+        .iter()
+        .any(|(k, dim, e, _)| (*k, *dim, e) == (kind, d, eff));
+    let isa = if listed {
+        lane_isa(kind, d)
+    } else {
+        general_lane_isa(kind, d)
+    };
+    density_form_in(kind, d, eff, isa)
 }
 
 /// `density_form` in a chosen form.

@@ -205,8 +205,10 @@ fn the_generic_code_folds_a_reciprocal_only_in_the_variants_that_use_it_once() {
         "only the heat-off variant should fold: {}",
         tables[0]
     );
-    let chosen = eval.lines().any(|l| l.contains("if FOLD_") && l.contains(" / "));
-    assert!(chosen, "the folded form is not chosen by the table:\n{eval}");
+    // the variant's bit read once per particle, and the folded form chosen by it
+    let flag = eval.lines().any(|l| l.contains("let fold_") && l.contains("FOLD_"));
+    let chosen = eval.lines().any(|l| l.contains("if fold_") && l.contains(" / "));
+    assert!(flag && chosen, "the folded form is not chosen by the table:\n{eval}");
 }
 
 #[test]

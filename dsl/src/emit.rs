@@ -503,6 +503,7 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
     let mut pair_stmts: std::collections::BTreeMap<Id, TokenStream> = Default::default();
     let mut selects: std::collections::BTreeMap<Id, crate::branches::Select> = Default::default();
     let mut post = TokenStream::new();
+    let mut post_stmts: std::collections::BTreeMap<Id, TokenStream> = Default::default();
     let e = |names: &Names, id: Id| names.expr[id as usize].clone().expect("node emitted before use");
     // an operand of a lane-form pair node: values hoisted out of the pair loop are broadcast
     let w = |names: &Names, id: Id, here: Level| -> TokenStream {
@@ -749,7 +750,10 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
                     );
                 }
             }
-            Level::Post => post.extend(stmt),
+            Level::Post => {
+                post_stmts.insert(id, stmt.clone());
+                post.extend(stmt)
+            }
         }
         names.expr[i] = Some(var.into_token_stream());
     }
@@ -850,8 +854,18 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
     }
     let adds: TokenStream;
     let pair = if let Mode::Runtime = mode {
-        let (prelude, segments, rest) =
-            crate::segments::runtime_segments(lp, ir, &pair_stmts, &names.expr, lanes, &atoms, &add_blocks, arrange);
+        let (prelude, segments, rest) = crate::segments::runtime_segments(
+            lp,
+            ir,
+            &pair_stmts,
+            &names.expr,
+            lanes,
+            &atoms,
+            &add_blocks,
+            Level::Pair,
+            &[],
+            arrange,
+        );
         pre = quote!(#prelude #pre);
         adds = rest;
         segments
@@ -890,6 +904,29 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
         });
     }
     if lp.kind == LoopKind::Local {
+        if let Mode::Runtime = mode {
+            // the general variant of a particle-local loop: its statements in groups by
+            // where they are needed, as a neighbour loop's pair statements
+            let finals: Vec<Id> = ir.outputs.iter().flat_map(|o| o.finals.iter().copied()).collect();
+            let (prelude, segments, _) = crate::segments::runtime_segments(
+                lp,
+                ir,
+                &post_stmts,
+                &names.expr,
+                false,
+                &atoms,
+                &[],
+                Level::Post,
+                &finals,
+                |stmts, _| stmts.values().cloned().collect(),
+            );
+            return quote! {
+                #pre
+                #prelude
+                #segments
+                Out { #out_fields }
+            };
+        }
         return quote! {
             #pre
             #post

@@ -42,9 +42,9 @@ fn live_sets(lp: &Loop, ir: &LoopIr, valid: &[Vec<bool>]) -> Vec<Live> {
 
 /// The statements that node `id`'s own statement reads: its children, seen through the
 /// nodes that are emitted inline (constants, `dx`, the kernel's tuple fields, ...).
-fn reads(g: &Dag, stmts: &BTreeMap<Id, TokenStream>, id: Id, out: &mut Vec<Id>) {
+fn reads(g: &Dag, stmts: &BTreeMap<Id, TokenStream>, level: Level, id: Id, out: &mut Vec<Id>) {
     for c in g.children(&g.nodes[id as usize]) {
-        if g.levels[c as usize] != Level::Pair {
+        if g.levels[c as usize] != level {
             continue;
         }
         if stmts.contains_key(&c) {
@@ -53,7 +53,7 @@ fn reads(g: &Dag, stmts: &BTreeMap<Id, TokenStream>, id: Id, out: &mut Vec<Id>) 
         // a gate's statement, and a subtraction of a gated term, read the gated value too; a
         // product with a reciprocal folded into a quotient reads the denominator
         if !stmts.contains_key(&c) || matches!(g.nodes[c as usize], Node::Gate(..) | Node::Div(..)) {
-            reads(g, stmts, c, out);
+            reads(g, stmts, level, c, out);
         }
     }
 }
@@ -207,10 +207,12 @@ pub fn runtime_segments(
     lanes: bool,
     atoms: &[TokenStream],
     adds: &[(usize, Vec<Id>, TokenStream)],
+    level: Level,
+    keep: &[Id],
     arrange: impl Fn(&BTreeMap<Id, TokenStream>, &[Id]) -> TokenStream,
 ) -> (TokenStream, TokenStream, TokenStream) {
     let all_adds = || adds.iter().map(|a| a.2.clone()).collect::<TokenStream>();
-    if lp.kind == LoopKind::Local || stmts.is_empty() {
+    if stmts.is_empty() {
         return (TokenStream::new(), stmts.values().cloned().collect(), all_adds());
     }
     let g = &ir.dag;
@@ -228,11 +230,15 @@ pub fn runtime_segments(
         .iter()
         .map(|on| crate::emit::variant_cost(ir, &Mode::Fixed(on.clone())).0)
         .collect();
-    merge_small_groups(g, &ids, &mut live, &full, &flops);
+    // a particle-local loop's groups are each a few operations: none is worth computing
+    // where it is not needed
+    if lp.kind == LoopKind::Gather {
+        merge_small_groups(g, &ids, &mut live, &full, &flops);
+    }
     let mut direct: BTreeMap<Id, Vec<Id>> = BTreeMap::new();
     for &id in &ids {
         let mut r = Vec::new();
-        reads(g, stmts, id, &mut r);
+        reads(g, stmts, level, id, &mut r);
         r.sort();
         r.dedup();
         direct.insert(id, r);
@@ -282,8 +288,8 @@ pub fn runtime_segments(
             for &v in values {
                 if stmts.contains_key(&v) {
                     rr.push(v);
-                } else if g.levels[v as usize] == Level::Pair {
-                    reads(g, stmts, v, &mut rr);
+                } else if g.levels[v as usize] == level {
+                    reads(g, stmts, level, v, &mut rr);
                 }
             }
             rr
@@ -312,6 +318,16 @@ pub fn runtime_segments(
     for (ai, rr) in add_reads.iter().enumerate() {
         if inside[ai].is_none() {
             exported.extend(rr.iter().copied());
+        }
+    }
+    // and the values read after the block
+    for &k in keep {
+        if stmts.contains_key(&k) {
+            exported.insert(k);
+        } else if g.levels[k as usize] == level {
+            let mut rr = Vec::new();
+            reads(g, stmts, level, k, &mut rr);
+            exported.extend(rr);
         }
     }
     let mut prelude = TokenStream::new();

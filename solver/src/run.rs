@@ -126,9 +126,9 @@ pub fn run_setup<const D: usize>(scene: &Scene, setup: Setup, opt: &RunOptions) 
         last_good: None,
     })?;
     // a `problem = "snapshot"` scene continues at the snapshot's time, step and exact state
-    crate::io::resume(scene, &mut sim).map_err(RunError::Io)?;
+    crate::scene::restart::resume(scene, &mut sim).map_err(RunError::Io)?;
     let (mut next_out, outputs_done) = crate::io::output_clock(sim.t, every);
-    let mut snaps = crate::io::SnapshotSeries::new(scene, &opt.out_dir);
+    let mut snaps = crate::io::SnapshotSeries::new(scene.file.output.snapshots, &scene.text, &opt.out_dir);
     snaps.index = outputs_done;
     let diag_path = opt.out_dir.join("diagnostics.txt");
     let mut diag_file = std::fs::File::create(&diag_path)

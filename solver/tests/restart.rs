@@ -302,7 +302,7 @@ fn a_failed_step_keeps_the_last_good_snapshot() {
     let dir = tmpdir("last_good");
     let scene = spmhd::scene::parse(&scene_text("problem = \"orszag_tang\"\nresolution = 16", 0.03), "t").unwrap();
     let mut sim = spmhd::scene::build_setup(&scene).unwrap().start::<M4, 2>().unwrap();
-    let mut series = io::SnapshotSeries::new(&scene, &dir);
+    let mut series = io::SnapshotSeries::new(scene.file.output.snapshots, &scene.text, &dir);
     series.write(&sim).unwrap();
     assert_eq!(series.last_good.as_deref(), Some(dir.join("snap_00000.h5").as_path()));
     for _ in 0..3 {

@@ -5,10 +5,10 @@
 //! combination for that kernel and dimension, and in the general variant (the effects read
 //! once per particle, the terms of those that are off skipped by a branch) everywhere else.
 //! Both compute the same bits, so a scene's results do not depend on the tables; only its
-//! speed does. The tables hold what the built-in scenes, the studies and the benchmarks run
-//! (`solver/tests/variant_table.rs` checks that they do), so the build stays bounded as
-//! effects are added: each effect adds its terms to the general variant, not a doubling of
-//! the variants.
+//! speed does. The tables hold what the built-in scenes, the timed study (accuracy-cost)
+//! and the benchmarks run (`solver/tests/variant_table.rs` and `tests/accuracy_cost.rs`
+//! check that they do), so the build stays bounded as effects are added: each effect adds
+//! its terms to the general variant, not a doubling of the variants.
 //!
 //! The lane form (a lane group of neighbours at once) runs where `lanes_compiled` says, in
 //! the widest compiled instruction set the CPU has; the scalar form elsewhere. These
@@ -318,12 +318,39 @@ table! { force, FORCE_TABLE, in_force_table, force_dispatch, force_fixed, force_
     FORCE_BRIO_WU = force::Effects { cleaning: false, field_gradients: true, ..MHD_SCENES },
         for [(M4, 1)], "brio_wu scene";
     /// The Alfven waves: ideal MHD with the Borve correction.
-    FORCE_ALFVEN = force::Effects { mhd: true, borve: true, energy: true, ..force::Effects::NONE },
-        for [(M6, 2), (M6, 3), (M4, 2), (M4, 3), (WendlandC2, 2), (WendlandC4, 2)], "alfven_wave_* scenes, accuracy-cost study";
+    FORCE_ALFVEN = ALFVEN, for [(M6, 2), (M6, 3), (M4, 2), (WendlandC2, 2), (WendlandC4, 2)],
+        "alfven_wave_* scenes, accuracy-cost study";
+    /// The accuracy-cost study's dissipation sweep on the Alfven wave: viscosity.
+    FORCE_ALFVEN_VISCOSITY = force::Effects { viscosity: true, ..ALFVEN }, for [(M4, 2)], "accuracy-cost study";
+    /// ... resistivity (Phantom's signal speed).
+    FORCE_ALFVEN_RESISTIVITY = force::Effects {
+        resistivity: true,
+        resistivity_speed: ResistivitySpeed::Phantom,
+        ..ALFVEN
+    }, for [(M4, 2)], "accuracy-cost study";
+    /// ... resistivity with the Tricco-Price switch (grad B).
+    FORCE_ALFVEN_RESISTIVITY_SWITCH = force::Effects {
+        resistivity: true,
+        resistivity_speed: ResistivitySpeed::Phantom,
+        field_gradients: true,
+        ..ALFVEN
+    }, for [(M4, 2)], "accuracy-cost study";
     /// Divergence advection and the density jump: ideal MHD with cleaning.
     FORCE_ADVECTION = force::Effects { mhd: true, cleaning: true, energy: true, ..force::Effects::NONE },
-        for [(M4, 2)], "divergence_advection*, density_jump scenes";
+        for [(M4, 2)], "divergence_advection*, density_jump scenes, accuracy-cost study";
+    /// Ideal MHD alone: the accuracy-cost study's 3D Alfven wave and its uncleaned divergence
+    /// advection.
+    FORCE_IDEAL_MHD = force::Effects { mhd: true, energy: true, ..force::Effects::NONE },
+        for [(M4, 2), (M4, 3), (WendlandC4, 3)], "accuracy-cost study";
 }
+
+/// Ideal MHD with the Borve correction: the Alfven waves.
+const ALFVEN: force::Effects = force::Effects {
+    mhd: true,
+    borve: true,
+    energy: true,
+    ..force::Effects::NONE
+};
 
 table! { density, DENSITY_TABLE, in_density_table, density_dispatch, density_fixed, density_general:
     /// No velocity derivatives (fixed viscosity, or none).

@@ -134,7 +134,7 @@ fn main() -> ExitCode {
                 }
             };
             // a missing or corrupt snapshot to restart from is bad input too
-            if let Err(e) = spmhd::io::check_restart(&sc) {
+            if let Err(e) = spmhd::scene::restart::check_restart(&sc) {
                 eprintln!("error: {e}");
                 return ExitCode::from(2);
             }

@@ -4,8 +4,8 @@
 //!   that follows the SWIFT/Gadget names (`PartType0/Coordinates`, `Header` attributes) where it
 //!   can; a snapshot holds the whole particle state, so a restart continues bit for bit.
 //! - `pictures`: SPH-interpolated maps (SPLASH-style), 1D profiles and diagnostics plots.
-//! - restart: `setup_from_snapshot` (the `problem = "snapshot"` scenes) and `resume`, which
-//!   puts a simulation back at the snapshot's time, step and exact state.
+//! - restart: `restore` puts a simulation back at a snapshot's time, step and exact state
+//!   (the `problem = "snapshot"` scenes: `scene::restart`).
 pub mod pictures;
 pub mod snapshot;
 
@@ -13,53 +13,10 @@ pub use snapshot::{read_snapshot, write_snapshot, Snapshot};
 
 use crate::diagnostics::Diagnostics;
 use crate::integrate::Run;
-use crate::scene::Scene;
-use crate::setups::Setup;
 use std::path::{Path, PathBuf};
 
-/// The snapshot file a `problem = "snapshot"` scene starts from (None for other scenes).
-pub fn restart_file(scene: &Scene) -> Option<&str> {
-    if scene.file.setup.problem == "snapshot" {
-        scene.file.setup.file.as_deref()
-    } else {
-        None
-    }
-}
-
-/// Initial conditions read from the snapshot that a `problem = "snapshot"` scene names. The
-/// physics and numerics are the scene's; particles, box and boundaries are the snapshot's.
-/// The time and step are put back by `resume` once the simulation exists.
-pub fn setup_from_snapshot(scene: &Scene) -> Result<Setup, String> {
-    let file = restart_file(scene).ok_or_else(|| {
-        "`setup.file` is missing; `problem = \"snapshot\"` starts from the snapshot named there".to_string()
-    })?;
-    let snap = read_snapshot(Path::new(file)).map_err(|e| format!("`setup.file`: {e}"))?;
-    check_dimension(&snap, scene.dim(), file)?;
-    Ok(Setup {
-        name: scene.file.scene.name.clone(),
-        dim: snap.dim,
-        particles: snap.particles,
-        domain: snap.domain,
-        physics: scene.physics.clone(),
-        numerics: scene.numerics.clone(),
-        t_end: scene.file.scene.end_time,
-        relax: None,
-    })
-}
-
-/// For a `problem = "snapshot"` scene: check that its snapshot can be read and has the
-/// scene's dimension (the command line's exit status 2 for bad input). Other scenes: Ok.
-pub fn check_restart(scene: &Scene) -> Result<(), String> {
-    match restart_file(scene) {
-        None => Ok(()),
-        Some(file) => {
-            let snap = read_snapshot(Path::new(file)).map_err(|e| format!("`setup.file`: {e}"))?;
-            check_dimension(&snap, scene.dim(), file)
-        }
-    }
-}
-
-fn check_dimension(snap: &Snapshot, dim: usize, file: &str) -> Result<(), String> {
+/// A snapshot of `dim` dimensions, or an error naming the fix.
+pub fn check_dimension(snap: &Snapshot, dim: usize, file: &str) -> Result<(), String> {
     if snap.dim != dim {
         return Err(format!(
             "snapshot {file} is {}D but `scene.dimension` is {dim}; set `dimension = {}`",
@@ -87,18 +44,6 @@ pub fn restore(sim: &mut Run, snap: &Snapshot) {
     }
     sim.t = snap.t;
     sim.steps = snap.step;
-}
-
-/// For a `problem = "snapshot"` scene: read its snapshot again and `restore` it into `sim`
-/// (returns whether it did). Other scenes: nothing.
-pub fn resume(scene: &Scene, sim: &mut Run) -> Result<bool, String> {
-    let Some(file) = restart_file(scene) else {
-        return Ok(false);
-    };
-    let snap = read_snapshot(Path::new(file))?;
-    check_dimension(&snap, sim.dim(), file)?;
-    restore(sim, &snap);
-    Ok(true)
 }
 
 /// Where a run's output clock stands at time t with outputs every `every`: the next output
@@ -189,14 +134,16 @@ pub struct SnapshotSeries {
 }
 
 impl SnapshotSeries {
-    pub fn new(scene: &Scene, dir: &Path) -> Self {
+    /// The series of a run writing into `dir` (if `enabled`), each snapshot carrying
+    /// `scene_text`, the scene file it ran.
+    pub fn new(enabled: bool, scene_text: &str, dir: &Path) -> Self {
         SnapshotSeries {
             dir: dir.to_path_buf(),
-            enabled: scene.file.output.snapshots,
+            enabled,
             index: 0,
             last_good: None,
             written_at: None,
-            scene_text: scene.text.clone(),
+            scene_text: scene_text.to_string(),
         }
     }
 

@@ -409,7 +409,7 @@ pub fn build_setup(scene: &Scene) -> Result<Setup, SceneError> {
         "density_jump" => problems::divergence_advection(res, st.moving.unwrap_or(false), true),
         "mhd_blast" if d == 2 => problems::mhd_blast_2d(res, st.field.unwrap_or(3.0)),
         "mhd_blast" => problems::mhd_blast_3d(res, st.field.unwrap_or(10.0)),
-        "snapshot" => return crate::io::setup_from_snapshot(scene).map_err(SceneError),
+        "snapshot" => return super::restart::setup_from_snapshot(scene).map_err(SceneError),
         other => {
             return Err(SceneError(format!(
                 "setup `{other}` is read from a snapshot, not built"

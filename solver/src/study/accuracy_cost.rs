@@ -29,6 +29,8 @@ pub struct Point {
     /// peak resident memory of the run in MB (Linux), NaN where unknown
     pub peak_mb: f64,
     pub failure: Option<String>,
+    /// its loops ran specialised variants (`Trace::specialised`)
+    pub specialised: bool,
 }
 
 impl Point {
@@ -48,6 +50,38 @@ fn with_hfact(mut s: Setup, kernel: KernelKind, hfact: f64) -> Setup {
     s.numerics.kernel = kernel;
     s
 }
+
+/// A change to a setup's physics.
+pub type Edit = fn(&mut Physics);
+
+/// The dissipation settings the study runs on the Alfven wave (M4, 2D), by name.
+pub const DISSIPATION: [(&str, Edit); 5] = [
+    ("no dissipation", |_| {}),
+    ("viscosity α=1", |ph| {
+        ph.viscosity = Some(Viscosity {
+            alpha: 1.0,
+            beta: 2.0,
+            switch: ViscositySwitch::Constant,
+        })
+    }),
+    ("viscosity MM switch", |ph| {
+        ph.viscosity = Some(Viscosity::morris_monaghan())
+    }),
+    ("resistivity α_B=1", |ph| {
+        ph.resistivity = Some(Resistivity {
+            alpha_b: 1.0,
+            switch: ResistivitySwitch::Constant,
+            signal: ResistivitySignal::Phantom,
+        })
+    }),
+    ("resistivity TP13 switch", |ph| {
+        ph.resistivity = Some(Resistivity {
+            alpha_b: 1.0,
+            switch: ResistivitySwitch::TriccoPrice,
+            signal: ResistivitySignal::Phantom,
+        })
+    }),
+];
 
 fn measure<const D: usize>(
     sweep: &str,
@@ -79,6 +113,7 @@ fn measure<const D: usize>(
         error,
         peak_mb: peak,
         failure: tr.failure.clone(),
+        specialised: tr.specialised,
     }
 }
 
@@ -223,34 +258,7 @@ pub fn run(opt: &StudyOptions) -> Result<AccuracyCostSummary, String> {
         }
     }
     // dissipation switches on the wave (M4): what each costs in error and time
-    type Edit = fn(&mut Physics);
-    let dissipation: [(&str, Edit); 5] = [
-        ("no dissipation", |_| {}),
-        ("viscosity α=1", |ph| {
-            ph.viscosity = Some(Viscosity {
-                alpha: 1.0,
-                beta: 2.0,
-                switch: ViscositySwitch::Constant,
-            })
-        }),
-        ("viscosity MM switch", |ph| {
-            ph.viscosity = Some(Viscosity::morris_monaghan())
-        }),
-        ("resistivity α_B=1", |ph| {
-            ph.resistivity = Some(Resistivity {
-                alpha_b: 1.0,
-                switch: ResistivitySwitch::Constant,
-                signal: ResistivitySignal::Phantom,
-            })
-        }),
-        ("resistivity TP13 switch", |ph| {
-            ph.resistivity = Some(Resistivity {
-                alpha_b: 1.0,
-                switch: ResistivitySwitch::TriccoPrice,
-                signal: ResistivitySignal::Phantom,
-            })
-        }),
-    ];
+    let dissipation = DISSIPATION;
     for (name, edit) in dissipation {
         push(
             alfven(2, KernelKind::M4, 1.2, sw.nx_dissipation, name, edit),

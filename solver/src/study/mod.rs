@@ -56,6 +56,9 @@ pub struct Trace {
     pub min_separation: f64,
     /// why the run stopped early, if it did (a non-finite value, a failed h iteration)
     pub failure: Option<String>,
+    /// whether its neighbour loops ran specialised variants (`variants::FORCE_TABLE`), not
+    /// the general one: a timing of it is then the scheme's own
+    pub specialised: bool,
 }
 
 impl Trace {
@@ -125,6 +128,7 @@ fn trace_d<const D: usize>(label: &str, setup: Setup, opt: &TraceOptions) -> Tra
         wall: 0.0,
         min_separation: f64::INFINITY,
         failure: None,
+        specialised: false,
     };
     let mut sim = match setup.start_in::<D>() {
         Ok(s) => s,
@@ -133,6 +137,9 @@ fn trace_d<const D: usize>(label: &str, setup: Setup, opt: &TraceOptions) -> Tra
             return out;
         }
     };
+    if let Ok(plan) = sim.plan() {
+        out.specialised = plan.force.is_specialised() && plan.density.is_specialised();
+    }
     let mut keep: Vec<f64> = opt.keep_at.clone();
     keep.sort_by(f64::total_cmp);
     let mut next_keep = 0;

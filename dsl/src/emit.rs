@@ -734,6 +734,10 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
         let var = Ident::new(&nm, Span::call_site());
         let stmt = quote!(let #var = #value;);
         match g.levels[i] {
+            // a particle-local loop's general variant groups its statements (below)
+            Level::A if lp.kind == LoopKind::Local && matches!(mode, Mode::Runtime) => {
+                post_stmts.insert(id, stmt);
+            }
             Level::Const | Level::A => pre.extend(stmt),
             Level::Pair => {
                 pair_stmts.insert(id, stmt);
@@ -862,7 +866,7 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
             lanes,
             &atoms,
             &add_blocks,
-            Level::Pair,
+            &[Level::Pair],
             &[],
             arrange,
         );
@@ -916,7 +920,7 @@ pub fn emit_eval(m: &Module, lp: &Loop, ir: &LoopIr, mode: &Mode, krate: &TokenS
                 false,
                 &atoms,
                 &[],
-                Level::Post,
+                &[Level::A, Level::Post],
                 &finals,
                 |stmts, _| stmts.values().cloned().collect(),
             );

@@ -287,6 +287,10 @@ fn effects_items(lp: &Loop, kr: &TokenStream) -> TokenStream {
     }
 }
 
+/// The largest number of valid combinations for which a particle-local loop's `select` has
+/// each specialised (a local loop's variant is a few operations per particle).
+const LOCAL_SPECIALISED: usize = 64;
+
 /// The items of one loop module.
 pub fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str, kr: &TokenStream) -> TokenStream {
     let name = &lp.name;
@@ -475,6 +479,35 @@ pub fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str, kr: &Token
             quote!(const D: usize),
         )
     };
+    // `select`: a neighbour loop's general variant (its specialised ones are named by the
+    // caller, `fixed`); a particle-local loop, small, has each valid combination specialised
+    // up to `LOCAL_SPECIALISED` of them
+    let sets = crate::valid_effect_sets(lp);
+    let select_fn = if !gather && sets.len() <= LOCAL_SPECIALISED {
+        let arms = sets.iter().map(|on| {
+            let key: u64 = on.iter().enumerate().map(|(i, &b)| (b as u64) << i).sum();
+            quote!(#key => fixed::<D, #key>(eff),)
+        });
+        quote! {
+            /// The variant for these effects: specialised (this particle-local loop has each
+            /// valid combination compiled).
+            pub fn select<const D: usize>(eff: &Effects) -> Result<Form, #kr::rt::EffectError> {
+                eff.validate()?;
+                match eff.key() {
+                    #(#arms)*
+                    _ => general::<D>(eff),
+                }
+            }
+        }
+    } else {
+        quote! {
+            /// The variant for these effects that every caller can have without naming a
+            /// specialisation: the general one.
+            pub fn select<#select_generics>(eff: &Effects) -> Result<Form, #kr::rt::EffectError> {
+                general::<#kuse D>(eff)
+            }
+        }
+    };
     quote! {
         #[doc = #doc]
         #[allow(clippy::all, non_snake_case)]
@@ -599,11 +632,7 @@ pub fn emit_loop(m: &Module, lp: &Loop, irs: &[LoopIr], source: &str, kr: &Token
                 Ok(())
             }
 
-            /// The variant for these effects that every caller can have without naming a
-            /// specialisation: the general one.
-            pub fn select<#select_generics>(eff: &Effects) -> Result<Form, #kr::rt::EffectError> {
-                general::<#kuse D>(eff)
-            }
+            #select_fn
 
             /// One variant of the loop with its effects, ready to run.
             #[derive(Clone, Copy)]

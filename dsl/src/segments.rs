@@ -42,9 +42,9 @@ fn live_sets(lp: &Loop, ir: &LoopIr, valid: &[Vec<bool>]) -> Vec<Live> {
 
 /// The statements that node `id`'s own statement reads: its children, seen through the
 /// nodes that are emitted inline (constants, `dx`, the kernel's tuple fields, ...).
-fn reads(g: &Dag, stmts: &BTreeMap<Id, TokenStream>, level: Level, id: Id, out: &mut Vec<Id>) {
+fn reads(g: &Dag, stmts: &BTreeMap<Id, TokenStream>, level: &[Level], id: Id, out: &mut Vec<Id>) {
     for c in g.children(&g.nodes[id as usize]) {
-        if g.levels[c as usize] != level {
+        if !level.contains(&g.levels[c as usize]) {
             continue;
         }
         if stmts.contains_key(&c) {
@@ -207,7 +207,7 @@ pub fn runtime_segments(
     lanes: bool,
     atoms: &[TokenStream],
     adds: &[(usize, Vec<Id>, TokenStream)],
-    level: Level,
+    level: &[Level],
     keep: &[Id],
     arrange: impl Fn(&BTreeMap<Id, TokenStream>, &[Id]) -> TokenStream,
 ) -> (TokenStream, TokenStream, TokenStream) {
@@ -288,7 +288,7 @@ pub fn runtime_segments(
             for &v in values {
                 if stmts.contains_key(&v) {
                     rr.push(v);
-                } else if g.levels[v as usize] == level {
+                } else if level.contains(&g.levels[v as usize]) {
                     reads(g, stmts, level, v, &mut rr);
                 }
             }
@@ -324,7 +324,7 @@ pub fn runtime_segments(
     for &k in keep {
         if stmts.contains_key(&k) {
             exported.insert(k);
-        } else if g.levels[k as usize] == level {
+        } else if level.contains(&g.levels[k as usize]) {
             let mut rr = Vec::new();
             reads(g, stmts, level, k, &mut rr);
             exported.extend(rr);

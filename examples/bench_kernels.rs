@@ -85,6 +85,7 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<D>, reps: usiz
         h: &p.h,
         m: &p.m,
         v: &p.v,
+        acc: &p.dvdt,
     };
     let deff = handwritten::density::effects();
     // the variants compiled in the solver crate (spmhd::variants), as the solver runs them

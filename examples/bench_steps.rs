@@ -5,7 +5,7 @@
 //! about 10^4, 10^5 and 10^6 particles, with the exponent of time per step against N.
 //! Not part of the test command: timings belong in benchmarks.
 //!
-//!     cargo run --release -p spmhd-examples --example bench_steps [-- --steps N --nx3 64 --nx2 128 --only 2d|3d --threads T --switch mm|constant --scaling --shuffle --reorder N --warm T --isa baseline|avx2|avx512 --reps R]
+//!     cargo run --release -p spmhd-examples --example bench_steps [-- --steps N --nx3 64 --nx2 128 --only 2d|3d --threads T --switch peers|mm|cd|constant --scaling --shuffle --reorder N --warm T --isa baseline|avx2|avx512 --reps R]
 //!
 //! `--reps R` alternates R runs with 1 and with 2 threads and reports the fastest of each: on a
 //! shared machine other work only adds time, so the fastest run is the nearest to what the
@@ -311,25 +311,36 @@ fn main() {
         eprintln!("error: --only takes `2d`, `3d` or `scaling`, not `{only}`");
         std::process::exit(2);
     }
-    // --switch mm|constant: the viscosity switch. The peers run one (NDSPMHD Morris-Monaghan
-    // with alpha in [0.1, 1]; Phantom Cullen-Dehnen in [0, 1], which we do not have: Morris-
-    // Monaghan in [0, 1] stands in, at the same cost per step), so the default is mm
-    let switch: String = arg(&args, "--switch", "mm".to_string());
-    if switch != "mm" && switch != "constant" {
-        eprintln!("--switch takes `mm` (the default, as the peers run) or `constant` (alpha = 1 fixed)");
+    // --switch peers|mm|cd|constant: the viscosity switch. The default, `peers`, runs each
+    // peer's own: NDSPMHD's Morris-Monaghan with alpha in [0.1, 1] in 2D, Phantom's
+    // Cullen-Dehnen with alpha in [0, 1] in 3D
+    let switch: String = arg(&args, "--switch", "peers".to_string());
+    if !["peers", "mm", "cd", "constant"].contains(&switch.as_str()) {
+        eprintln!(
+            "--switch takes `peers` (the default: Morris-Monaghan in 2D, Cullen-Dehnen in 3D, as the peers run), \
+             `mm`, `cd` or `constant` (alpha = 1 fixed)"
+        );
         std::process::exit(2);
     }
     println!(
         "viscosity switch (--switch): {}",
-        if switch == "mm" {
-            "Morris-Monaghan, alpha in [0.1, 1] in 2D (NDSPMHD's) and [0, 1] in 3D (Phantom's range; Phantom's switch is Cullen-Dehnen)"
-        } else {
-            "none, alpha = 1 fixed"
+        match switch.as_str() {
+            "peers" => "Morris-Monaghan, alpha in [0.1, 1], in 2D (NDSPMHD's); Cullen-Dehnen, alpha in [0, 1], in 3D (Phantom's)",
+            "mm" => "Morris-Monaghan, alpha in [0.1, 1] in 2D and [0, 1] in 3D",
+            "cd" => "Cullen-Dehnen, alpha in [0, 1]",
+            _ => "none, alpha = 1 fixed",
         }
     );
-    let with_switch = |s: &mut Setup, alpha_min: f64| {
-        if switch == "mm" {
-            if let Some(v) = s.physics.viscosity.as_mut() {
+    let with_switch = |s: &mut Setup, d: usize| {
+        let alpha_min = if d == 2 { 0.1 } else { 0.0 };
+        let cd = switch == "cd" || (switch == "peers" && d == 3);
+        if let Some(v) = s.physics.viscosity.as_mut() {
+            if cd {
+                v.switch = ViscositySwitch::CullenDehnen {
+                    alpha_min: 0.0,
+                    alpha_max: v.alpha,
+                };
+            } else if switch != "constant" {
                 v.switch = ViscositySwitch::MorrisMonaghan {
                     alpha_min,
                     alpha_max: v.alpha,
@@ -358,7 +369,7 @@ fn main() {
         // NDSPMHD's scheme: M4, hfact 1.2, MM viscosity switch (--switch); here with
         // constrained cleaning
         let mut s = problems::orszag_tang_2d(nx2);
-        with_switch(&mut s, 0.1);
+        with_switch(&mut s, 2);
         prepare(&mut s);
         s.physics.cleaning = Some(Cleaning {
             sigma: 0.2,
@@ -370,7 +381,7 @@ fn main() {
     if only != "2d" && only != "scaling" {
         // Phantom's scheme (PEERS.md): sigma = 1, alpha_B = 1 with |v x rhat|, conductivity, Borve ramp
         let mut s = problems::orszag_tang_3d(nx3);
-        with_switch(&mut s, 0.0);
+        with_switch(&mut s, 3);
         prepare(&mut s);
         let (a, b) = alternated("3D Orszag-Tang slab", reps, t1, t2, |t| {
             run::<M4, 3>(&s, steps, t, warm)

@@ -141,6 +141,7 @@ fn run<K: Kernel, const D: usize>(label: &str, sim: &spmhd::integrate::Simulatio
             h: &p.h,
             m: &p.m,
             v: &p.v,
+            acc: &p.dvdt,
         },
         bnd,
         force_list: filter_max_h::<D>(sim.ws.force_list(), &p.x, &p.h, K::RADIUS, bnd),

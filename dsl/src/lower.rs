@@ -103,7 +103,7 @@ enum Ctx {
 }
 
 const BUILTIN_FNS: &str =
-    "W, F, gradW, dWdh, W0, dWdh0, dot, cross, outer, norm, norm2, sqrt, abs, min, max, pow, vec3";
+    "W, F, gradW, dWdh, W0, dWdh0, dot, cross, outer, trace, inv, norm, norm2, sqrt, abs, min, max, pow, vec3";
 
 struct Ev<'m> {
     m: &'m Module,
@@ -973,6 +973,22 @@ impl<'m> Ev<'m> {
                 let v = self.pad3(&b.ids());
                 Ok(V3(self.tensor_vec(&t, &v)))
             }
+            (BinOp::Mul, T(x), T(y)) => {
+                // the matrix product
+                let (x, y) = (x.clone(), y.clone());
+                let mut t = Vec::with_capacity(9);
+                for i in 0..3 {
+                    for j in 0..3 {
+                        let mut acc = self.zero();
+                        for k in 0..3 {
+                            let p = self.g.mul(x[3 * i + k], y[3 * k + j]);
+                            acc = self.g.add(acc, p);
+                        }
+                        t.push(acc);
+                    }
+                }
+                Ok(T(t))
+            }
             (BinOp::Mul, D(_) | V3(_), D(_) | V3(_)) => err(
                 span,
                 "cannot multiply two vectors with `*`: use `dot(u, v)`, `cross(u, v)` or `outer(u, v)`",
@@ -992,6 +1008,59 @@ impl<'m> Ev<'m> {
                 ),
             ),
         }
+    }
+
+    /// A tensor argument's nine components, or an error naming the function.
+    fn tensor(&mut self, e: &Expr, what: &str) -> R<Vec<Id>> {
+        match self.eval(e)? {
+            Val::T(t) => Ok(t),
+            v => err(e.span(), format!("{what} takes a tensor, found a {}", v.ty().name())),
+        }
+    }
+
+    /// The inverse of the leading `dim` x `dim` block of `t` (row-major 3 x 3), by cofactors.
+    fn inverse(&mut self, t: &[Id]) -> Vec<Id> {
+        let zero = self.zero();
+        let one = self.g.konst(1.0);
+        let mut out = vec![zero; 9];
+        let at = |i: usize, j: usize| t[3 * i + j];
+        match self.dim {
+            1 => out[0] = self.g.div(one, at(0, 0)),
+            2 => {
+                let ad = self.g.mul(at(0, 0), at(1, 1));
+                let bc = self.g.mul(at(0, 1), at(1, 0));
+                let det = self.g.sub(ad, bc);
+                out[0] = self.g.div(at(1, 1), det);
+                let b = self.g.neg(at(0, 1));
+                out[1] = self.g.div(b, det);
+                let c = self.g.neg(at(1, 0));
+                out[3] = self.g.div(c, det);
+                out[4] = self.g.div(at(0, 0), det);
+            }
+            _ => {
+                // cofactor (i, j) of the 3 x 3 matrix: the determinant of the minor, signed
+                let cof = |s: &mut Self, i: usize, j: usize| {
+                    let (r0, r1) = ((i + 1) % 3, (i + 2) % 3);
+                    let (c0, c1) = ((j + 1) % 3, (j + 2) % 3);
+                    let p = s.g.mul(at(r0, c0), at(r1, c1));
+                    let q = s.g.mul(at(r0, c1), at(r1, c0));
+                    s.g.sub(p, q)
+                };
+                let c: Vec<Id> = (0..9).map(|k| cof(self, k / 3, k % 3)).collect();
+                let mut det = zero;
+                for j in 0..3 {
+                    let p = self.g.mul(at(0, j), c[j]);
+                    det = self.g.add(det, p);
+                }
+                for i in 0..3 {
+                    for j in 0..3 {
+                        // (A^-1)_ij = C_ji / det
+                        out[3 * i + j] = self.g.div(c[3 * j + i], det);
+                    }
+                }
+            }
+        }
+        out
     }
 
     fn tensor_vec(&mut self, t: &[Id], v: &[Id]) -> Vec<Id> {
@@ -1301,6 +1370,19 @@ impl<'m> Ev<'m> {
                 let one = self.g.konst(1.0);
                 let zero = self.zero();
                 Ok(Val::TO(vec![(one, x, y)], zero))
+            }
+            "trace" => {
+                self.nargs(func, args, 1)?;
+                let t = self.tensor(&args[0], "`trace`")?;
+                let a = self.g.add(t[0], t[4]);
+                Ok(Val::S(self.g.add(a, t[8])))
+            }
+            "inv" => {
+                // the inverse of the tensor's leading D x D block (the block a gradient fills
+                // in D dimensions), zero elsewhere; infinite or NaN where it is singular
+                self.nargs(func, args, 1)?;
+                let t = self.tensor(&args[0], "`inv`")?;
+                Ok(Val::T(self.inverse(&t)))
             }
             "norm2" | "norm" => {
                 self.nargs(func, args, 1)?;

@@ -17,6 +17,20 @@ pub enum ViscositySwitch {
     Constant,
     /// Morris & Monaghan 1997: d alpha/dt = -(alpha - alpha_min)/tau + max(-div v, 0)
     MorrisMonaghan { alpha_min: f64, alpha_max: f64 },
+    /// Cullen & Dehnen 2010 in Phantom's form (SPEC.md 4.1): alpha jumps to a target set by
+    /// D(div v)/Dt and a shear limiter where that is higher, and decays to it otherwise
+    CullenDehnen { alpha_min: f64, alpha_max: f64 },
+}
+
+impl ViscositySwitch {
+    /// The switch's range of alpha, or none for a fixed alpha.
+    pub fn bounds(&self) -> Option<(f64, f64)> {
+        match *self {
+            ViscositySwitch::Constant => None,
+            ViscositySwitch::MorrisMonaghan { alpha_min, alpha_max }
+            | ViscositySwitch::CullenDehnen { alpha_min, alpha_max } => Some((alpha_min, alpha_max)),
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -27,6 +41,18 @@ pub struct Viscosity {
 }
 
 impl Viscosity {
+    /// Phantom's viscosity: beta = 2, the Cullen & Dehnen switch with alpha in [0, 1].
+    pub fn cullen_dehnen() -> Self {
+        Viscosity {
+            alpha: 1.0,
+            beta: 2.0,
+            switch: ViscositySwitch::CullenDehnen {
+                alpha_min: 0.0,
+                alpha_max: 1.0,
+            },
+        }
+    }
+
     /// The usual switched viscosity: beta = 2, Morris & Monaghan alpha in [0.1, 1], starting at 1.
     pub fn morris_monaghan() -> Self {
         Viscosity {
@@ -176,13 +202,7 @@ impl Physics {
 
     /// The range of alpha under a viscosity switch, or none (no switch).
     pub fn viscosity_switch_bounds(&self) -> Option<(f64, f64)> {
-        match &self.viscosity {
-            Some(Viscosity {
-                switch: ViscositySwitch::MorrisMonaghan { alpha_min, alpha_max },
-                ..
-            }) => Some((*alpha_min, *alpha_max)),
-            _ => None,
-        }
+        self.viscosity.as_ref().and_then(|v| v.switch.bounds())
     }
 
     /// Full MHD with constrained cleaning and the usual dissipation, as in Phantom's defaults.

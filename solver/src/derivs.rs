@@ -267,7 +267,11 @@ pub fn evaluate<const D: usize>(
     let dens_eval = &plan.density;
     let hfact = num.hfact;
     let tol = num.h_tol;
-    let (with_div_v, with_curl_v) = (var.density.velocity_divergence, var.density.velocity_curl);
+    let (with_div_v, with_curl_v, with_cd) = (
+        var.density.velocity_divergence,
+        var.density.velocity_curl,
+        var.density.cullen_dehnen,
+    );
     // the density outputs go straight into the particle storage, chunk by chunk; only the new
     // h waits in a buffer, since every particle's search reads the old h of the others
     let Particles {
@@ -279,9 +283,12 @@ pub fn evaluate<const D: usize>(
         omega,
         div_v,
         curl_v,
+        ddivv_dt,
+        dvdt,
         ..
     } = &mut *p;
-    let inp = density::Inputs { x, h, m, v };
+    // the accelerations of the last force evaluation (the Cullen-Dehnen switch's D(div v)/Dt)
+    let inp = density::Inputs { x, h, m, v, acc: dvdt };
     // a grid for the rare particle whose h outgrows its list, built by the first that needs it
     let grid = LazyGrid::<D> {
         grid: std::sync::OnceLock::new(),
@@ -300,10 +307,11 @@ pub fn evaluate<const D: usize>(
         omega.par_chunks_mut(DENSITY_CHUNK),
         div_v.par_chunks_mut(DENSITY_CHUNK),
         curl_v.par_chunks_mut(DENSITY_CHUNK),
+        ddivv_dt.par_chunks_mut(DENSITY_CHUNK),
     )
         .into_par_iter()
         .enumerate()
-        .map(|(c, (hn, rho, omega, div_v, curl_v))| {
+        .map(|(c, (hn, rho, omega, div_v, curl_v, ddivv_dt))| {
             let mut its = 0;
             for i in 0..hn.len() {
                 let a = c * DENSITY_CHUNK + i;
@@ -329,6 +337,9 @@ pub fn evaluate<const D: usize>(
                 }
                 if with_curl_v {
                     curl_v[i] = o.curl_v;
+                }
+                if with_cd {
+                    ddivv_dt[i] = o.ddivv_dt;
                 }
                 its += it;
             }
@@ -415,25 +426,23 @@ pub fn evaluate<const D: usize>(
     // switches that the force loop reads (alpha_B from the latest grad B)
     let sw_out = &mut ws.switches_out;
     sw_out.resize(n, Default::default());
-    if var.switches.tricco_price || var.switches.morris_monaghan {
-        let alpha_min = match ph.viscosity {
-            Some(Viscosity {
-                switch: ViscositySwitch::MorrisMonaghan { alpha_min, .. },
-                ..
-            }) => alpha_min,
-            _ => 0.0,
-        };
+    let sw = &var.switches;
+    if sw.tricco_price || sw.morris_monaghan || sw.cullen_dehnen {
+        let (alpha_min, alpha_max) = ph.viscosity_switch_bounds().unwrap_or((0.0, 0.0));
         switches::run::<D>(
-            &var.switches,
+            sw,
             &switches::Inputs {
                 h: &p.h,
                 div_v: &p.div_v,
+                curl_v: &p.curl_v,
+                ddivv_dt: &p.ddivv_dt,
                 grad_b: &p.grad_b,
                 alpha: &p.alpha,
+                cs: &p.cs,
                 vwave: &p.vwave,
                 B: &p.b,
             },
-            &switches::Params { alpha_min },
+            &switches::Params { alpha_min, alpha_max },
             sw_out,
         )?;
     }
@@ -447,6 +456,12 @@ pub fn evaluate<const D: usize>(
     }
     if var.switches.morris_monaghan {
         p.dalpha.par_iter_mut().zip(&*sw_out).for_each(|(x, o)| *x = o.dalpha);
+    }
+    if var.switches.cullen_dehnen {
+        p.alpha_loc
+            .par_iter_mut()
+            .zip(&*sw_out)
+            .for_each(|(x, o)| *x = o.alpha_loc);
     }
     ws.times.local += t2.elapsed().as_secs_f64();
     // --- force loop

@@ -6,7 +6,7 @@ use crate::derivs::{evaluate, Domain, SolverError, Workspace};
 use crate::kernels::KernelKind;
 use crate::ordering::{hilbert_order, scattered_share};
 use crate::particles::Particles;
-use crate::plan::Plan;
+use crate::plan::{AlphaUpdate, Plan};
 use crate::rt::NeighbourList;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -51,13 +51,20 @@ impl<const D: usize> std::ops::DerefMut for Simulation<D> {
 }
 
 impl<const D: usize> Simulation<D> {
-    /// Set up, with the kernel `numerics.kernel`, and evaluate the first derivatives.
+    /// Set up, with the kernel `numerics.kernel`, and evaluate the first derivatives. With
+    /// the Cullen-Dehnen switch, twice (Phantom's start-up): the second has the accelerations
+    /// that D(div v)/Dt needs, and alpha starts at the larger of alpha_min and its target.
     pub fn new(p: Particles, physics: Physics, numerics: Numerics, domain: Domain) -> Result<Self, SolverError> {
         let mut s = Simulation {
             run: Run::new(D, p, physics, numerics, domain)?,
             extensions: Vec::new(),
         };
         s.evaluate()?;
+        if s.run.plan()?.evolved.alpha == Some(AlphaUpdate::Target) {
+            s.evaluate()?;
+            let p = &mut s.run.p;
+            p.alpha.iter_mut().zip(&p.alpha_loc).for_each(|(a, &t)| *a = a.max(t));
+        }
         Ok(s)
     }
 
@@ -159,7 +166,12 @@ impl Run {
         };
         s.domain.wrap_positions(&mut s.p.x);
         if let Some(v) = &s.physics.viscosity {
-            s.p.alpha.iter_mut().for_each(|a| *a = v.alpha);
+            // Cullen-Dehnen starts at alpha_min and rises to its target (`Simulation::new`)
+            let start = match v.switch {
+                ViscositySwitch::CullenDehnen { alpha_min, .. } => alpha_min,
+                _ => v.alpha,
+            };
+            s.p.alpha.iter_mut().for_each(|a| *a = start);
         }
         Ok(s)
     }
@@ -323,10 +335,13 @@ fn kick_drift<const D: usize>(
         rho,
         drhodt,
         d2hdt2,
+        alpha_loc,
+        cs,
         ..
     } = p;
     let (dvdt, dudt, dbevol, dpsi, dalpha, rho, drhodt, d2hdt2) =
         (&*dvdt, &*dudt, &*dbevol, &*dpsi, &*dalpha, &*rho, &*drhodt, &*d2hdt2);
+    let (alpha_loc, cs) = (&*alpha_loc, &*cs);
     // half kick, drift, and prediction of the end-of-step values with the old rates
     (
         half.par_chunks_mut(CHUNK),
@@ -367,9 +382,22 @@ fn kick_drift<const D: usize>(
                     hs.psi = psi_ev[i] + hdt * dpsi[a];
                     psi_ev[i] = hs.psi + hdt * dpsi[a];
                 }
-                if let Some((lo, hi)) = mm {
-                    hs.alpha = (alpha[i] + hdt * dalpha[a]).clamp(lo, hi);
-                    alpha[i] = (hs.alpha + hdt * dalpha[a]).clamp(lo, hi);
+                match mm {
+                    Some(AlphaUpdate::Rate { min, max }) => {
+                        hs.alpha = (alpha[i] + hdt * dalpha[a]).clamp(min, max);
+                        alpha[i] = (hs.alpha + hdt * dalpha[a]).clamp(min, max);
+                    }
+                    Some(AlphaUpdate::Target) => {
+                        // up to the target, else an implicit decay towards it over
+                        // h/(0.1 c_s), with the values of the last evaluation (Phantom)
+                        let (target, decay) = (alpha_loc[a], 0.1 * cs[a] / h[i]);
+                        alpha[i] = if alpha[i] < target {
+                            target
+                        } else {
+                            (alpha[i] + dt * target * decay) / (1.0 + dt * decay)
+                        };
+                    }
+                    None => {}
                 }
                 // predicted h from the continuity equation, as the iteration's first guess:
                 // to second order with the last step's d^2h/dt^2 (2D Orszag-Tang, 20 steps:
@@ -439,8 +467,8 @@ fn kick_correct<const D: usize>(p: &mut Particles, half: &[HalfStep], ev: crate:
                 if clean {
                     psi_ev[i] = hs.psi + hdt * dpsi[a];
                 }
-                if let Some((lo, hi)) = mm {
-                    alpha[i] = (hs.alpha + hdt * dalpha[a]).clamp(lo, hi);
+                if let Some(AlphaUpdate::Rate { min, max }) = mm {
+                    alpha[i] = (hs.alpha + hdt * dalpha[a]).clamp(min, max);
                 }
             }
         });

@@ -29,6 +29,8 @@ pub struct Particles {
     pub omega: Vec<f64>,
     pub div_v: Vec<f64>,
     pub curl_v: Vec<[f64; 3]>,
+    /// D(div v)/Dt, for the Cullen-Dehnen switch
+    pub ddivv_dt: Vec<f64>,
     // primitives
     pub p: Vec<f64>,
     pub cs: Vec<f64>,
@@ -51,6 +53,9 @@ pub struct Particles {
     // local rates
     pub dpsi: Vec<f64>,
     pub dalpha: Vec<f64>,
+    /// the Cullen-Dehnen switch's target alpha of the last evaluation, which the next step
+    /// moves alpha towards
+    pub alpha_loc: Vec<f64>,
     /// d^2h/dt^2 from the last step's two rates of h (continuity): the second-order term of
     /// the next step's h prediction (`integrate.rs`)
     pub d2hdt2: Vec<f64>,
@@ -64,9 +69,9 @@ pub struct Particles {
 macro_rules! with_fields {
     ($m:ident) => {
         $m!(
-            x, v, u, bevol, psi_ev, alpha, alpha_ep, beta_ep, m, h, rho, omega, div_v, curl_v, p, cs, b, vwave, c_h,
-            psi, f_borve, alpha_b, dvdt, dudt, dbevol, div_b, div_b_sym, grad_b, curl_b, drhodt, vsig_max, dpsi,
-            dalpha, d2hdt2
+            x, v, u, bevol, psi_ev, alpha, alpha_ep, beta_ep, m, h, rho, omega, div_v, curl_v, ddivv_dt, p, cs, b,
+            vwave, c_h, psi, f_borve, alpha_b, dvdt, dudt, dbevol, div_b, div_b_sym, grad_b, curl_b, drhodt, vsig_max,
+            dpsi, dalpha, alpha_loc, d2hdt2
         )
     };
 }

@@ -22,7 +22,9 @@ pub struct LoopEffects {
 impl LoopEffects {
     pub fn of(ph: &Physics) -> Self {
         let cl = ph.cleaning.as_ref();
-        let mm = ph.viscosity_switch_bounds().is_some();
+        let switch = ph.viscosity.as_ref().map(|v| &v.switch);
+        let mm = matches!(switch, Some(ViscositySwitch::MorrisMonaghan { .. }));
+        let cd = matches!(switch, Some(ViscositySwitch::CullenDehnen { .. }));
         let tp = matches!(
             ph.resistivity,
             Some(Resistivity {
@@ -33,10 +35,12 @@ impl LoopEffects {
         let energy = ph.evolves_energy();
         let psi_form = cl.is_some_and(|c| c.form == CleaningForm::Psi);
         LoopEffects {
-            // the switch needs div v only; curl v is for the gradients output
+            // Morris-Monaghan needs div v; Cullen-Dehnen div v, curl v and D(div v)/Dt;
+            // the gradients output div v and curl v
             density: density::Effects {
-                velocity_divergence: mm || ph.gradients,
-                velocity_curl: ph.gradients,
+                velocity_divergence: mm || cd || ph.gradients,
+                velocity_curl: cd || ph.gradients,
+                cullen_dehnen: cd,
             },
             primitives: primitives::Effects {
                 isothermal: !energy,
@@ -61,6 +65,7 @@ impl LoopEffects {
             switches: switches::Effects {
                 tricco_price: tp,
                 morris_monaghan: mm,
+                cullen_dehnen: cd,
             },
         }
     }
@@ -75,8 +80,18 @@ pub struct Evolved {
     pub b: bool,
     /// the cleaning field
     pub psi: bool,
-    /// the viscosity parameter alpha, kept in [min, max] (a viscosity switch)
-    pub alpha: Option<(f64, f64)>,
+    /// how the viscosity parameter alpha moves (a viscosity switch), or none (fixed)
+    pub alpha: Option<AlphaUpdate>,
+}
+
+/// How a viscosity switch moves alpha.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AlphaUpdate {
+    /// kicked with its rate (Morris-Monaghan), kept in [min, max]
+    Rate { min: f64, max: f64 },
+    /// at each step's start, up to the target of the last evaluation if that is higher, else
+    /// relaxed towards it over h/(0.1 c_s), implicitly (Cullen-Dehnen, Phantom's `step`)
+    Target,
 }
 
 /// Which div B drives the cleaning field: the force loop's difference or symmetric output.
@@ -121,7 +136,14 @@ impl Plan {
                 u: ph.evolves_energy(),
                 b: ph.mhd && !ph.euler_potentials,
                 psi: ph.cleaning.is_some(),
-                alpha: ph.viscosity_switch_bounds(),
+                alpha: match ph.viscosity.as_ref().map(|v| v.switch.clone()) {
+                    Some(ViscositySwitch::MorrisMonaghan { alpha_min, alpha_max }) => Some(AlphaUpdate::Rate {
+                        min: alpha_min,
+                        max: alpha_max,
+                    }),
+                    Some(ViscositySwitch::CullenDehnen { .. }) => Some(AlphaUpdate::Target),
+                    _ => None,
+                },
             },
             psi_source,
         })

@@ -1,5 +1,5 @@
 //! Every valid scene runs: every kernel, every dimension and every valid combination of the
-//! force and density loops' effects has a compiled form (specialised where
+//! force and density loops' effects (294 and 5) has a compiled form (specialised where
 //! `variants::FORCE_TABLE` lists it, else the general variant), and one evaluation of it on
 //! a random particle set agrees with the hand-written twin written for any combination
 //! (`spmhd_twins::force::eval` with the effects read at run time), within the twin tests'
@@ -88,7 +88,13 @@ fn density_every<K: Kernel, const D: usize>(seed: u64) -> usize {
         for a in (0..s.n()).step_by(s.n() / SAMPLE) {
             let (ai, nl) = (inp.load_a(a), s.nl.of(a));
             let got = form.eval(&inp, &density::Params {}, &s.bnd, &ai, nl);
-            let twin = handwritten::density::eval::<K, D>(&inp, &s.bnd, &ai, nl);
+            let twin = handwritten::density::eval_cullen_dehnen::<K, D>(&inp, &s.bnd, &ai, nl);
+            if eff.cullen_dehnen {
+                let rel = (got.ddivv_dt - twin.ddivv_dt).abs() / ddivv_scale::<D>(&twin);
+                assert!(rel <= TOL, "{what}: particle {a} ddivv_dt off by {rel:e} of its terms");
+            } else {
+                assert_eq!(got.ddivv_dt, 0.0, "{what}: ddivv_dt is off");
+            }
             let sc = density_scale::<K>(&s, a, &got);
             let (g, h) = (density_flat(&got), density_flat(&twin));
             for c in 0..7 {

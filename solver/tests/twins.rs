@@ -579,3 +579,81 @@ fn same_bits_across_isas<const D: usize>(seed: u64) -> usize {
     }
     compared
 }
+
+/// The density loop with the Cullen-Dehnen switch's sums (R, S_v, S_a) and D(div v)/Dt
+/// against its twin, every kernel, 1D to 3D, open and periodic. The sums are compared as the
+/// other outputs are (1e-12 of the sum of their terms' magnitudes); D(div v)/Dt is a product
+/// of those sums with R's inverse, whose rounding the inverse amplifies by R's condition
+/// number, so it is compared against `CD_TOL` of the magnitudes of its two traces' terms
+/// (-tr(S_a R^-1) and tr[(S_v R^-1)^2], term by term).
+#[test]
+fn density_cullen_dehnen_all_kernels_1d_2d_3d() {
+    fn case<K: Kernel, const D: usize>(periodic: bool, seed: u64) -> f64 {
+        let s = make_set::<K, D>(n_for(D), periodic, seed);
+        let eff = handwritten::density::cullen_dehnen_effects();
+        let form = variants::density_form(kind::<K>(), D, &eff).expect("density variant");
+        let inp = s.density_inputs();
+        let what = format!("density Cullen-Dehnen {} {D}D periodic={periodic}", K::NAME);
+        let mut st = Stats::default();
+        let mut worst = 0.0f64;
+        for a in 0..s.n() {
+            let ai = inp.load_a(a);
+            let nl = s.nl.of(a);
+            let g = form.eval(&inp, &density::Params {}, &s.bnd, &ai, nl);
+            let h = handwritten::density::eval_cullen_dehnen::<K, D>(&inp, &s.bnd, &ai, nl);
+            // the sums' scales: the same sums of magnitudes
+            let mut sc = [[0.0f64; 9]; 3];
+            let hh = s.h[a];
+            for &j in nl {
+                let b = j as usize;
+                let (dx, r2) = s.sep(a, b);
+                if r2 >= (K::RADIUS * hh).powi(2) {
+                    continue;
+                }
+                let r = r2.sqrt();
+                let f = (K::norm(D) / hh.powi(D as i32 + 1) * K::w_dw(r / hh, D).1).abs() * s.m[b];
+                for i in 0..3 {
+                    for k in 0..D {
+                        let gk = f * dx[k].abs() / r;
+                        sc[0][3 * i + k] += dx[i].abs() * gk;
+                        sc[1][3 * i + k] += (s.v[a][i] - s.v[b][i]).abs() * gk;
+                        sc[2][3 * i + k] += (s.acc[a][i] - s.acc[b][i]).abs() * gk;
+                    }
+                }
+            }
+            for (t, (gt, ht)) in [(&g.rmatrix, &h.rmatrix), (&g.dv_sum, &h.dv_sum), (&g.da_sum, &h.da_sum)]
+                .into_iter()
+                .enumerate()
+            {
+                for c in 0..9 {
+                    st.record(&what, a, ["rmatrix", "dv_sum", "da_sum"][t], gt[c], ht[c], sc[t][c]);
+                }
+            }
+            // D(div v)/Dt against the magnitudes of its traces' terms
+            let scale = ddivv_scale::<D>(&h);
+            let rel = (g.ddivv_dt - h.ddivv_dt).abs() / scale;
+            assert!(
+                g.ddivv_dt.is_finite() && rel <= CD_TOL,
+                "{what}: particle {a} ddivv_dt: generated {:e} hand {:e}, {rel:e} of the terms' {scale:e}",
+                g.ddivv_dt,
+                h.ddivv_dt
+            );
+            worst = worst.max(rel);
+        }
+        st.assert_ok(&what);
+        worst
+    }
+    // measured: 1.3e-14 of the terms at most on these sets (8.8e-12 of the value itself,
+    // which the traces' terms can nearly cancel to); the other outputs' bound holds it
+    const CD_TOL: f64 = TOL;
+    let mut worst = 0.0f64;
+    for (periodic, seed) in [(false, 61), (true, 62)] {
+        worst = worst.max(case::<M4, 1>(periodic, seed));
+        worst = worst.max(case::<M4, 2>(periodic, seed));
+        worst = worst.max(case::<M4, 3>(periodic, seed));
+        worst = worst.max(case::<M6, 2>(periodic, seed));
+        worst = worst.max(case::<WendlandC2, 3>(periodic, seed));
+        worst = worst.max(case::<WendlandC4, 3>(periodic, seed));
+    }
+    eprintln!("D(div v)/Dt: largest difference {worst:e} of its terms' magnitudes");
+}

@@ -39,20 +39,29 @@ fn every_built_in_scene_runs_specialised_loops() {
 
 #[test]
 fn the_benchmarks_run_specialised_loops() {
-    // bench_steps: Orszag-Tang 2D and 3D with the Morris-Monaghan switch, and with fixed alpha
+    // bench_steps: Orszag-Tang 2D and 3D with each switch
     for (d, base) in [
         (2, problems::orszag_tang_2d(16).physics),
         (3, problems::orszag_tang_3d(8).physics),
     ] {
         assert_specialised("bench_steps --switch constant", &base, KernelKind::M4, d);
-        let mut mm = base.clone();
-        if let Some(v) = mm.viscosity.as_mut() {
-            v.switch = ViscositySwitch::MorrisMonaghan {
-                alpha_min: 0.1,
-                alpha_max: 1.0,
-            };
-        }
+        let with = |switch: ViscositySwitch| {
+            let mut ph = base.clone();
+            ph.viscosity.as_mut().unwrap().switch = switch;
+            ph
+        };
+        let mm = with(ViscositySwitch::MorrisMonaghan {
+            alpha_min: 0.1,
+            alpha_max: 1.0,
+        });
         assert_specialised("bench_steps --switch mm", &mm, KernelKind::M4, d);
+        if d == 3 {
+            let cd = with(ViscositySwitch::CullenDehnen {
+                alpha_min: 0.0,
+                alpha_max: 1.0,
+            });
+            assert_specialised("bench_steps --switch peers (3D)", &cd, KernelKind::M4, d);
+        }
     }
     // bench_kernels and twin_counts: the twins' effects, every kernel, 2D and 3D
     for k in KernelKind::ALL {

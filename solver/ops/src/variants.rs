@@ -360,8 +360,11 @@ table! { density, DENSITY_TABLE, in_density_table, density_dispatch, density_fix
     /// div v for the Morris-Monaghan switch.
     DENSITY_DIV_V = density::Effects { velocity_divergence: true, ..density::Effects::NONE },
         for [(M4, 2), (M4, 3)], "bench_steps (--switch mm)";
+    /// div v, curl v and D(div v)/Dt for the Cullen-Dehnen switch.
+    DENSITY_CULLEN_DEHNEN = density::Effects { velocity_divergence: true, velocity_curl: true, cullen_dehnen: true },
+        for [(M4, 3)], "orszag_tang_3d, mhd_blast_3d scenes, bench_steps 3D";
     /// div v and curl v: the hand-written twin's set, and the gradients output.
-    DENSITY_GRADIENTS = density::Effects { velocity_divergence: true, velocity_curl: true },
+    DENSITY_GRADIENTS = density::Effects { velocity_divergence: true, velocity_curl: true, ..density::Effects::NONE },
         for [(M4, 2), (M4, 3), (M6, 2), (M6, 3), (WendlandC2, 2), (WendlandC2, 3), (WendlandC4, 2), (WendlandC4, 3)],
         "bench_kernels, twin_counts";
 }

@@ -117,6 +117,7 @@ pub fn snapshot_bytes(
         omega,
         div_v,
         curl_v,
+        ddivv_dt,
         p: pressure,
         cs,
         b,
@@ -136,6 +137,7 @@ pub fn snapshot_bytes(
         vsig_max,
         dpsi,
         dalpha,
+        alpha_loc,
         d2hdt2,
     } = p;
     let n = p.len();
@@ -181,6 +183,8 @@ pub fn snapshot_bytes(
             ("vsig_max", vsig_max.len()),
             ("dpsi", dpsi.len()),
             ("dalpha", dalpha.len()),
+            ("alpha_loc", alpha_loc.len()),
+            ("ddivv_dt", ddivv_dt.len()),
             ("d2hdt2", d2hdt2.len()),
         ];
         if let Some((f, l)) = rest.iter().find(|(_, l)| *l != n && *l != 0) {
@@ -325,6 +329,8 @@ pub fn snapshot_bytes(
     rs1(&mut r, "vsig_max", vsig_max);
     rs1(&mut r, "dpsi", dpsi);
     rs1(&mut r, "dalpha", dalpha);
+    rs1(&mut r, "alpha_loc", alpha_loc);
+    rs1(&mut r, "ddivv_dt", ddivv_dt);
     rs1(&mut r, "d2hdt2", d2hdt2);
     match list {
         Some(l) if l.x.len() == nn as usize && l.h.len() == nn as usize => {
@@ -548,6 +554,11 @@ fn parse(bytes: Vec<u8>) -> Result<Snapshot, String> {
             // first step after the restart predicts h to first order
             if r.dataset("d2hdt2").is_ok() {
                 p.d2hdt2 = s1(&r, g, "d2hdt2")?;
+            }
+            // and files written before the Cullen-Dehnen switch none of its values
+            if r.dataset("alpha_loc").is_ok() {
+                p.alpha_loc = s1(&r, g, "alpha_loc")?;
+                p.ddivv_dt = s1(&r, g, "ddivv_dt")?;
             }
             // files written before the list's origin was kept have none: a fresh list
             if r.dataset("list_x").is_ok() {

@@ -205,32 +205,40 @@ impl Scene {
             Some(v) => {
                 let alpha = positive(origin, "physics.viscosity.alpha", v.alpha)?;
                 let beta = positive(origin, "physics.viscosity.beta", v.beta)?;
-                let switch = match choice(
+                let switch = choice(
                     origin,
                     "physics.viscosity.switch",
                     &v.switch,
-                    &["none", "morris_monaghan"],
-                )? {
-                    "morris_monaghan" => {
-                        let alpha_min = v.alpha_min.unwrap_or(0.1);
-                        if !(0.0..=alpha).contains(&alpha_min) {
-                            return Err(bad(
-                                origin,
-                                "physics.viscosity.alpha_min",
-                                format!("is {alpha_min}; it must be between 0 and alpha = {alpha}"),
-                            ));
-                        }
-                        ViscositySwitch::MorrisMonaghan {
-                            alpha_min,
-                            alpha_max: alpha,
-                        }
+                    &["none", "morris_monaghan", "cullen_dehnen"],
+                )?;
+                // a switch's alpha ranges from alpha_min (ndspmhd's 0.1 for Morris-Monaghan,
+                // Phantom's 0 for Cullen-Dehnen) to alpha
+                let alpha_min = |default: f64| -> Result<f64, SceneError> {
+                    let alpha_min = v.alpha_min.unwrap_or(default);
+                    if !(0.0..=alpha).contains(&alpha_min) {
+                        return Err(bad(
+                            origin,
+                            "physics.viscosity.alpha_min",
+                            format!("is {alpha_min}; it must be between 0 and alpha = {alpha}"),
+                        ));
                     }
+                    Ok(alpha_min)
+                };
+                let switch = match switch {
+                    "morris_monaghan" => ViscositySwitch::MorrisMonaghan {
+                        alpha_min: alpha_min(0.1)?,
+                        alpha_max: alpha,
+                    },
+                    "cullen_dehnen" => ViscositySwitch::CullenDehnen {
+                        alpha_min: alpha_min(0.0)?,
+                        alpha_max: alpha,
+                    },
                     _ => {
                         if v.alpha_min.is_some() {
                             return Err(bad(
                                 origin,
                                 "physics.viscosity.alpha_min",
-                                "is only for `switch = \"morris_monaghan\"`",
+                                "is only for a switch (`switch = \"morris_monaghan\"` or `\"cullen_dehnen\"`)",
                             ));
                         }
                         ViscositySwitch::Constant

@@ -154,6 +154,102 @@ pub fn brio_wu(n: usize) -> Setup {
     s
 }
 
+/// Sod's shock tube (gamma = 1.4; rho, P = 1, 1 on the left, 0.125, 0.1 on the right), in
+/// the periodic, mirrored tube of `brio_wu` (the same spacing, density ratio 8): hydro with
+/// the Cullen-Dehnen viscosity switch and conductivity, to t = 0.2.
+pub fn sod(n: usize) -> Setup {
+    let mut s = brio_wu(n);
+    let gamma = 1.4;
+    let left = |x: f64| !(0.0..1.0).contains(&x);
+    let rho = move |q: &[f64; 3]| if left(q[0]) { 1.0 } else { 0.125 };
+    s.name = "sod".into();
+    s.physics = Physics {
+        eos: Eos::Adiabatic { gamma },
+        viscosity: Some(Viscosity::cullen_dehnen()),
+        conductivity: Some(1.0),
+        ..Physics::default()
+    };
+    s.t_end = 0.2;
+    s.particles.bevol.iter_mut().for_each(|b| *b = [0.0; 3]);
+    set_u(&mut s, gamma, move |q| if left(q[0]) { 1.0 } else { 0.1 }, rho);
+    s.relax = Some(sod_relax);
+    s
+}
+
+/// P follows the SPH density across Sod's interfaces (as `brio_wu_relax`).
+fn sod_relax(p: &mut crate::particles::Particles) {
+    for a in 0..p.len() {
+        let rho = p.rho[a];
+        let w = ((1.0 - rho) / (1.0 - 0.125)).clamp(0.0, 1.0);
+        p.u[a] = (1.0 + (0.1 - 1.0) * w) / ((1.4 - 1.0) * rho);
+    }
+}
+
+/// The Gresho-Chan vortex (a steady, rotating shear flow in pressure balance) in the periodic
+/// [-0.5, 0.5]^2, hexagonal lattice with nx per row: v_phi = 5r (r < 0.2), 2 - 5r (r < 0.4),
+/// 0 beyond; P balances it (P = 5 + 12.5 r^2, 9 + 12.5 r^2 - 20 r + 4 ln 5r, 3 + 4 ln 2);
+/// rho = 1, gamma = 5/3. Hydro with the Cullen-Dehnen viscosity switch.
+pub fn gresho_vortex(nx: usize) -> Setup {
+    let gamma = 5.0 / 3.0;
+    let (x, _) = lattice::hexagonal(-0.5, 0.5, -0.5, 0.5, nx);
+    let n = x.len();
+    let num = Numerics::default();
+    let mut s = Setup {
+        name: "gresho_vortex".into(),
+        dim: 2,
+        particles: particles_from(x, 1.0 / n as f64, |_| 1.0, num.hfact, 2),
+        domain: Domain::periodic_box([-0.5, -0.5, 0.0], [0.5, 0.5, 0.0], 2),
+        physics: Physics {
+            eos: Eos::Adiabatic { gamma },
+            viscosity: Some(Viscosity::cullen_dehnen()),
+            ..Physics::default()
+        },
+        numerics: num,
+        t_end: 1.0,
+        relax: None,
+    };
+    let vphi = |r: f64| {
+        if r < 0.2 {
+            5.0 * r
+        } else if r < 0.4 {
+            2.0 - 5.0 * r
+        } else {
+            0.0
+        }
+    };
+    let pressure = |q: &[f64; 3]| {
+        let r = q[0].hypot(q[1]);
+        if r < 0.2 {
+            5.0 + 12.5 * r * r
+        } else if r < 0.4 {
+            9.0 + 12.5 * r * r - 20.0 * r + 4.0 * (5.0 * r).ln()
+        } else {
+            3.0 + 4.0 * 2f64.ln()
+        }
+    };
+    for a in 0..n {
+        let [x, y, _] = s.particles.x[a];
+        let r = x.hypot(y);
+        let w = if r > 0.0 { vphi(r) / r } else { 0.0 };
+        s.particles.v[a] = [-w * y, w * x, 0.0];
+    }
+    set_u(&mut s, gamma, pressure, |_| 1.0);
+    s
+}
+
+/// A steady shear flow: v = (0.5 sin 2 pi y, 0) in the periodic unit square, rho = 1, P = 1,
+/// gamma = 5/3, hexagonal lattice with nx per row. Hydro with the Cullen-Dehnen switch.
+pub fn shear_flow(nx: usize) -> Setup {
+    let mut s = gresho_vortex(nx);
+    s.name = "shear_flow".into();
+    for a in 0..s.particles.len() {
+        let y = s.particles.x[a][1];
+        s.particles.v[a] = [0.5 * (2.0 * PI * y).sin(), 0.0, 0.0];
+    }
+    set_u(&mut s, 5.0 / 3.0, |_| 1.0, |_| 1.0);
+    s
+}
+
 /// P and B_y follow the SPH density across the interfaces (as the jump in particle spacing
 /// is smoothed by the kernel), so that the start has no pressure blip at the contact.
 fn brio_wu_relax(p: &mut crate::particles::Particles) {

@@ -56,6 +56,8 @@ pub struct Set {
     pub h: Vec<f64>,
     pub m: Vec<f64>,
     pub v: Vec<[f64; 3]>,
+    /// accelerations (the Cullen-Dehnen switch's D(div v)/Dt reads them)
+    pub acc: Vec<[f64; 3]>,
     pub b: Vec<[f64; 3]>,
     pub rho: Vec<f64>,
     pub omega: Vec<f64>,
@@ -77,6 +79,7 @@ impl Set {
             h: &self.h,
             m: &self.m,
             v: &self.v,
+            acc: &self.acc,
         }
     }
     pub fn force_inputs(&self) -> force::Inputs<'_> {
@@ -137,6 +140,7 @@ pub fn make_set<K: Kernel, const D: usize>(n: usize, periodic: bool, seed: u64) 
         h: Vec::with_capacity(n),
         m: Vec::with_capacity(n),
         v: Vec::with_capacity(n),
+        acc: Vec::with_capacity(n),
         b: Vec::with_capacity(n),
         rho: Vec::with_capacity(n),
         omega: Vec::with_capacity(n),
@@ -183,6 +187,7 @@ pub fn make_set<K: Kernel, const D: usize>(n: usize, periodic: bool, seed: u64) 
         s.alpha.push(rng.range(0.0, 1.0));
         s.alpha_b.push(rng.range(0.0, 1.0));
         s.f_borve.push(rng.range(0.0, 1.0));
+        s.acc.push(rng.vec3(-1.0, 1.0));
     }
     let hmax = s.h.iter().cloned().fold(0.0, f64::max);
     if periodic {
@@ -509,4 +514,19 @@ impl Stats {
             );
         }
     }
+}
+
+/// The scale of D(div v)/Dt in a density output with the Cullen-Dehnen sums: the magnitudes
+/// of its two traces' terms, -tr(S_a R^-1) and tr[(S_v R^-1)^2], term by term.
+pub fn ddivv_scale<const D: usize>(o: &density::Out) -> f64 {
+    use spmhd_twins::density::{inverse_block, product};
+    let rinv = inverse_block::<D>(&o.rmatrix);
+    let (ga, gv) = (product(&o.da_sum, &rinv), product(&o.dv_sum, &rinv));
+    let mut scale = ga[0].abs() + ga[4].abs() + ga[8].abs();
+    for i in 0..3 {
+        for k in 0..3 {
+            scale += (gv[3 * i + k] * gv[3 * k + i]).abs();
+        }
+    }
+    scale
 }

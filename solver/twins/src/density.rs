@@ -1,6 +1,8 @@
-//! Hand-written twin of the generated `density` loop with both velocity gradients on
-//! ([`effects`]; SPEC.md 1.2). Exists only to check and benchmark the generated kernel;
-//! the solver never calls it.
+//! Hand-written twins of the generated `density` loop: with both velocity gradients on
+//! ([`effects`], [`eval`]; SPEC.md 1.2), and with the Cullen-Dehnen switch's D(div v)/Dt as
+//! well ([`cullen_dehnen_effects`], [`eval_cullen_dehnen`]; SPEC.md 4.1, Phantom's
+//! `get_density_sums` and `calculate_divcurlv_from_sums`). They exist only to check and
+//! benchmark the generated kernel; the solver never calls them.
 //!
 //! Per particle a, at its own h_a (gather):
 //! - ρ_a = Σ_b m_b W_ab(h_a) + m_a W(0, h_a)
@@ -9,6 +11,11 @@
 //! - Ω_a = 1 + h_a (∂ρ_a/∂h_a) / (d ρ_a)
 //! - (∇·v)_a = −1/(Ω_a ρ_a) Σ_b m_b v_ab·∇_a W_ab(h_a)
 //! - (∇×v)_a = 1/(Ω_a ρ_a) Σ_b m_b v_ab × ∇_a W_ab(h_a)
+//!
+//! - with Cullen-Dehnen, R_a = −Σ_b m_b (x_a − x_b) ⊗ ∇_a W_ab(h_a), the sums
+//!   S_v = Σ_b m_b v_ab ⊗ ∇_a W_ab(h_a) and S_a of the accelerations alike, and
+//!   D(∇·v)_a/Dt = −tr(S_a R_a^{−1}) − tr[(S_v R_a^{−1})²] (the gradients exact to linear
+//!   order are −S R^{−1}), R^{−1} the inverse of R's leading D × D block
 //!
 //! with ∇_a W_ab(h) = r̂_ab C_d h^{−(d+1)} w′(q), r̂_ab = (x_a − x_b)/r.
 use rayon::prelude::*;
@@ -20,11 +27,75 @@ pub fn effects() -> Effects {
     Effects {
         velocity_divergence: true,
         velocity_curl: true,
+        ..Effects::NONE
+    }
+}
+
+/// The effects [`eval_cullen_dehnen`] computes: div v, curl v and D(div v)/Dt.
+pub fn cullen_dehnen_effects() -> Effects {
+    Effects {
+        cullen_dehnen: true,
+        ..effects()
     }
 }
 
 /// One particle of the density loop (velocity gradients on), written by hand.
 pub fn eval<K: Kernel, const D: usize>(inp: &Inputs, bnd: &Boundary, ai: &A, nbrs: &[u32]) -> Out {
+    eval_with::<K, D, false>(inp, bnd, ai, nbrs)
+}
+
+/// One particle of the density loop with the Cullen-Dehnen switch's sums too.
+pub fn eval_cullen_dehnen<K: Kernel, const D: usize>(inp: &Inputs, bnd: &Boundary, ai: &A, nbrs: &[u32]) -> Out {
+    eval_with::<K, D, true>(inp, bnd, ai, nbrs)
+}
+
+/// The inverse of the leading D x D block of a 3 x 3 matrix (row-major), zero elsewhere.
+pub fn inverse_block<const D: usize>(r: &[f64; 9]) -> [f64; 9] {
+    let mut inv = [0.0; 9];
+    match D {
+        1 => inv[0] = 1.0 / r[0],
+        2 => {
+            let det = r[0] * r[4] - r[1] * r[3];
+            inv[0] = r[4] / det;
+            inv[1] = -r[1] / det;
+            inv[3] = -r[3] / det;
+            inv[4] = r[0] / det;
+        }
+        _ => {
+            // cofactors, as Phantom's `calculate_rmatrix_from_sums` (for any 3 x 3 matrix)
+            let at = |i: usize, j: usize| r[3 * i + j];
+            let cof = |i: usize, j: usize| {
+                let (r0, r1, c0, c1) = ((i + 1) % 3, (i + 2) % 3, (j + 1) % 3, (j + 2) % 3);
+                at(r0, c0) * at(r1, c1) - at(r0, c1) * at(r1, c0)
+            };
+            let det = at(0, 0) * cof(0, 0) + at(0, 1) * cof(0, 1) + at(0, 2) * cof(0, 2);
+            for i in 0..3 {
+                for j in 0..3 {
+                    inv[3 * i + j] = cof(j, i) / det;
+                }
+            }
+        }
+    }
+    inv
+}
+
+/// The product of two 3 x 3 matrices (row-major).
+pub fn product(a: &[f64; 9], b: &[f64; 9]) -> [f64; 9] {
+    let mut p = [0.0; 9];
+    for i in 0..3 {
+        for j in 0..3 {
+            p[3 * i + j] = (0..3).map(|k| a[3 * i + k] * b[3 * k + j]).sum();
+        }
+    }
+    p
+}
+
+fn eval_with<K: Kernel, const D: usize, const CULLEN_DEHNEN: bool>(
+    inp: &Inputs,
+    bnd: &Boundary,
+    ai: &A,
+    nbrs: &[u32],
+) -> Out {
     let dim = D as f64;
     let h_a = ai.h;
     let hi_a = 1.0 / h_a;
@@ -39,6 +110,8 @@ pub fn eval<K: Kernel, const D: usize>(inp: &Inputs, bnd: &Boundary, ai: &A, nbr
     let mut dhsum = 0.0;
     let mut divsum = 0.0;
     let mut curl = [0.0f64; 3];
+    // the Cullen-Dehnen sums, without the kernel's factor dwfac
+    let (mut rsum, mut dvsum, mut dasum) = ([0.0f64; 9], [0.0f64; 9], [0.0f64; 9]);
 
     for &j in nbrs {
         let b = j as usize;
@@ -63,14 +136,23 @@ pub fn eval<K: Kernel, const D: usize>(inp: &Inputs, bnd: &Boundary, ai: &A, nbr
         // m_b dW/dr / r; the pair gradient is this times dx (zero beyond D)
         let grkern = if r > 0.0 { mb * dw / r } else { 0.0 };
         let vb = inp.v[b];
-        let dvx = ai.v[0] - vb[0];
-        let dvy = ai.v[1] - vb[1];
-        let dvz = ai.v[2] - vb[2];
-        let (gx, gy, gz) = (grkern * dx[0], grkern * dx[1], grkern * dx[2]);
-        divsum += dvx * gx + dvy * gy + dvz * gz;
-        curl[0] += dvy * gz - dvz * gy;
-        curl[1] += dvz * gx - dvx * gz;
-        curl[2] += dvx * gy - dvy * gx;
+        let dv = [ai.v[0] - vb[0], ai.v[1] - vb[1], ai.v[2] - vb[2]];
+        let g = [grkern * dx[0], grkern * dx[1], grkern * dx[2]];
+        divsum += dv[0] * g[0] + dv[1] * g[1] + dv[2] * g[2];
+        curl[0] += dv[1] * g[2] - dv[2] * g[1];
+        curl[1] += dv[2] * g[0] - dv[0] * g[2];
+        curl[2] += dv[0] * g[1] - dv[1] * g[0];
+        if CULLEN_DEHNEN {
+            let ab = inp.acc[b];
+            let da = [ai.acc[0] - ab[0], ai.acc[1] - ab[1], ai.acc[2] - ab[2]];
+            for i in 0..3 {
+                for k in 0..D {
+                    rsum[3 * i + k] -= dx[i] * g[k];
+                    dvsum[3 * i + k] += dv[i] * g[k];
+                    dasum[3 * i + k] += da[i] * g[k];
+                }
+            }
+        }
     }
 
     // finish: self terms, kernel normalisation, grad-h term, velocity derivatives
@@ -79,13 +161,27 @@ pub fn eval<K: Kernel, const D: usize>(inp: &Inputs, bnd: &Boundary, ai: &A, nbr
     let drhodh = dwfac * (dhsum - ai.m * dim * w0);
     let omega = 1.0 + h_a * drhodh / (dim * rho);
     let fac = dwfac / (omega * rho);
-    Out {
+    let mut out = Out {
         rho,
         drhodh,
         omega,
         div_v: -fac * divsum,
         curl_v: [fac * curl[0], fac * curl[1], fac * curl[2]],
+        ..Out::default()
+    };
+    if CULLEN_DEHNEN {
+        let scale = |s: [f64; 9]| s.map(|x| dwfac * x);
+        let (rmat, sv, sa) = (scale(rsum), scale(dvsum), scale(dasum));
+        let rinv = inverse_block::<D>(&rmat);
+        let gv = product(&sv, &rinv);
+        let ga = product(&sa, &rinv);
+        let gv2 = product(&gv, &gv);
+        out.rmatrix = rmat;
+        out.dv_sum = sv;
+        out.da_sum = sa;
+        out.ddivv_dt = -(ga[0] + ga[4] + ga[8]) - (gv2[0] + gv2[4] + gv2[8]);
     }
+    out
 }
 
 /// The whole density loop by hand, in parallel over particles (each writes its own `Out`).

@@ -1,19 +1,22 @@
 //! The density loop (SPEC.md 1.2): summation density, its h-derivative for the Newton
-//! iteration on h, the grad-h term Omega, and the velocity derivatives the switches need.
-//! Runs with each particle's own h only (gather), inside the h iteration.
+//! iteration on h, the grad-h term Omega, and the velocity derivatives the switches need
+//! (SPEC.md 4.1). Runs with each particle's own h only (gather), inside the h iteration.
 use sphdsl_macros::sph_ops;
 
 sph_ops! {
     // the generated code's runtime: this crate's `rt` (`::spmhd::rt` by default)
     crate = crate;
-    fields { x: vecd, h: scalar, m: scalar, v: vec3 }
+    fields { x: vecd, h: scalar, m: scalar, v: vec3, acc: vec3 }
 
     /// Summation density and grad-h terms (SPEC.md 1.2), evaluated at particle a's own h.
     loop density {
         /// div v, for the Morris-Monaghan viscosity switch and diagnostics
         effect velocity_divergence;
-        /// curl v, for diagnostics only (no switch reads it)
+        /// curl v, for the Cullen-Dehnen switch's limiter and diagnostics
         effect velocity_curl;
+        /// D(div v)/Dt for the Cullen-Dehnen switch, from the velocity and acceleration
+        /// gradients exact to linear order (Phantom's `calculate_divcurlv_from_sums`)
+        effect cullen_dehnen requires velocity_divergence, velocity_curl;
 
         /// \rho_a = \sum_b m_b W_{ab}(h_a) + m_a W(0, h_a)
         op density {
@@ -43,6 +46,22 @@ sph_ops! {
             out curl_v: vec3;
             sum curl_v += m[b] * cross(v[a] - v[b], gradW(h[a]));
             post curl_v = curl_v / (omega * rho);
+        }
+        /// R_a = -\sum_b m_b (x_a - x_b)\otimes\nabla_a W_{ab}(h_a), the matrix of gradients exact to linear order (Price 2012): (\nabla A)_a = -S_A R_a^{-1},\ S_A = \sum_b m_b (A_a - A_b)\otimes\nabla_a W_{ab}(h_a)
+        op linear_gradient_matrix if cullen_dehnen {
+            out rmatrix: tensor;
+            sum rmatrix -= m[b] * outer(dx, gradW(h[a]));
+        }
+        /// \frac{D(\nabla\cdot v)_a}{Dt} = \nabla\cdot a_a - \mathrm{tr}[(\nabla v)_a^2] with the exact-linear gradients of v and of the acceleration a of the last force evaluation (Cullen \& Dehnen 2010)
+        op div_v_rate if cullen_dehnen {
+            out ddivv_dt: scalar;
+            out dv_sum: tensor;
+            out da_sum: tensor;
+            sum dv_sum += m[b] * outer(v[a] - v[b], gradW(h[a]));
+            sum da_sum += m[b] * outer(acc[a] - acc[b], gradW(h[a]));
+            let rinv = inv(rmatrix);
+            let gv = dv_sum * rinv;
+            post ddivv_dt = -trace(da_sum * rinv) - trace(gv * gv);
         }
     }
 }

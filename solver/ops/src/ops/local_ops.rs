@@ -8,7 +8,7 @@ sph_ops! {
     fields {
         rho: scalar, u: scalar, bevol: vec3, psi_ev: scalar, h: scalar, div_b_clean: scalar,
         div_v: scalar, grad_b: tensor, alpha: scalar, cs: scalar, vwave: scalar, c_h: scalar,
-        B: vec3, P: scalar
+        B: vec3, P: scalar, curl_v: vec3, ddivv_dt: scalar
     }
     params { gamma, cs_iso, over_clean, sigma, c_h_global, alpha_min, alpha_max }
 
@@ -106,6 +106,8 @@ sph_ops! {
         effect tricco_price;
         /// Morris & Monaghan 1997 viscosity switch
         effect morris_monaghan;
+        /// Cullen & Dehnen 2010 viscosity switch, in Phantom's form
+        effect cullen_dehnen conflicts morris_monaghan;
 
         op resistivity_switch if tricco_price {
             out alpha_b: scalar;
@@ -115,6 +117,16 @@ sph_ops! {
         op viscosity_switch if morris_monaghan {
             out dalpha: scalar;
             post dalpha = -(alpha[a] - alpha_min) * 0.1 * vwave[a] / h[a] + max(-div_v[a], 0);
+        }
+        /// \alpha_{loc,a} = 10 h_a^2\,\xi_a \max(-D(\nabla\cdot v)_a/Dt, 0)/c_{s,a}^2 in [\alpha_{min}, \alpha_{max}],\ \xi_a = \frac{\max(-\nabla\cdot v_a, 0)^2}{\max(-\nabla\cdot v_a, 0)^2 + |\nabla\times v_a|^2} (1 where both vanish; Phantom's guards at the machine epsilon): the Cullen \& Dehnen target, in Phantom's form (`get_alphaloc`, `xi_limiter`)
+        op cullen_dehnen_target if cullen_dehnen {
+            out alpha_loc: scalar;
+            let compression = max(-div_v[a], 0)^2;
+            let shear = norm2(curl_v[a]);
+            // Phantom's guards: the machine epsilon of f64
+            let xi = if compression + shear > 2.220446049250313e-16 { compression / (compression + shear) } else { 1 };
+            let source = 10 * h[a]^2 * xi * max(-ddivv_dt[a], 0);
+            post alpha_loc = if cs[a]^2 > 2.220446049250313e-16 { min(max(source / cs[a]^2, alpha_min), alpha_max) } else { alpha_min };
         }
     }
 }

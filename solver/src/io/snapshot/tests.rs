@@ -23,7 +23,7 @@ fn awkward_particles(n: usize) -> Particles {
         ($($f:ident),*) => { $( for e in p.$f.iter_mut() { for c in e.iter_mut() { *c = next(); } } )* };
     }
     fill!(u, psi_ev, alpha, alpha_ep, beta_ep, m, h, rho, omega, div_v, p, cs, vwave, c_h, psi, f_borve, alpha_b);
-    fill!(dudt, div_b, div_b_sym, drhodt, vsig_max, dpsi, dalpha, d2hdt2);
+    fill!(dudt, div_b, div_b_sym, drhodt, vsig_max, dpsi, dalpha, alpha_loc, ddivv_dt, d2hdt2);
     fill3!(x, v, bevol, curl_v, b, dvdt, dbevol, grad_b, curl_b);
     p
 }
@@ -52,7 +52,7 @@ fn bits_equal(a: &Particles, b: &Particles) -> Result<(), String> {
         )* };
     }
     cmp!(u, psi_ev, alpha, alpha_ep, beta_ep, m, h, rho, omega, div_v, p, cs, vwave, c_h, psi, f_borve, alpha_b);
-    cmp!(dudt, div_b, div_b_sym, drhodt, vsig_max, dpsi, dalpha, d2hdt2);
+    cmp!(dudt, div_b, div_b_sym, drhodt, vsig_max, dpsi, dalpha, alpha_loc, ddivv_dt, d2hdt2);
     cmpn!(x, v, bevol, curl_v, b, dvdt, dbevol, grad_b, curl_b);
     Ok(())
 }

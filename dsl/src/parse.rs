@@ -151,6 +151,7 @@ fn parse_loop(input: ParseStream, doc: Vec<String>) -> Result<Loop> {
     let mut effects = Vec::new();
     let mut ops = Vec::new();
     let mut conjugates = Vec::new();
+    let mut shared = Vec::new();
     while !body.is_empty() {
         let attrs = body.call(Attribute::parse_outer)?;
         let doc = docs(&attrs)?;
@@ -198,6 +199,8 @@ fn parse_loop(input: ParseStream, doc: Vec<String>) -> Result<Loop> {
         } else if keyword(&body, "op") {
             body.parse::<Ident>()?;
             ops.push(parse_op(&body, doc)?);
+        } else if body.peek(Token![let]) {
+            shared.push(parse_stmt(&body)?);
         } else if keyword(&body, "conjugate") {
             body.parse::<Ident>()?;
             let args;
@@ -209,9 +212,13 @@ fn parse_loop(input: ParseStream, doc: Vec<String>) -> Result<Loop> {
             conjugates.push((a, b));
         } else {
             return Err(body.error(
-                "expected `effect NAME;`, `effect NAME: VALUE | VALUE;`, `op NAME { .. }` or `conjugate(OP, OP);`",
+                "expected `effect NAME;`, `effect NAME: VALUE | VALUE;`, `let NAME = ..;`, `op NAME { .. }` or `conjugate(OP, OP);`",
             ));
         }
+    }
+    // a loop-level `let` is a helper of every operator in the loop
+    for op in &mut ops {
+        op.stmts.splice(0..0, shared.iter().cloned());
     }
     Ok(Loop {
         doc,

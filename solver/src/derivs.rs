@@ -12,14 +12,12 @@ use crate::plan::{Plan, PsiSource};
 /// outgrows it in the h iteration is searched on the grid, and the list is rebuilt after the
 /// iteration.
 /// - 3D: 1.02. In the Orszag-Tang slab the list is rebuilt every step at any margin up to 1.1,
-///   so the margin only covers how far the h iteration moves h from its prediction; 1.02
-///   against 1.05: list entries per particle fall and whole steps are ~5% faster.
-/// - 1D and 2D: 1.08. The list then lasts two steps in the 2D Orszag-Tang run at 128 x 148:
-///   2D steps run 7.9% fewer instructions than at 1.02, rebuilt every step (callgrind, 40
-///   steps; 1.06: -1.0%, 1.10: -7.0%, 1.15: -7.1%, 1.2: +3%). At 64 x 74 (the README's
-///   default scene) it is still rebuilt every step, and the bound's pass is wasted work:
-///   about 3% of a step's instructions, roughly +2% against the plain test at 1.02.
-///   A margin or a test chosen by resolution would avoid that.
+///   so the margin need only cover how far the h iteration moves h from its prediction; a
+///   wider one only lengthens the lists.
+/// - 1D and 2D: 1.08, so that the list lasts two steps in the 2D Orszag-Tang run at 128 x 148:
+///   7.9% fewer instructions per step than at 1.02, where it is rebuilt every step (callgrind
+///   on `bench_steps --only 2d --threads 1 --steps 40`). At 64 x 74 it is still rebuilt every
+///   step, and there the pass of `relative_drift` is wasted work.
 pub const fn h_margin<const D: usize>() -> f64 {
     if D == 3 {
         1.02
@@ -267,11 +265,23 @@ pub fn evaluate<const D: usize>(
     let dens_eval = &plan.density;
     let hfact = num.hfact;
     let tol = num.h_tol;
-    let (with_div_v, with_curl_v, with_cd) = (
+    let (with_div_v, with_curl_v, with_cd, with_grad_b) = (
         var.density.velocity_divergence,
         var.density.velocity_curl,
         var.density.cullen_dehnen,
+        var.density.field_gradient,
     );
+    if with_grad_b {
+        // B of this evaluation, B/rho times the density each particle's h implies (as
+        // Phantom's density loop takes it); the primitives replace it with the summed density's
+        let Particles { b, bevol, m, h, .. } = &mut *p;
+        b.par_iter_mut().zip(bevol.par_iter().zip(m.par_iter().zip(h.par_iter()))).for_each(
+            |(b, (be, (&m, &h)))| {
+                let rho = m * (hfact / h).powi(D as i32);
+                *b = [be[0] * rho, be[1] * rho, be[2] * rho];
+            },
+        );
+    }
     // the density outputs go straight into the particle storage, chunk by chunk; only the new
     // h waits in a buffer, since every particle's search reads the old h of the others
     let Particles {
@@ -285,10 +295,12 @@ pub fn evaluate<const D: usize>(
         curl_v,
         ddivv_dt,
         dvdt,
+        b,
+        grad_b,
         ..
     } = &mut *p;
     // the accelerations of the last force evaluation (the Cullen-Dehnen switch's D(div v)/Dt)
-    let inp = density::Inputs { x, h, m, v, acc: dvdt };
+    let inp = density::Inputs { x, h, m, v, acc: dvdt, B: b };
     // a grid for the rare particle whose h outgrows its list, built by the first that needs it
     let grid = LazyGrid::<D> {
         grid: std::sync::OnceLock::new(),
@@ -308,10 +320,11 @@ pub fn evaluate<const D: usize>(
         div_v.par_chunks_mut(DENSITY_CHUNK),
         curl_v.par_chunks_mut(DENSITY_CHUNK),
         ddivv_dt.par_chunks_mut(DENSITY_CHUNK),
+        grad_b.par_chunks_mut(DENSITY_CHUNK),
     )
         .into_par_iter()
         .enumerate()
-        .map(|(c, (hn, rho, omega, div_v, curl_v, ddivv_dt))| {
+        .map(|(c, (hn, rho, omega, div_v, curl_v, ddivv_dt, grad_b))| {
             let mut its = 0;
             for i in 0..hn.len() {
                 let a = c * DENSITY_CHUNK + i;
@@ -340,6 +353,9 @@ pub fn evaluate<const D: usize>(
                 }
                 if with_cd {
                     ddivv_dt[i] = o.ddivv_dt;
+                }
+                if with_grad_b {
+                    grad_b[i] = o.grad_b;
                 }
                 its += it;
             }
@@ -423,7 +439,7 @@ pub fn evaluate<const D: usize>(
         c_h_global,
     };
     primitives_into::<D>(&var.primitives, &par, mhd, p)?;
-    // switches that the force loop reads (alpha_B from the latest grad B)
+    // switches that the force loop reads (alpha_B from this evaluation's grad B)
     let sw_out = &mut ws.switches_out;
     sw_out.resize(n, Default::default());
     let sw = &var.switches;
@@ -787,8 +803,8 @@ fn verlet_drift<const D: usize>(ws: &Workspace, x: &[[f64; 3]], bnd: &Boundary) 
 /// bound ranges over; then r_ab0 <= r_ab + |d_a - d_b| < R h_a + drift_a <= R M h_a0, and the
 /// list holds the pair. The plain Verlet test takes 2 dmax for every particle: in the 2D
 /// Orszag-Tang run, where neighbours move together, the bound here is 4 to 6 times smaller,
-/// and a list with a margin of 1.08 lasts two steps where it lasted one.
-/// In 3D the plain test is kept: in the Orszag-Tang slab the bound (over 3 x 3 x 3 cells at
+/// and a list with a margin of 1.08 lasts two steps where the plain test rebuilds it every step.
+/// In 3D the plain test is used: in the Orszag-Tang slab the bound (over 3 x 3 x 3 cells at
 /// least R M h wide) saves no rebuild at any margin up to 1.1, and would cost a pass a step.
 fn relative_drift<const D: usize>(ws: &mut Workspace, x: &[[f64; 3]], dom: &Domain, radius: f64) -> f64 {
     let dmax = verlet_drift::<D>(ws, x, &dom.bnd);
@@ -877,8 +893,8 @@ fn check_finite(p: &Particles) -> Result<(), SolverError> {
         ]
     };
     // the first bad particle, found in parallel (the lowest index: the report is deterministic),
-    // a chunk at a time with one branch per particle (per particle in rayon's find_first, the
-    // check took about 100 instructions a particle)
+    // a chunk at a time with one branch per particle (cheaper than rayon's find_first over
+    // single particles)
     let n = p.len();
     let bad = (0..n.div_ceil(COPY_CHUNK))
         .into_par_iter()

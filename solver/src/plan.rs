@@ -36,11 +36,13 @@ impl LoopEffects {
         let psi_form = cl.is_some_and(|c| c.form == CleaningForm::Psi);
         LoopEffects {
             // Morris-Monaghan needs div v; Cullen-Dehnen div v, curl v and D(div v)/Dt;
-            // the gradients output div v and curl v
+            // the gradients output div v and curl v (and grad B and curl B from the force loop)
             density: density::Effects {
                 velocity_divergence: mm || cd || ph.gradients,
                 velocity_curl: cd || ph.gradients,
                 cullen_dehnen: cd,
+                // the Tricco-Price switch reads grad B of the field at this evaluation
+                field_gradient: tp,
             },
             primitives: primitives::Effects {
                 isothermal: !energy,
@@ -59,7 +61,7 @@ impl LoopEffects {
                 resistivity_speed: ph.resistivity.as_ref().map(|r| r.signal).unwrap_or_default(),
                 energy,
                 conductivity: ph.conductivity.is_some() && energy,
-                field_gradients: tp || (ph.gradients && ph.mhd),
+                field_gradients: ph.gradients && ph.mhd,
             },
             cleaning_rate: cl.map(|_| cleaning_rate::Effects { psi_form }),
             switches: switches::Effects {

@@ -236,6 +236,7 @@ fn drho_dh_matches_a_finite_difference() {
         m: &m,
         v: &v,
         acc: &v,
+        B: &v,
     };
     let bnd = Boundary::new([Some(1.0); 3]);
     let nbrs: Vec<u32> = (1..n as u32).collect();

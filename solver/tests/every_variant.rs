@@ -1,5 +1,5 @@
 //! Every valid scene runs: every kernel, every dimension and every valid combination of the
-//! force and density loops' effects (294 and 5) has a compiled form (specialised where
+//! force and density loops' effects (486 and 10) has a compiled form (specialised where
 //! `variants::FORCE_TABLE` lists it, else the general variant), and one evaluation of it on
 //! a random particle set agrees with the hand-written twin written for any combination
 //! (`spmhd_twins::force::eval` with the effects read at run time), within the twin tests'
@@ -17,7 +17,7 @@ mod support;
 use support::*;
 
 /// Particles of each set on which every combination is evaluated (their whole neighbour
-/// lists): a sample, so that the 294 force combinations of 12 kernel-dimension pairs run in
+/// lists): a sample, so that the 486 force combinations of 12 kernel-dimension pairs run in
 /// seconds.
 const SAMPLE: usize = 12;
 
@@ -65,7 +65,10 @@ fn force_every<K: Kernel, const D: usize>(seed: u64) -> usize {
             compared += st.compared;
             specialised += form.is_specialised() as usize;
         }
-        assert_eq!(combos, 294, "the force loop's valid combinations");
+        // without MHD: viscosity x (no energy, energy, energy and conductivity) = 6; with it:
+        // borve 2 x cleaning (off, or one of 3 div B) 4 x viscosity 2 x resistivity (off, or
+        // one of 4 signal speeds) 5 x energy 3 x field gradients 2 = 480
+        assert_eq!(combos, 486, "the force loop's valid combinations");
         eprintln!(
             "force {} {D}D periodic={periodic}: {combos} combinations, {specialised} specialised",
             kind.name()
@@ -88,12 +91,20 @@ fn density_every<K: Kernel, const D: usize>(seed: u64) -> usize {
         for a in (0..s.n()).step_by(s.n() / SAMPLE) {
             let (ai, nl) = (inp.load_a(a), s.nl.of(a));
             let got = form.eval(&inp, &density::Params {}, &s.bnd, &ai, nl);
-            let twin = handwritten::density::eval_cullen_dehnen::<K, D>(&inp, &s.bnd, &ai, nl);
+            let twin = handwritten::density::eval_all::<K, D>(&inp, &s.bnd, &ai, nl);
             if eff.cullen_dehnen {
                 let rel = (got.ddivv_dt - twin.ddivv_dt).abs() / ddivv_scale::<D>(&twin);
                 assert!(rel <= TOL, "{what}: particle {a} ddivv_dt off by {rel:e} of its terms");
             } else {
                 assert_eq!(got.ddivv_dt, 0.0, "{what}: ddivv_dt is off");
+            }
+            let gb_scale = grad_b_scale::<K>(&s, a, &twin);
+            for c in 0..9 {
+                if eff.field_gradient {
+                    st.record(&what, a, "grad_b", got.grad_b[c], twin.grad_b[c], gb_scale[c]);
+                } else {
+                    assert_eq!(got.grad_b[c], 0.0, "{what}: grad_b is off");
+                }
             }
             let sc = density_scale::<K>(&s, a, &got);
             let (g, h) = (density_flat(&got), density_flat(&twin));

@@ -580,17 +580,17 @@ fn same_bits_across_isas<const D: usize>(seed: u64) -> usize {
     compared
 }
 
-/// The density loop with the Cullen-Dehnen switch's sums (R, S_v, S_a) and D(div v)/Dt
-/// against its twin, every kernel, 1D to 3D, open and periodic. The sums are compared as the
+/// The density loop with the Cullen-Dehnen switch's sums (R, S_v, S_a), D(div v)/Dt and
+/// grad B against its twin, every kernel, 1D to 3D, open and periodic. The sums are compared as the
 /// other outputs are (1e-12 of the sum of their terms' magnitudes); D(div v)/Dt is a product
 /// of those sums with R's inverse, whose rounding the inverse amplifies by R's condition
 /// number, so it is compared against `CD_TOL` of the magnitudes of its two traces' terms
 /// (-tr(S_a R^-1) and tr[(S_v R^-1)^2], term by term).
 #[test]
-fn density_cullen_dehnen_all_kernels_1d_2d_3d() {
+fn density_cullen_dehnen_and_grad_b_all_kernels_1d_2d_3d() {
     fn case<K: Kernel, const D: usize>(periodic: bool, seed: u64) -> f64 {
         let s = make_set::<K, D>(n_for(D), periodic, seed);
-        let eff = handwritten::density::cullen_dehnen_effects();
+        let eff = handwritten::density::all_effects();
         let form = variants::density_form(kind::<K>(), D, &eff).expect("density variant");
         let inp = s.density_inputs();
         let what = format!("density Cullen-Dehnen {} {D}D periodic={periodic}", K::NAME);
@@ -600,9 +600,9 @@ fn density_cullen_dehnen_all_kernels_1d_2d_3d() {
             let ai = inp.load_a(a);
             let nl = s.nl.of(a);
             let g = form.eval(&inp, &density::Params {}, &s.bnd, &ai, nl);
-            let h = handwritten::density::eval_cullen_dehnen::<K, D>(&inp, &s.bnd, &ai, nl);
+            let h = handwritten::density::eval_all::<K, D>(&inp, &s.bnd, &ai, nl);
             // the sums' scales: the same sums of magnitudes
-            let mut sc = [[0.0f64; 9]; 3];
+            let mut sc = [[0.0f64; 9]; 4];
             let hh = s.h[a];
             for &j in nl {
                 let b = j as usize;
@@ -618,15 +618,21 @@ fn density_cullen_dehnen_all_kernels_1d_2d_3d() {
                         sc[0][3 * i + k] += dx[i].abs() * gk;
                         sc[1][3 * i + k] += (s.v[a][i] - s.v[b][i]).abs() * gk;
                         sc[2][3 * i + k] += (s.acc[a][i] - s.acc[b][i]).abs() * gk;
+                        sc[3][3 * i + k] += (s.b[a][i] - s.b[b][i]).abs() * gk / (h.omega * h.rho);
                     }
                 }
             }
-            for (t, (gt, ht)) in [(&g.rmatrix, &h.rmatrix), (&g.dv_sum, &h.dv_sum), (&g.da_sum, &h.da_sum)]
-                .into_iter()
-                .enumerate()
+            for (t, (gt, ht)) in [
+                (&g.rmatrix, &h.rmatrix),
+                (&g.dv_sum, &h.dv_sum),
+                (&g.da_sum, &h.da_sum),
+                (&g.grad_b, &h.grad_b),
+            ]
+            .into_iter()
+            .enumerate()
             {
                 for c in 0..9 {
-                    st.record(&what, a, ["rmatrix", "dv_sum", "da_sum"][t], gt[c], ht[c], sc[t][c]);
+                    st.record(&what, a, ["rmatrix", "dv_sum", "da_sum", "grad_b"][t], gt[c], ht[c], sc[t][c]);
                 }
             }
             // D(div v)/Dt against the magnitudes of its traces' terms

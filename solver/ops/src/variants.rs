@@ -24,7 +24,7 @@ use crate::rt::{BaselineSet, EffectError, Kernel, LaneIsa};
 /// Where a loop's lane form is compiled: M4 in 2D and 3D in every instruction set (so its
 /// bits do not depend on the CPU), the other kernels in 3D on AVX2, which every AVX-512 CPU
 /// also has (their 2D scalar forms run as fast as the hand-written twins:
-/// `examples/twin_counts.rs`). Elsewhere the scalar form runs. The two forms sum the
+/// `examples/bench/twin_counts.rs`). Elsewhere the scalar form runs. The two forms sum the
 /// neighbours in another order, so a 3D scene with those kernels gets other bits, within
 /// round-off, on a CPU without AVX2.
 pub const fn lanes_compiled(kind: KernelKind, d: usize, isa: LaneIsa) -> bool {
@@ -284,8 +284,8 @@ fn not_compiled(lp: &str, kind: KernelKind, d: usize, isa: LaneIsa) -> EffectErr
     ))
 }
 
-/// Full MHD with constrained cleaning and dissipation as the scenes write it (the resistivity's
-/// signal speed `wave`): Orszag-Tang and the MHD blasts.
+/// Full MHD with constrained cleaning and dissipation, the resistivity's signal speed
+/// Phantom's (the default): Orszag-Tang and the MHD blasts, `Physics::mhd_default()`.
 const MHD_SCENES: force::Effects = force::Effects {
     mhd: true,
     borve: true,
@@ -299,13 +299,13 @@ const MHD_SCENES: force::Effects = force::Effects {
 
 table! { force, FORCE_TABLE, in_force_table, force_dispatch, force_fixed, force_general:
     /// Orszag-Tang and the MHD blasts as the built-in scenes run them.
-    FORCE_MHD_SCENES = MHD_SCENES, for [(M4, 2), (M4, 3)], "orszag_tang_*, mhd_blast_*, default scenes";
-    /// `Physics::mhd_default()` (Phantom's resistivity signal speed): `bench_steps`, the studies.
-    FORCE_MHD_DEFAULT = force::Effects { resistivity_speed: ResistivitySpeed::Phantom, ..MHD_SCENES },
-        for [(M4, 2), (M4, 3)], "bench_steps, Physics::mhd_default";
+    FORCE_MHD_SCENES = MHD_SCENES, for [(M4, 2), (M4, 3)],
+        "orszag_tang_*, mhd_blast_*, default scenes, bench_steps, Physics::mhd_default";
+    /// The same with the `wave` signal speed: the divergence study's Orszag-Tang runs.
+    FORCE_MHD_WAVE = force::Effects { resistivity_speed: ResistivitySpeed::Wave, ..MHD_SCENES },
+        for [(M4, 2)], "divergence study";
     /// The hand-written twin's full MHD (`eval_full_mhd`): `bench_kernels`, `twin_counts`.
     FORCE_TWIN_FULL_MHD = force::Effects {
-        resistivity_speed: ResistivitySpeed::Phantom,
         field_gradients: true,
         ..MHD_SCENES
     }, for [(M4, 2), (M4, 3), (M6, 2), (M6, 3), (WendlandC2, 2), (WendlandC2, 3), (WendlandC4, 2), (WendlandC4, 3)],
@@ -314,27 +314,16 @@ table! { force, FORCE_TABLE, in_force_table, force_dispatch, force_fixed, force_
     FORCE_TWIN_HYDRO = force::Effects { viscosity: true, energy: true, conductivity: true, ..force::Effects::NONE },
         for [(M4, 2), (M4, 3), (M6, 2), (M6, 3), (WendlandC2, 2), (WendlandC2, 3), (WendlandC4, 2), (WendlandC4, 3)],
         "bench_kernels, twin_counts";
-    /// Brio-Wu: no cleaning, the Tricco-Price resistivity switch (grad B).
-    FORCE_BRIO_WU = force::Effects { cleaning: false, field_gradients: true, ..MHD_SCENES },
+    /// Brio-Wu: no cleaning, the `wave` signal speed (the switch's grad B is the density loop's).
+    FORCE_BRIO_WU = force::Effects { cleaning: false, resistivity_speed: ResistivitySpeed::Wave, ..MHD_SCENES },
         for [(M4, 1)], "brio_wu scene";
     /// The Alfven waves: ideal MHD with the Borve correction.
     FORCE_ALFVEN = ALFVEN, for [(M6, 2), (M6, 3), (M4, 2), (WendlandC2, 2), (WendlandC4, 2)],
         "alfven_wave_* scenes, accuracy-cost study";
     /// The accuracy-cost study's dissipation sweep on the Alfven wave: viscosity.
     FORCE_ALFVEN_VISCOSITY = force::Effects { viscosity: true, ..ALFVEN }, for [(M4, 2)], "accuracy-cost study";
-    /// ... resistivity (Phantom's signal speed).
-    FORCE_ALFVEN_RESISTIVITY = force::Effects {
-        resistivity: true,
-        resistivity_speed: ResistivitySpeed::Phantom,
-        ..ALFVEN
-    }, for [(M4, 2)], "accuracy-cost study";
-    /// ... resistivity with the Tricco-Price switch (grad B).
-    FORCE_ALFVEN_RESISTIVITY_SWITCH = force::Effects {
-        resistivity: true,
-        resistivity_speed: ResistivitySpeed::Phantom,
-        field_gradients: true,
-        ..ALFVEN
-    }, for [(M4, 2)], "accuracy-cost study";
+    /// ... resistivity (Phantom's signal speed), constant or with the Tricco-Price switch.
+    FORCE_ALFVEN_RESISTIVITY = force::Effects { resistivity: true, ..ALFVEN }, for [(M4, 2)], "accuracy-cost study";
     /// Divergence advection and the density jump: ideal MHD with cleaning.
     FORCE_ADVECTION = force::Effects { mhd: true, cleaning: true, energy: true, ..force::Effects::NONE },
         for [(M4, 2)], "divergence_advection*, density_jump scenes, accuracy-cost study";
@@ -361,12 +350,20 @@ table! { density, DENSITY_TABLE, in_density_table, density_dispatch, density_fix
     DENSITY_DIV_V = density::Effects { velocity_divergence: true, ..density::Effects::NONE },
         for [(M4, 2), (M4, 3)], "bench_steps (--switch mm)";
     /// div v, curl v and D(div v)/Dt for the Cullen-Dehnen switch.
-    DENSITY_CULLEN_DEHNEN = density::Effects { velocity_divergence: true, velocity_curl: true, cullen_dehnen: true },
+    DENSITY_CULLEN_DEHNEN = density::Effects {
+        velocity_divergence: true,
+        velocity_curl: true,
+        cullen_dehnen: true,
+        ..density::Effects::NONE
+    },
         for [(M4, 3)], "orszag_tang_3d, mhd_blast_3d scenes, bench_steps 3D";
     /// div v and curl v: the hand-written twin's set, and the gradients output.
     DENSITY_GRADIENTS = density::Effects { velocity_divergence: true, velocity_curl: true, ..density::Effects::NONE },
         for [(M4, 2), (M4, 3), (M6, 2), (M6, 3), (WendlandC2, 2), (WendlandC2, 3), (WendlandC4, 2), (WendlandC4, 3)],
         "bench_kernels, twin_counts";
+    /// grad B for the Tricco-Price resistivity switch.
+    DENSITY_FIELD_GRADIENT = density::Effects { field_gradient: true, ..density::Effects::NONE },
+        for [(M4, 1), (M4, 2)], "brio_wu scene, accuracy-cost study";
 }
 
 /// The force loop's form for `eff` with kernel `kind` in `d`: specialised where

@@ -80,6 +80,7 @@ impl Set {
             m: &self.m,
             v: &self.v,
             acc: &self.acc,
+            B: &self.b,
         }
     }
     pub fn force_inputs(&self) -> force::Inputs<'_> {
@@ -409,10 +410,11 @@ pub fn force_scale<K: Kernel>(s: &Set, a: usize, e: &force::Effects) -> [f64; NF
                 s_dbsym += mb * (bga + bgb);
             }
             let kab = mb * (fa * fo_a + fb * fo_b);
-            // the signal speed bounded by |v_ab| (Phantom's |v_ab x rhat| and the wave form's |v_r|)
+            // the signal speed bounded by |v_ab| (|v_ab x rhat|, |v_a - v_b|, |v_r|) and the
+            // wave speeds (the fast speed along rhat is at most v_wave)
             let vsig_b = match e.resistivity_speed {
-                ResistivitySpeed::Phantom => dvnorm,
-                ResistivitySpeed::Wave => 0.5 * (s.vwave[a] + s.vwave[b]) + dvnorm,
+                ResistivitySpeed::Phantom | ResistivitySpeed::Ndspmhd => dvnorm,
+                ResistivitySpeed::Tp13 | ResistivitySpeed::Wave => 0.5 * (s.vwave[a] + s.vwave[b]) + dvnorm,
             };
             let res = if e.resistivity {
                 0.25 * (s.alpha_b[a] + s.alpha_b[b]) * vsig_b * kab
@@ -529,4 +531,28 @@ pub fn ddivv_scale<const D: usize>(o: &density::Out) -> f64 {
         }
     }
     scale
+}
+
+/// The scale of the density loop's grad B at particle a: the sum of its terms' magnitudes,
+/// component by component, |m_b (B_a - B_b)_i (grad_a W_ab)_k| / (Omega_a rho_a).
+pub fn grad_b_scale<K: Kernel>(s: &Set, a: usize, o: &density::Out) -> [f64; 9] {
+    let d = s.dim;
+    let h = s.h[a];
+    let cnh = K::norm(d) / h.powi(d as i32 + 1);
+    let mut sc = [0.0; 9];
+    for &j in s.nl.of(a) {
+        let b = j as usize;
+        let (dx, r2) = s.sep(a, b);
+        if r2 >= (K::RADIUS * h).powi(2) {
+            continue;
+        }
+        let r = r2.sqrt();
+        let (_, dw) = K::w_dw(r / h, d);
+        for i in 0..3 {
+            for k in 0..d {
+                sc[3 * i + k] += s.m[b] * (s.b[a][i] - s.b[b][i]).abs() * cnh * dw.abs() * dx[k].abs() / r;
+            }
+        }
+    }
+    sc.map(|x| x / (o.omega * o.rho).abs())
 }

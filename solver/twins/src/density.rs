@@ -1,7 +1,7 @@
 //! Hand-written twins of the generated `density` loop: with both velocity gradients on
-//! ([`effects`], [`eval`]; SPEC.md 1.2), and with the Cullen-Dehnen switch's D(div v)/Dt as
-//! well ([`cullen_dehnen_effects`], [`eval_cullen_dehnen`]; SPEC.md 4.1, Phantom's
-//! `get_density_sums` and `calculate_divcurlv_from_sums`). They exist only to check and
+//! ([`effects`], [`eval`]; SPEC.md 1.2), and with every effect: the Cullen-Dehnen switch's
+//! D(div v)/Dt (SPEC.md 4.1, Phantom's `get_density_sums` and `calculate_divcurlv_from_sums`)
+//! and grad B ([`all_effects`], [`eval_all`]). They exist only to check and
 //! benchmark the generated kernel; the solver never calls them.
 //!
 //! Per particle a, at its own h_a (gather):
@@ -16,6 +16,7 @@
 //!   S_v = Σ_b m_b v_ab ⊗ ∇_a W_ab(h_a) and S_a of the accelerations alike, and
 //!   D(∇·v)_a/Dt = −tr(S_a R_a^{−1}) − tr[(S_v R_a^{−1})²] (the gradients exact to linear
 //!   order are −S R^{−1}), R^{−1} the inverse of R's leading D × D block
+//! - (∇B)_a = −1/(Ω_a ρ_a) Σ_b m_b (B_a − B_b) ⊗ ∇_a W_ab(h_a)
 //!
 //! with ∇_a W_ab(h) = r̂_ab C_d h^{−(d+1)} w′(q), r̂_ab = (x_a − x_b)/r.
 use rayon::prelude::*;
@@ -31,10 +32,11 @@ pub fn effects() -> Effects {
     }
 }
 
-/// The effects [`eval_cullen_dehnen`] computes: div v, curl v and D(div v)/Dt.
-pub fn cullen_dehnen_effects() -> Effects {
+/// The effects [`eval_all`] computes: every one (div v, curl v, D(div v)/Dt, grad B).
+pub fn all_effects() -> Effects {
     Effects {
         cullen_dehnen: true,
+        field_gradient: true,
         ..effects()
     }
 }
@@ -44,8 +46,8 @@ pub fn eval<K: Kernel, const D: usize>(inp: &Inputs, bnd: &Boundary, ai: &A, nbr
     eval_with::<K, D, false>(inp, bnd, ai, nbrs)
 }
 
-/// One particle of the density loop with the Cullen-Dehnen switch's sums too.
-pub fn eval_cullen_dehnen<K: Kernel, const D: usize>(inp: &Inputs, bnd: &Boundary, ai: &A, nbrs: &[u32]) -> Out {
+/// One particle of the density loop with every effect on.
+pub fn eval_all<K: Kernel, const D: usize>(inp: &Inputs, bnd: &Boundary, ai: &A, nbrs: &[u32]) -> Out {
     eval_with::<K, D, true>(inp, bnd, ai, nbrs)
 }
 
@@ -90,7 +92,7 @@ pub fn product(a: &[f64; 9], b: &[f64; 9]) -> [f64; 9] {
     p
 }
 
-fn eval_with<K: Kernel, const D: usize, const CULLEN_DEHNEN: bool>(
+fn eval_with<K: Kernel, const D: usize, const ALL: bool>(
     inp: &Inputs,
     bnd: &Boundary,
     ai: &A,
@@ -112,6 +114,7 @@ fn eval_with<K: Kernel, const D: usize, const CULLEN_DEHNEN: bool>(
     let mut curl = [0.0f64; 3];
     // the Cullen-Dehnen sums, without the kernel's factor dwfac
     let (mut rsum, mut dvsum, mut dasum) = ([0.0f64; 9], [0.0f64; 9], [0.0f64; 9]);
+    let mut gbsum = [0.0f64; 9];
 
     for &j in nbrs {
         let b = j as usize;
@@ -142,14 +145,17 @@ fn eval_with<K: Kernel, const D: usize, const CULLEN_DEHNEN: bool>(
         curl[0] += dv[1] * g[2] - dv[2] * g[1];
         curl[1] += dv[2] * g[0] - dv[0] * g[2];
         curl[2] += dv[0] * g[1] - dv[1] * g[0];
-        if CULLEN_DEHNEN {
+        if ALL {
             let ab = inp.acc[b];
             let da = [ai.acc[0] - ab[0], ai.acc[1] - ab[1], ai.acc[2] - ab[2]];
+            let bb = inp.B[b];
+            let db = [ai.B[0] - bb[0], ai.B[1] - bb[1], ai.B[2] - bb[2]];
             for i in 0..3 {
                 for k in 0..D {
                     rsum[3 * i + k] -= dx[i] * g[k];
                     dvsum[3 * i + k] += dv[i] * g[k];
                     dasum[3 * i + k] += da[i] * g[k];
+                    gbsum[3 * i + k] += db[i] * g[k];
                 }
             }
         }
@@ -169,7 +175,8 @@ fn eval_with<K: Kernel, const D: usize, const CULLEN_DEHNEN: bool>(
         curl_v: [fac * curl[0], fac * curl[1], fac * curl[2]],
         ..Out::default()
     };
-    if CULLEN_DEHNEN {
+    if ALL {
+        out.grad_b = gbsum.map(|x| -fac * x);
         let scale = |s: [f64; 9]| s.map(|x| dwfac * x);
         let (rmat, sv, sa) = (scale(rsum), scale(dvsum), scale(dasum));
         let rinv = inverse_block::<D>(&rmat);

@@ -128,7 +128,6 @@ pub fn eval<K: Kernel, const D: usize, T: Terms>(
     let sym_div_b = e.borve || (e.cleaning && e.div_b == DivB::Symmetric);
     let grad_psi_sym = e.cleaning && e.div_b == DivB::Difference;
     let grad_psi_diff = e.cleaning && e.div_b != DivB::Difference;
-    let phantom_speed = e.resistivity_speed == ResistivitySpeed::Phantom;
     let cnorm = K::norm(D);
     let beta = par.beta_av;
     let alpha_u = par.alpha_u;
@@ -263,16 +262,27 @@ pub fn eval<K: Kernel, const D: usize, T: Terms>(
             let dbvx = ba[0] - bb[0];
             let dbvy = ba[1] - bb[1];
             let dbvz = ba[2] - bb[2];
-            // artificial resistivity: v_sig,B = |v_ab x rhat| = |v_ab - v_r rhat| (Phantom),
-            // or (v_wave,a + v_wave,b)/2 + |v_r|
+            // artificial resistivity, v_sig,B in each of the force loop's forms
             if e.resistivity {
-                let vsig_bfield = if phantom_speed {
-                    let tx = dvx - vr * rx;
-                    let ty = dvy - vr * ry;
-                    let tz = dvz - vr * rz;
-                    (tx * tx + ty * ty + tz * tz).sqrt()
-                } else {
-                    0.5 * (ai.vwave + inp.vwave[b]) + vr.abs()
+                let vsig_bfield = match e.resistivity_speed {
+                    ResistivitySpeed::Phantom => {
+                        let tx = dvx - vr * rx;
+                        let ty = dvy - vr * ry;
+                        let tz = dvz - vr * rz;
+                        (tx * tx + ty * ty + tz * tz).sqrt()
+                    }
+                    ResistivitySpeed::Ndspmhd => (dvx * dvx + dvy * dvy + dvz * dvz).sqrt(),
+                    ResistivitySpeed::Tp13 => {
+                        let fast = |vw: f64, bv: [f64; 3], rho: f64| {
+                            let b2 = bv[0] * bv[0] + bv[1] * bv[1] + bv[2] * bv[2];
+                            let br = bv[0] * rx + bv[1] * ry + bv[2] * rz;
+                            let c2 = vw * vw - b2 / rho;
+                            let disc = (vw.powi(4) - 4.0 * c2 * br * br / rho).max(0.0);
+                            (0.5 * (vw * vw + disc.sqrt())).sqrt()
+                        };
+                        0.5 * (fast(ai.vwave, ba, rho_a) + fast(inp.vwave[b], bb, inp.rho[b])) + vr.abs()
+                    }
+                    ResistivitySpeed::Wave => 0.5 * (ai.vwave + inp.vwave[b]) + vr.abs(),
                 };
                 let kab = mb * (fo_a * f_a + fo_b * f_b);
                 let abar = 0.5 * (ai.alpha_b + inp.alpha_b[b]);

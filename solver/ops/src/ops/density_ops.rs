@@ -6,7 +6,7 @@ use sphdsl_macros::sph_ops;
 sph_ops! {
     // the generated code's runtime: this crate's `rt` (`::spmhd::rt` by default)
     crate = crate;
-    fields { x: vecd, h: scalar, m: scalar, v: vec3, acc: vec3 }
+    fields { x: vecd, h: scalar, m: scalar, v: vec3, acc: vec3, B: vec3 }
 
     /// Summation density and grad-h terms (SPEC.md 1.2), evaluated at particle a's own h.
     loop density {
@@ -17,6 +17,8 @@ sph_ops! {
         /// D(div v)/Dt for the Cullen-Dehnen switch, from the velocity and acceleration
         /// gradients exact to linear order (Phantom's `calculate_divcurlv_from_sums`)
         effect cullen_dehnen requires velocity_divergence, velocity_curl;
+        /// grad B of this evaluation's field, for the Tricco & Price (2013) resistivity switch
+        effect field_gradient;
 
         /// \rho_a = \sum_b m_b W_{ab}(h_a) + m_a W(0, h_a)
         op density {
@@ -46,6 +48,12 @@ sph_ops! {
             out curl_v: vec3;
             sum curl_v += m[b] * cross(v[a] - v[b], gradW(h[a]));
             post curl_v = curl_v / (omega * rho);
+        }
+        /// (\nabla B)_a = -\frac{1}{\Omega_a\rho_a}\sum_b m_b (B_a - B_b)\otimes\nabla_a W_{ab}(h_a), B = \rho(h)(B/\rho) with each particle's h at this evaluation
+        op grad_b if field_gradient {
+            out grad_b: tensor;
+            sum grad_b += m[b] * outer(B[a] - B[b], gradW(h[a]));
+            post grad_b = -grad_b / (omega * rho);
         }
         /// R_a = -\sum_b m_b (x_a - x_b)\otimes\nabla_a W_{ab}(h_a), the matrix of gradients exact to linear order (Price 2012): (\nabla A)_a = -S_A R_a^{-1},\ S_A = \sum_b m_b (A_a - A_b)\otimes\nabla_a W_{ab}(h_a)
         op linear_gradient_matrix if cullen_dehnen {

@@ -31,15 +31,26 @@ sph_ops! {
         effect viscosity;
         /// artificial resistivity (Price & Monaghan 2005 form)
         effect resistivity requires mhd;
-        /// its signal speed: `wave`, v_sig,B = (v_wave,a + v_wave,b)/2 + |v_ab . rhat|
-        /// (ndspmhd with the TP13 switch), or `phantom`, v_sig,B = |v_ab x rhat|
-        effect resistivity_speed: wave | phantom requires resistivity;
+        /// its signal speed v_sig,B: `phantom`, |v_ab x rhat| (the default); `ndspmhd`,
+        /// |v_a - v_b|; `tp13`, (v*_a + v*_b)/2 + |v_ab . rhat| with v* the fast speed along
+        /// rhat (ndspmhd with the TP13 switch); `wave`, (v_wave,a + v_wave,b)/2 + |v_ab . rhat|
+        effect resistivity_speed: phantom | ndspmhd | tp13 | wave requires resistivity;
         /// evolve the thermal energy (adiabatic EOS)
         effect energy;
         /// artificial thermal conductivity
         effect conductivity requires energy;
         /// the grad B tensor (for the Tricco & Price 2013 resistivity switch) and curl B
         effect field_gradients requires mhd;
+
+        /// the resistivity's pair factor: \tfrac12\bar\alpha_B K_{ab}, times v_{sig,B} in each form
+        let resistive_rate = 0.25 * (alpha_b[a] + alpha_b[b]) * m[b] * (F(h[a]) / (omega[a] * rho[a]^2) + F(h[b]) / (omega[b] * rho[b]^2));
+        /// the fast magnetosonic speed along rhat: v^{*2} = \tfrac12[v_w^2 + \sqrt{v_w^4 - 4c^2(B\cdot\hat r)^2/\rho}], c^2 = v_w^2 - B^2/\rho
+        let vfast(s) = sqrt(0.5 * (vwave[s]^2 + sqrt(max(vwave[s]^4 - 4 * (vwave[s]^2 - norm2(B[s]) / rho[s]) * dot(B[s], rhat)^2 / rho[s], 0))));
+        /// the resistivity's signal speeds, one per value of `resistivity_speed`
+        let vsigb_phantom = norm(cross(v[a] - v[b], rhat));
+        let vsigb_ndspmhd = norm(v[a] - v[b]);
+        let vsigb_tp13 = 0.5 * (vfast(a) + vfast(b)) + abs(dot(v[a] - v[b], rhat));
+        let vsigb_wave = 0.5 * (vwave[a] + vwave[b]) + abs(dot(v[a] - v[b], rhat));
 
         /// \frac{dv_a}{dt} = -\sum_b m_b\left[\frac{P_a}{\Omega_a\rho_a^2}\nabla_a W_{ab}(h_a) + \frac{P_b}{\Omega_b\rho_b^2}\nabla_a W_{ab}(h_b)\right]
         op pressure_force {
@@ -119,31 +130,37 @@ sph_ops! {
             let vsig_a = max(alpha[a] * vwave[a] - beta_av * vr, 0);
             sum dudt += if vr < 0 { 0.5 * m[b] * vsig_a / rho[a] * vr^2 * F(h[a]) / omega[a] } else { 0 };
         }
-        /// \frac{d(B/\rho)_a}{dt} \mathrel{-}= \sum_b \tfrac12\bar\alpha_B v_{sig,B} K_{ab}(B_a - B_b),\ K_{ab} = \frac{m_b F_{ab}(h_a)}{\Omega_a\rho_a^2} + \frac{m_b F_{ab}(h_b)}{\Omega_b\rho_b^2},\ v_{sig,B} = \tfrac12(v_{wave,a} + v_{wave,b}) + |v_{ab}\cdot\hat r| (ndspmhd with the TP13 switch)
-        op artificial_resistivity if resistivity && resistivity_speed == wave {
-            let vsigb = 0.5 * (vwave[a] + vwave[b]) + abs(dot(v[a] - v[b], rhat));
-            let kab = m[b] * (F(h[a]) / (omega[a] * rho[a]^2) + F(h[b]) / (omega[b] * rho[b]^2));
-            let coef = 0.25 * (alpha_b[a] + alpha_b[b]) * vsigb * kab;
-            sum dbevol -= coef * (B[a] - B[b]);
+        /// \frac{d(B/\rho)_a}{dt} \mathrel{-}= \sum_b \tfrac12\bar\alpha_B v_{sig,B} K_{ab}(B_a - B_b),\ K_{ab} = \frac{m_b F_{ab}(h_a)}{\Omega_a\rho_a^2} + \frac{m_b F_{ab}(h_b)}{\Omega_b\rho_b^2},\ v_{sig,B} = |v_{ab}\times\hat r| (Phantom)
+        op artificial_resistivity if resistivity && resistivity_speed == phantom {
+            sum dbevol -= resistive_rate * vsigb_phantom * (B[a] - B[b]);
         }
-        /// the same with Phantom's v_{sig,B} = |v_{ab}\times\hat r|
-        op artificial_resistivity_phantom if resistivity_speed == phantom {
-            let vsigb = norm(cross(v[a] - v[b], rhat));
-            let kab = m[b] * (F(h[a]) / (omega[a] * rho[a]^2) + F(h[b]) / (omega[b] * rho[b]^2));
-            let coef = 0.25 * (alpha_b[a] + alpha_b[b]) * vsigb * kab;
-            sum dbevol -= coef * (B[a] - B[b]);
+        /// the same with ndspmhd's v_{sig,B} = |v_a - v_b|
+        op artificial_resistivity_ndspmhd if resistivity_speed == ndspmhd {
+            sum dbevol -= resistive_rate * vsigb_ndspmhd * (B[a] - B[b]);
+        }
+        /// the same with v_{sig,B} = \tfrac12(v^*_a + v^*_b) + |v_{ab}\cdot\hat r|, v^* the fast speed along \hat r (ndspmhd's TP13 branch)
+        op artificial_resistivity_tp13 if resistivity_speed == tp13 {
+            sum dbevol -= resistive_rate * vsigb_tp13 * (B[a] - B[b]);
+        }
+        /// the same with v_{sig,B} = \tfrac12(v_{wave,a} + v_{wave,b}) + |v_{ab}\cdot\hat r|
+        op artificial_resistivity_wave if resistivity_speed == wave {
+            sum dbevol -= resistive_rate * vsigb_wave * (B[a] - B[b]);
         }
         /// \frac{du_a}{dt} \mathrel{+}= \sum_b \tfrac14\bar\alpha_B v_{sig,B} K_{ab}|B_a - B_b|^2 (the magnetic energy the resistivity removes)
-        op resistive_heating if resistivity && energy && resistivity_speed == wave {
-            let vsigb = 0.5 * (vwave[a] + vwave[b]) + abs(dot(v[a] - v[b], rhat));
-            let kab = m[b] * (F(h[a]) / (omega[a] * rho[a]^2) + F(h[b]) / (omega[b] * rho[b]^2));
-            sum dudt += 0.125 * (alpha_b[a] + alpha_b[b]) * vsigb * kab * norm2(B[a] - B[b]);
+        op resistive_heating if resistivity && energy && resistivity_speed == phantom {
+            sum dudt += 0.5 * resistive_rate * vsigb_phantom * norm2(B[a] - B[b]);
         }
-        /// resistive heating with Phantom's signal speed
-        op resistive_heating_phantom if resistivity_speed == phantom && energy {
-            let vsigb = norm(cross(v[a] - v[b], rhat));
-            let kab = m[b] * (F(h[a]) / (omega[a] * rho[a]^2) + F(h[b]) / (omega[b] * rho[b]^2));
-            sum dudt += 0.125 * (alpha_b[a] + alpha_b[b]) * vsigb * kab * norm2(B[a] - B[b]);
+        /// resistive heating with ndspmhd's signal speed
+        op resistive_heating_ndspmhd if resistivity_speed == ndspmhd && energy {
+            sum dudt += 0.5 * resistive_rate * vsigb_ndspmhd * norm2(B[a] - B[b]);
+        }
+        /// resistive heating with the TP13 signal speed
+        op resistive_heating_tp13 if resistivity_speed == tp13 && energy {
+            sum dudt += 0.5 * resistive_rate * vsigb_tp13 * norm2(B[a] - B[b]);
+        }
+        /// resistive heating with the wave signal speed
+        op resistive_heating_wave if resistivity_speed == wave && energy {
+            sum dudt += 0.5 * resistive_rate * vsigb_wave * norm2(B[a] - B[b]);
         }
         /// \frac{du_a}{dt} \mathrel{-}= \sum_b \tfrac12\alpha_u v_{sig,u}(u_a - u_b)\left[\frac{m_b F_{ab}(h_a)}{\Omega_a\rho_a} + \frac{m_b F_{ab}(h_b)}{\Omega_b\rho_b}\right],\ v_{sig,u} = \sqrt{|P_a - P_b|/\bar\rho_{ab}}
         op artificial_conductivity if conductivity {

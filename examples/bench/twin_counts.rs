@@ -142,6 +142,7 @@ fn run<K: Kernel, const D: usize>(label: &str, sim: &spmhd::integrate::Simulatio
             m: &p.m,
             v: &p.v,
             acc: &p.dvdt,
+            B: &p.b,
         },
         bnd,
         force_list: filter_max_h::<D>(sim.ws.force_list(), &p.x, &p.h, K::RADIUS, bnd),

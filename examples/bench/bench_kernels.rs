@@ -46,7 +46,7 @@ impl Interleaved {
 
     /// Quartiles (lower, median, upper) of loop i's time over loop j's, rep by rep: two
     /// loops timed back to back share the machine's state, so their ratio varies less than
-    /// either time (on a shared host the best times of 7 reps moved the ratio by 10%).
+    /// either time (on a shared machine the best times of 7 reps can move the ratio by 10%).
     fn paired(&self, i: usize, j: usize) -> [f64; 3] {
         let mut r: Vec<f64> = self.times[i].iter().zip(&self.times[j]).map(|(a, b)| a / b).collect();
         r.sort_by(f64::total_cmp);
@@ -86,6 +86,7 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<D>, reps: usiz
         m: &p.m,
         v: &p.v,
         acc: &p.dvdt,
+        B: &p.b,
     };
     let deff = handwritten::density::effects();
     // the variants compiled in the solver crate (spmhd::variants), as the solver runs them

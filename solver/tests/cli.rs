@@ -191,3 +191,93 @@ fn ctrl_c_writes_a_snapshot_that_restarts() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A run killed at any moment (SIGKILL, no chance to clean up) loses nothing it had written:
+/// every snapshot in its folder reads, bit-checked, and the last one restarts. A snapshot is
+/// written to a temporary name and renamed, so a kill mid-write leaves only the temporary.
+#[cfg(unix)]
+#[test]
+fn a_killed_run_leaves_only_whole_snapshots() {
+    use std::time::Duration;
+    let dir = tmpdir("killed");
+    let text = GOOD
+        .replacen("end_time = 0.02", "end_time = 10.0", 1)
+        .replacen("resolution = 16", "resolution = 48", 1)
+        .replacen("every = 0.01", "every = 0.002", 1);
+    let path = write_scene(&dir, "long.toml", &text);
+    for (k, ms) in [700u64, 1300, 2100].into_iter().enumerate() {
+        let out = dir.join(format!("out{k}"));
+        let mut child = Command::new(BIN)
+            .args(["run", &path, "--out", out.to_str().unwrap(), "--quiet"])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(ms));
+        child.kill().unwrap();
+        child.wait().unwrap();
+        let mut snaps: Vec<PathBuf> = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "h5"))
+            .collect();
+        snaps.sort();
+        assert!(!snaps.is_empty(), "killed after {ms} ms: no snapshot written yet");
+        for s in &snaps {
+            spmhd::io::read_snapshot(s).unwrap_or_else(|e| panic!("killed after {ms} ms: {}: {e}", s.display()));
+        }
+        // the last one restarts
+        let last = snaps.last().unwrap();
+        let restart = GOOD.replacen(
+            "problem = \"orszag_tang\"\nresolution = 16",
+            &format!("problem = \"snapshot\"\nfile = \"{}\"", last.display()),
+            1,
+        );
+        let rp = write_scene(&dir, &format!("restart{k}.toml"), &restart);
+        let o = spmhd(&["validate", &rp]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        eprintln!("killed after {ms} ms: {} whole snapshots, the last restarts", snaps.len());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `validate` answers without building a set-up too large for the machine, and `run` refuses
+/// it with the estimate: the 3D slab at 4096 across is 465 million particles.
+#[test]
+fn a_scene_too_large_validates_at_once_and_is_refused_by_run() {
+    let dir = tmpdir("huge");
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/orszag_tang_3d.toml"))
+        .unwrap()
+        .replacen("resolution = 64", "resolution = 4096", 1);
+    let path = write_scene(&dir, "huge.toml", &text);
+    let o = spmhd(&["validate", &path]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // 4096 x 4730 x 24 = 464,977,920, estimated from small lattices within 2%
+    let n: f64 = out
+        .split("about ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no estimate in {out}"));
+    assert!((n / 464_977_920.0 - 1.0).abs() < 0.02, "{out}");
+    let o = spmhd(&["run", &path, "--out", dir.join("out").to_str().unwrap()]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("GB") && e.contains("setup.resolution"), "{e}");
+    assert!(!dir.join("out").exists(), "nothing written");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A scene's name cannot choose a path outside the output folder.
+#[test]
+fn a_scene_named_like_a_path_is_refused() {
+    let dir = tmpdir("escape");
+    let path = write_scene(&dir, "escape.toml", &GOOD.replacen("name = \"cli_test\"", "name = \"../../escaped\"", 1));
+    for cmd in ["validate", "run"] {
+        let o = spmhd(&[cmd, &path]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains("scene.name"), "{}", stderr(&o));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

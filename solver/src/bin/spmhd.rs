@@ -117,6 +117,12 @@ fn study(which: StudyCmd) -> ExitCode {
 }
 
 fn main() -> ExitCode {
+    // output piped into `head` and closed: end quietly, as command-line tools do, rather
+    // than panic on the next print
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     match cli.cmd {
         Cmd::Run {
@@ -133,8 +139,11 @@ fn main() -> ExitCode {
                     return ExitCode::from(2);
                 }
             };
-            // a missing or corrupt snapshot to restart from is bad input too
-            if let Err(e) = spmhd::scene::restart::check_restart(&sc) {
+            // a missing or corrupt snapshot to restart from is bad input too, and so is a
+            // scene larger than the machine's memory
+            let fits = scene::estimate::estimate(&sc)
+                .and_then(|est| scene::estimate::check_fits(&sc, &est, scene::estimate::available_bytes()));
+            if let Err(e) = spmhd::scene::restart::check_restart(&sc).map_err(|e| e.to_string()).and(fits.map_err(|e| e.0)) {
                 eprintln!("error: {e}");
                 return ExitCode::from(2);
             }
@@ -190,15 +199,20 @@ fn main() -> ExitCode {
         }
         Cmd::Study { which } => study(which),
         Cmd::Validate { scene } => {
-            match scene::load(&scene).and_then(|s| scene::build_setup(&s).map(|setup| (s, setup))) {
-                Ok((s, setup)) => {
+            match scene::load(&scene).and_then(|s| scene::estimate::estimate(&s).map(|est| (s, est))) {
+                Ok((s, est)) => {
                     println!(
-                        "{}: valid ({} particles in {}D)",
+                        "{}: valid ({}{} particles in {}D, about {:.2} GB)",
                         s.file.scene.name,
-                        setup.particles.len(),
-                        s.dim()
+                        if est.exact { "" } else { "about " },
+                        est.particles,
+                        s.dim(),
+                        est.bytes / 1e9
                     );
                     print_plan(&s);
+                    if let Err(e) = scene::estimate::check_fits(&s, &est, scene::estimate::available_bytes()) {
+                        eprintln!("warning: {e}");
+                    }
                     ExitCode::SUCCESS
                 }
                 Err(e) => {

@@ -43,6 +43,29 @@ use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// Rows per chunk of a dataset. Chunked storage carries a Fletcher-32 checksum per chunk,
+/// which the reader verifies: a restart refuses a corrupted file instead of continuing
+/// from it.
+const CHUNK_ROWS: u64 = 1 << 16;
+
+/// A dataset of `shape`, chunked and checksummed (an empty one is stored plain: a chunk
+/// cannot be empty).
+trait Checksummed {
+    fn checksummed(&mut self, shape: &[u64]) -> &mut Self;
+}
+
+impl Checksummed for hdf5_pure::DatasetBuilder {
+    fn checksummed(&mut self, shape: &[u64]) -> &mut Self {
+        self.with_shape(shape);
+        if shape.iter().all(|&d| d > 0) {
+            let mut chunk = shape.to_vec();
+            chunk[0] = chunk[0].min(CHUNK_ROWS);
+            self.with_chunks(&chunk).with_fletcher32();
+        }
+        self
+    }
+}
+
 pub const UNITS: &str = "code units, mu0 = 1";
 pub const VERSION: i64 = 1;
 
@@ -217,9 +240,10 @@ pub fn snapshot_bytes(
     );
     hd.set_attr("MassTable", AttrValue::F64Array(vec![0.0; 6]));
     hd.set_attr("NumFilesPerSnapshot", AttrValue::I32(1));
-    hd.set_attr("Units", AttrValue::VarLenString(UNITS.into()));
-    hd.set_attr("Code", AttrValue::VarLenString("spmhd".into()));
-    hd.set_attr("Scene", AttrValue::VarLenString(scene_text.into()));
+    // fixed-length strings, as SWIFT and Gadget write them: yt's frontends decode them as bytes
+    hd.set_attr("Units", AttrValue::AsciiString(UNITS.into()));
+    hd.set_attr("Code", AttrValue::AsciiString("spmhd".into()));
+    hd.set_attr("Scene", AttrValue::String(scene_text.into()));
     hd.set_attr("SnapshotVersion", AttrValue::I64(VERSION));
     fb.add_group(hd.finish());
 
@@ -228,13 +252,13 @@ pub fn snapshot_bytes(
     let vec3 = |g: &mut hdf5_pure::GroupBuilder, name: &str, data: &[[f64; 3]], what: &str| {
         g.create_dataset(name)
             .with_f64_data(&flat3(data))
-            .with_shape(&[nn, 3])
+            .checksummed(&[nn, 3])
             .set_attr("Description", AttrValue::VarLenString(what.into()));
     };
     let scal = |g: &mut hdf5_pure::GroupBuilder, name: &str, data: &[f64], what: &str| {
         g.create_dataset(name)
             .with_f64_data(data)
-            .with_shape(&[nn])
+            .checksummed(&[nn])
             .set_attr("Description", AttrValue::VarLenString(what.into()));
     };
     let bfield: Vec<[f64; 3]> = (0..n)
@@ -278,7 +302,7 @@ pub fn snapshot_bytes(
     let ids: Vec<u64> = if full(id.len()) { id.clone() } else { (0..nn).collect() };
     g.create_dataset("ParticleIDs")
         .with_u64_data(&ids)
-        .with_shape(&[nn])
+        .checksummed(&[nn])
         .set_attr(
             "Description",
             AttrValue::VarLenString("each particle's place when the run began (rows are re-sorted in memory)".into()),
@@ -299,10 +323,10 @@ pub fn snapshot_bytes(
     let rs3 = |r: &mut hdf5_pure::GroupBuilder, name: &str, d: &[[f64; 3]]| {
         r.create_dataset(name)
             .with_f64_data(&flat3(d))
-            .with_shape(&[d.len() as u64, 3]);
+            .checksummed(&[d.len() as u64, 3]);
     };
     let rs1 = |r: &mut hdf5_pure::GroupBuilder, name: &str, d: &[f64]| {
-        r.create_dataset(name).with_f64_data(d).with_shape(&[d.len() as u64]);
+        r.create_dataset(name).with_f64_data(d).checksummed(&[d.len() as u64]);
     };
     rs1(&mut r, "c_h", c_h);
     rs1(&mut r, "alpha_ep", alpha_ep);
@@ -323,7 +347,7 @@ pub fn snapshot_bytes(
     rs1(&mut r, "div_b_sym", div_b_sym);
     r.create_dataset("grad_b")
         .with_f64_data(&flat9(grad_b))
-        .with_shape(&[grad_b.len() as u64, 9]);
+        .checksummed(&[grad_b.len() as u64, 9]);
     rs3(&mut r, "curl_b", curl_b);
     rs1(&mut r, "drhodt", drhodt);
     rs1(&mut r, "vsig_max", vsig_max);

@@ -19,7 +19,9 @@ fn bad(origin: &str, key: &str, msg: impl std::fmt::Display) -> SceneError {
     SceneError(format!("{origin}: `{key}` {msg}"))
 }
 
-fn choice<'a>(origin: &str, key: &str, value: &str, allowed: &[&'a str]) -> Result<&'a str, SceneError> {
+/// `value` if it is one of the choices `keys.rs` lists for `key`.
+fn choice(origin: &str, key: &str, value: &str) -> Result<&'static str, SceneError> {
+    let allowed = super::keys::choices(key);
     allowed.iter().copied().find(|a| *a == value).ok_or_else(|| {
         bad(
             origin,
@@ -48,6 +50,20 @@ impl Scene {
     pub fn from_file(file: SceneFile, origin: &str) -> Result<Scene, SceneError> {
         let text = toml::to_string(&file).unwrap_or_default();
         let s = &file.scene;
+        // the name is a folder under the output directory: never a path out of it
+        let name_ok = !s.name.is_empty()
+            && !s.name.starts_with('.')
+            && s.name.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
+        if !name_ok {
+            return Err(bad(
+                origin,
+                "scene.name",
+                format!(
+                    "is \"{}\"; it names the output folder runs/<name>/, so it may hold letters, digits, `_`, `-` and `.` (not first)",
+                    s.name
+                ),
+            ));
+        }
         if !(1..=3).contains(&s.dimension) {
             return Err(bad(
                 origin,
@@ -64,16 +80,7 @@ impl Scene {
         }
         // numerics
         let n = &file.numerics;
-        let kernel = KernelKind::parse(&n.kernel).ok_or_else(|| {
-            bad(
-                origin,
-                "numerics.kernel",
-                format!(
-                    "is \"{}\"; allowed: \"M4\", \"M6\", \"WendlandC2\", \"WendlandC4\"",
-                    n.kernel
-                ),
-            )
-        })?;
+        let kernel = KernelKind::parse(choice(origin, "numerics.kernel", &n.kernel)?).expect("a kernel's own name");
         let hfact = n.hfact.unwrap_or(kernel.default_hfact());
         if !(hfact.is_finite() && (0.5..=3.0).contains(&hfact)) {
             return Err(bad(
@@ -101,7 +108,7 @@ impl Scene {
         }
         // equation of state
         let e = &file.eos;
-        let eos = match choice(origin, "eos.type", &e.kind, &["adiabatic", "isothermal"])? {
+        let eos = match choice(origin, "eos.type", &e.kind)? {
             "adiabatic" => {
                 let gamma = e.gamma.ok_or_else(|| {
                     bad(
@@ -151,7 +158,7 @@ impl Scene {
             None => None,
             Some(b) => {
                 needs_mhd("physics.borve")?;
-                Some(match choice(origin, "physics.borve", b, &["always", "beta_ramp"])? {
+                Some(match choice(origin, "physics.borve", b)? {
                     "always" => Borve::Always,
                     _ => Borve::BetaRamp,
                 })
@@ -181,21 +188,16 @@ impl Scene {
                 Some(Cleaning {
                     sigma: c.sigma,
                     over_clean: c.over_clean,
-                    form: match choice(origin, "physics.cleaning.form", &c.form, &["psi_over_ch", "psi"])? {
+                    form: match choice(origin, "physics.cleaning.form", &c.form)? {
                         "psi" => CleaningForm::Psi,
                         _ => CleaningForm::PsiOverCh,
                     },
-                    speed: match choice(origin, "physics.cleaning.speed", &c.speed, &["per_particle", "global"])? {
+                    speed: match choice(origin, "physics.cleaning.speed", &c.speed)? {
                         "global" => CleaningSpeed::Global,
                         _ => CleaningSpeed::PerParticle,
                     },
                     // the force loop's own values (`effect div_b` in force_ops.rs)
-                    div_b: DivBOperator::parse(choice(
-                        origin,
-                        "physics.cleaning.div_b",
-                        &c.div_b,
-                        &DivBOperator::ALL.map(|v| v.name()),
-                    )?)
+                    div_b: DivBOperator::parse(choice(origin, "physics.cleaning.div_b", &c.div_b)?)
                     .expect("one of its own names"),
                 })
             }
@@ -205,12 +207,7 @@ impl Scene {
             Some(v) => {
                 let alpha = positive(origin, "physics.viscosity.alpha", v.alpha)?;
                 let beta = positive(origin, "physics.viscosity.beta", v.beta)?;
-                let switch = choice(
-                    origin,
-                    "physics.viscosity.switch",
-                    &v.switch,
-                    &["none", "morris_monaghan", "cullen_dehnen"],
-                )?;
+                let switch = choice(origin, "physics.viscosity.switch", &v.switch)?;
                 // a switch's alpha ranges from alpha_min (ndspmhd's 0.1 for Morris-Monaghan,
                 // Phantom's 0 for Cullen-Dehnen) to alpha
                 let alpha_min = |default: f64| -> Result<f64, SceneError> {
@@ -253,21 +250,11 @@ impl Scene {
                 needs_mhd("physics.resistivity")?;
                 Some(Resistivity {
                     alpha_b: positive(origin, "physics.resistivity.alpha_b", r.alpha_b)?,
-                    switch: match choice(
-                        origin,
-                        "physics.resistivity.switch",
-                        &r.switch,
-                        &["none", "tricco_price"],
-                    )? {
+                    switch: match choice(origin, "physics.resistivity.switch", &r.switch)? {
                         "tricco_price" => ResistivitySwitch::TriccoPrice,
                         _ => ResistivitySwitch::Constant,
                     },
-                    signal: ResistivitySignal::parse(choice(
-                        origin,
-                        "physics.resistivity.signal",
-                        &r.signal,
-                        &ResistivitySignal::ALL.map(|v| v.name()),
-                    )?)
+                    signal: ResistivitySignal::parse(choice(origin, "physics.resistivity.signal", &r.signal)?)
                     .expect("one of its own names"),
                 })
             }
@@ -319,16 +306,7 @@ impl Scene {
         };
         // output and setup
         positive(origin, "output.every", file.output.every)?;
-        let problems = [
-            "orszag_tang",
-            "brio_wu",
-            "alfven_wave",
-            "divergence_advection",
-            "density_jump",
-            "mhd_blast",
-            "snapshot",
-        ];
-        let prob = choice(origin, "setup.problem", &file.setup.problem, &problems)?;
+        let prob = choice(origin, "setup.problem", &file.setup.problem)?;
         let dims: &[usize] = match prob {
             "orszag_tang" => &[2, 3],
             "brio_wu" => &[1],

@@ -2,6 +2,8 @@
 //! the scene does not name is absent from the kernels that run. Unknown keys are errors.
 //! Units: code units with mu0 = 1 (magnetic pressure B^2/2, Alfven speed |B|/sqrt(rho)).
 mod build;
+pub mod estimate;
+pub mod keys;
 pub mod restart;
 mod schema;
 

@@ -160,7 +160,7 @@ fn d_speed() -> String {
     "per_particle".into()
 }
 fn d_divb() -> String {
-    "difference".into()
+    crate::config::DivBOperator::default().name().into()
 }
 fn d_none() -> String {
     "none".into()
@@ -188,13 +188,13 @@ pub struct ResistivitySection {
     /// "none" or "tricco_price"
     #[serde(default = "d_none")]
     pub switch: String,
-    /// "wave" ((v_wave,a + v_wave,b)/2 + |v_ab . rhat|, default) or "phantom" (|v_ab x rhat|)
-    #[serde(default = "d_wave")]
+    /// the signal speed: "phantom" (|v_ab x rhat|, the default), "ndspmhd", "tp13" or "wave"
+    #[serde(default = "d_signal")]
     pub signal: String,
 }
 
-fn d_wave() -> String {
-    "wave".into()
+fn d_signal() -> String {
+    crate::config::ResistivitySignal::default().name().into()
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]

@@ -256,6 +256,11 @@ fn h5py_reads_a_snapshot() {
         .map(|o| o.status.success())
         .unwrap_or(false);
     if !has {
+        // CI installs h5py (.ci/run) and requires this check; elsewhere it is optional
+        assert!(
+            std::env::var_os("SPMHD_REQUIRE_READERS").is_none(),
+            "`{python} -c \"import h5py\"` fails, and SPMHD_REQUIRE_READERS is set"
+        );
         eprintln!("note: `{python} -c \"import h5py\"` fails here; the h5py check is skipped");
         return;
     }
@@ -286,7 +291,7 @@ print("scene_ok", s(h["Scene"]) == sys.argv[2])
 print("coords", g["Coordinates"].shape, repr(float(g["Coordinates"][7, 1])))
 print("B", g["MagneticFluxDensities"].shape, repr(float(g["MagneticFluxDensities"][5, 2])))
 print("names", ",".join(sorted(g.keys())))
-print("restart", len(f["RestartState"].keys()))
+print("restart", ",".join(sorted(f["RestartState"].keys())))
 print("allx", " ".join(repr(float(c)) for c in g["Coordinates"][()].ravel()))
 print("allh", " ".join(repr(float(c)) for c in g["SmoothingLengths"][()]))
 "#;
@@ -333,7 +338,12 @@ print("allh", " ".join(repr(float(c)) for c in g["SmoothingLengths"][()]))
     ] {
         assert!(line("names").contains(name), "{name} missing: {}", line("names"));
     }
-    assert_eq!(line("restart"), "restart 25");
+    // h5py sees the RestartState datasets this crate's reader finds
+    let file = File::open(&path).unwrap();
+    let mut ours = file.group("RestartState").unwrap().datasets().unwrap();
+    ours.sort();
+    assert!(ours.len() > 20, "{ours:?}");
+    assert_eq!(line("restart"), format!("restart {}", ours.join(",")));
     // every value exactly (Python's repr round-trips, Rust's parse rounds correctly)
     let vals = |k: &str| -> Vec<u64> {
         line(k)
@@ -345,5 +355,54 @@ print("allh", " ".join(repr(float(c)) for c in g["SmoothingLengths"][()]))
     let bits = |v: &[f64]| -> Vec<u64> { v.iter().map(|x| x.to_bits()).collect() };
     assert_eq!(vals("allx"), bits(&flat3(&p.x)));
     assert_eq!(vals("allh"), bits(&p.h));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Random bit flips anywhere in the file are either refused by the reader (the datasets'
+/// Fletcher-32 checksums, or the file's structure) or leave what it reads unchanged (a flip
+/// in padding or an unused byte): never different values read silently. And a flip inside
+/// the particle data is always refused.
+#[test]
+fn a_flipped_bit_is_refused_never_read_silently() {
+    let dir = tmpdir("bitflip");
+    let path = dir.join("snap.h5");
+    let mut p = awkward_particles(200);
+    p.x[7] = [1234.5678, -8765.4321, 0.125];
+    write_snapshot(&path, &p, 0.5, 3, 3, &sample_domain(), SCENE, None).unwrap();
+    let clean = std::fs::read(&path).unwrap();
+    let want = read_snapshot(&path).unwrap();
+    let mut seed = 0x9e3779b97f4a7c15u64;
+    let mut next = |n: usize| {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed % n as u64) as usize
+    };
+    let (mut refused, mut harmless) = (0, 0);
+    for _ in 0..40 {
+        let mut bytes = clean.clone();
+        let at = next(bytes.len());
+        bytes[at] ^= 1 << next(8);
+        std::fs::write(&path, &bytes).unwrap();
+        match read_snapshot(&path) {
+            Err(_) => refused += 1,
+            Ok(s) => {
+                bits_equal(&s.particles, &want.particles)
+                    .unwrap_or_else(|e| panic!("a flip at byte {at} was read silently: {e}"));
+                assert_eq!((s.t, s.step, s.dim), (want.t, want.step, want.dim), "flip at byte {at}");
+                assert_eq!(s.domain, want.domain, "flip at byte {at}");
+                assert_eq!(s.scene_text, want.scene_text, "flip at byte {at}");
+                harmless += 1;
+            }
+        }
+    }
+    // the value 1234.5678 of Coordinates: a flip in it must be refused
+    let needle = 1234.5678f64.to_le_bytes();
+    let at = clean.windows(8).position(|w| w == needle).expect("the coordinate is in the file");
+    let mut bytes = clean.clone();
+    bytes[at + 3] ^= 0x10;
+    std::fs::write(&path, &bytes).unwrap();
+    let e = read_snapshot(&path).expect_err("a flipped coordinate must be refused");
+    eprintln!("{refused} of 40 random flips refused, {harmless} harmless; a flipped coordinate: {e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

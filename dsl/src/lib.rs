@@ -98,7 +98,7 @@ pub fn valid_effect_sets(lp: &Loop) -> Vec<Vec<bool>> {
 }
 
 /// Flops per pair from which a neighbour loop is generated in lane form (the force loop, ~260
-/// in 3D, and the density loop, ~60; in AVX2 both ran faster in it on the 3D slab).
+/// in 3D, and the density loop, ~60, both run faster in it in AVX2 on the 3D slab).
 pub const LANE_FORM_MIN_FLOPS: usize = 30;
 
 fn krate(m: &Module) -> TokenStream {
@@ -230,8 +230,7 @@ fn show_form(
 
 /// Whether the DSL generates a lane form of this loop: a neighbour loop whose costliest pair
 /// body is long enough to hide its gathers (the force loop's, and in AVX2 the density loop's
-/// too: ~60 flops in 3D, 0.90x the scalar time; its SSE2 lane form was not timed alone
-/// against its scalar form).
+/// too, at ~60 flops in 3D; its SSE2 lane form is untimed against its scalar form).
 pub(crate) fn has_lane_form(lp: &Loop, irs: &[LoopIr]) -> bool {
     lp.kind == LoopKind::Gather && irs.iter().map(|ir| pair_cost(lp, ir).0).max().unwrap_or(0) >= LANE_FORM_MIN_FLOPS
 }

@@ -277,7 +277,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     spmhd_examples::check_flags(
         &args,
-        "bench_steps: whole steps on the peers' problems (PEERS.md), 1 and 2 threads; see the doc comment of examples/bench_steps.rs",
+        "bench_steps: whole steps on the peers' problems (PEERS.md), 1 and 2 threads; see the doc comment of examples/bench/bench_steps.rs",
         &[
             ("--steps", true),
             ("--nx2", true),

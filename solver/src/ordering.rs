@@ -6,8 +6,9 @@
 //! --reorder 0`). Every `Numerics::reorder_every` steps the simulation checks the order, and
 //! re-sorts (`Simulation::reorder`) when more than `SCATTERED_LIMIT` of the particles are not
 //! neighbours of the next one in memory. It does not re-sort a lattice still in its rows: from
-//! the set-up lattice, the 2D Orszag-Tang step was about 20% slower in Hilbert order than in
-//! row order on this project's machine (though cachegrind counts fewer cache misses).
+//! the set-up lattice, the 2D Orszag-Tang step is about 20% slower in Hilbert order than in
+//! row order, though cachegrind counts fewer cache misses (`bench_steps --only 2d --warm T
+//! --reorder 1`, which re-sorts after the warm-up, against `--reorder 0`).
 use crate::rt::Boundary;
 use rayon::prelude::*;
 

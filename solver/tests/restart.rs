@@ -120,7 +120,7 @@ fn restart_difference(setup: Setup, name: &str, keep_list: bool, split: usize) -
 /// forms group the pairs, so the restart must rebuild that very list: from the positions
 /// and h the snapshot keeps. (The stretch spreads the ratios of pair distance to h, so that
 /// a list built later holds other candidates: on the lattice itself, or stretched by 0.8-1.2
-/// times, none lies near the list's radius, and a fresh list was the same list.)
+/// times, none lies near the list's radius, and a fresh list is the same list.)
 #[test]
 fn a_slow_flow_whose_lists_are_reused_restarts_bit_identically() {
     use std::f64::consts::PI;

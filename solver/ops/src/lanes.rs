@@ -5,7 +5,7 @@
 //! sets: the portable `Lanes`/`Mask`, element-wise loops that the compiler vectorises; on
 //! x86-64 `Sse2Lanes` (the baseline target, two SSE2 registers per group), `Avx2Lanes`/
 //! `Avx2Mask`, one AVX2 register per group, written with the intrinsics (`lanes/avx2.rs`: the
-//! compiler had vectorised the portable set only in part inside the AVX2 copies), and
+//! compiler vectorises the portable set only in part inside the AVX2 copies), and
 //! `Avx512Lanes`, two groups per AVX-512 register (`LaneVec::WIDTH` = 8), whose terms go into
 //! four-wide partial sums a group at a time (`acc_add`). `LaneIsa` says which runs. Every
 //! operation is element-wise IEEE arithmetic, none fused or reassociated, so a lane computes
@@ -13,7 +13,7 @@
 //! sum over neighbours differs (four partial sums, added pairwise at the end). The DSL
 //! generates this form for pair bodies of at least `sphdsl::LANE_FORM_MIN_FLOPS`
 //! (`select_lanes`: the force and density loops); the solver runs it where `variants.rs`
-//! compiles it (`LANE_FORMS`: M4 in 2D and 3D in every set, the other kernels in 3D on AVX2)
+//! compiles it (`lanes_compiled`: M4 in 2D and 3D in every set, the other kernels in 3D on AVX2)
 //! and the scalar form elsewhere.
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 
@@ -65,8 +65,8 @@ pub fn fmin(a: f64, b: f64) -> f64 {
 
 /// The arithmetic a kernel's polynomial is written in, so that one definition serves the
 /// scalar form (`f64`) and every lane set: a constant like `self`, a comparison and a
-/// select without a branch (a branch on q < 1 mispredicted 0.21 times per pair in the 3D
-/// scalar force loop, callgrind --branch-sim). The names differ from `LaneVec`'s (`splat`,
+/// select without a branch (a branch on q < 1 mispredicts about once in five pairs in the 3D
+/// scalar force loop: callgrind --branch-sim=yes). The names differ from `LaneVec`'s (`splat`,
 /// `lt`, `select`) so that a lane set's methods stay unambiguous where both are in scope.
 pub trait Real: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> {
     type Cond: Copy;

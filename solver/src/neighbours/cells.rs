@@ -7,9 +7,9 @@ use rayon::prelude::*;
 pub struct CellGrid<const D: usize> {
     lo: [f64; 3],
     /// cell size by axis: each periodic axis holds a whole number of cells, each at least the
-    /// minimum, chosen on its own (one size for all axes was set by the axis whose period
-    /// divides worst: in the 3D slab's 24 layers the cells were 12% wider than needed on every
-    /// axis; a search visited 567 candidates per particle, about 460 with a size per axis)
+    /// minimum, chosen on its own (one size for all axes would be set by the axis whose period
+    /// divides worst: in the 3D slab's 24 layers, cells 12% wider than needed on every axis, so
+    /// more candidates per search)
     cell: [f64; 3],
     nc: [usize; 3],
     periodic: [bool; 3],
@@ -250,7 +250,7 @@ impl<const D: usize> CellGrid<D> {
         // (AVX-512 searches with AVX2's masks: the list build is not wider there)
         let wide = matches!(isa, LaneIsa::Avx2 | LaneIsa::Avx512) && isa.available();
         // h in cell order, read contiguously as the positions are (a load from `h` per
-        // candidate and cell was a cache miss each)
+        // candidate and cell would be a cache miss each)
         let hs: Vec<f64> = self
             .order
             .par_iter()
@@ -490,9 +490,8 @@ impl<const D: usize> CellGrid<D> {
                 ch.who.push((a, s, ch.idx.len() as u32));
                 if ch.who.len() == 1 {
                     // the block sized once, from the first list, for the whole work item and
-                    // the pairs handed to it: grown by doubling, the list build's reallocations
-                    // took 1.3% of a 2D run's instructions, and sizing it once saved 1.0% of an
-                    // evaluation's (callgrind)
+                    // the pairs handed to it: grown by doubling, its reallocations cost about 1%
+                    // of a 2D evaluation's instructions (callgrind on `bench_steps --only 2d`)
                     let hits = ch.idx.len();
                     ch.idx.reserve(chunk_members * (hits + hits / 4 + 8));
                     ch.who.reserve(chunk_members);
@@ -673,7 +672,7 @@ fn hit_bits<const AVX2: bool, const GIVE: bool>(r2: &[f64], t: f64, rb2: &[f64])
 }
 
 /// Append `block[i]` for each set bit i, lowest first. Gathered in a local buffer first: pushed
-/// one by one, the list's length went through memory at every hit (14 instructions a hit).
+/// one by one, the list's length would go through memory at every hit.
 #[inline(always)]
 fn push_hits(out: &mut Vec<u32>, bits: u64, block: &[u32; BITS]) {
     let mut hits = [0u32; BITS];
@@ -712,18 +711,11 @@ fn merge_from_back(idx: &mut [u32], own: std::ops::Range<usize>, handed: &[(u32,
 /// the positions and h the list is built from, so the sums over it are the same with any
 /// thread count, and a restart that rebuilds the list from its origin gets the same order.
 ///
-/// Measured on an AMD EPYC (family 26, AVX-512; `bench_steps --threads 1`, 4 rounds in 3D and
-/// 6 in 2D, one binary switching by an environment variable, alternated): in 3D the sort was
-/// 38% of the list build's instructions (callgrind, 2 steps: 2.17G of 5.65G; a particle's
-/// ~65 hits come from 27 cells, far from sorted), and without it the neighbour phase fell from
-/// 0.81-0.86 to 0.50-0.51 us/particle-step with the force and density loops unchanged
-/// (0.62-0.65 and 0.60-0.64; 0.21-0.23 both): whole steps 1.71-1.79 -> 1.37-1.42 in the
-/// quieter rounds. In 2D the neighbour phase fell 12% (0.127-0.131 -> 0.112-0.117), but the
-/// force and density loops, which then read their neighbours' fields out of order, took 5-10%
-/// longer, and the steps about 2% longer: so 2D (and 1D, untimed) keep the sort. (Earlier, on a
-/// Zen 3 host, callgrind in 2D: the force loop took 17% more L1 read misses in the box's
-/// order. Sorting each cell's candidates once instead, so that the hits come out in order,
-/// cost as much as the per-list sort in 3D and more in 2D.)
+/// In 3D a particle's ~65 hits come from 27 cells, far from sorted: sorting them is a large
+/// part of the list build, and the loops over the list run no faster for it. In 2D the force
+/// and density loops read their neighbours' fields in memory order from a sorted list and gain
+/// more than the sort costs (1D follows 2D). Sorting makes 3D steps about 25% longer, and not
+/// sorting makes 2D steps about 2% longer (`bench_steps --threads 1`, `sorts_lists` changed).
 #[inline(always)]
 pub const fn sorts_lists<const D: usize>() -> bool {
     D < 3

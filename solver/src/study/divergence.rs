@@ -270,8 +270,8 @@ fn cleaning_only(steps: u64) -> TraceOptions {
 /// `sigma`; the Borve correction is off because it does not conserve energy (its drift would
 /// hide the cleaning's), and the viscosity and resistivity heat what they remove, so the
 /// total E_kin + E_th + E_mag + E_psi is conserved by every term but the cleaning form's.
-/// (An earlier version advected a density jump with the flow: no particle crosses it, so
-/// no particle's c_h changed, and the two forms agreed.)
+/// (A density jump advected with the flow would not do: no particle crosses it, so no
+/// particle's c_h changes, and the two forms agree.)
 pub fn variable_ch_setup(nx: usize, form: CleaningForm, sigma: f64) -> Setup {
     let mut s = problems::mhd_blast_2d_with(nx, 10.0, 100.0, 1.0, 0.125);
     s.physics.borve = None;

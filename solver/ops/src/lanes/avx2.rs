@@ -1,8 +1,7 @@
 //! The AVX2 lane set: a lane group in one 256-bit register, written with the intrinsics.
 //!
-//! Left to itself, the compiler vectorised the portable `Lanes` only in part inside the AVX2
-//! copies of the loops (half-width and single-lane operations, shuffles between them: in the
-//! 2D force loop, 2434 instructions per lane group, more than the 3D loop's). Here each
+//! The compiler vectorises the portable `Lanes` only in part inside the AVX2 copies of the
+//! loops (half-width and single-lane operations, with shuffles between them). Here each
 //! operation is one instruction or a fixed short sequence.
 //!
 //! Every method is `#[inline(always)]` and has no target feature of its own: it is inlined into

@@ -1,10 +1,9 @@
 //! The SSE2 lane set: a lane group in two 128-bit registers, written with the intrinsics.
 //!
-//! SSE2 is the x86-64 baseline, so these run on any x86-64 CPU and need no check. With the
-//! portable `Lanes` the baseline force loop took 1.10x (2D) and 0.94x (3D) its hand-written
-//! twin's time, with these 0.88x and 0.77x (`bench_kernels`, EPYC host): the compiler had
-//! vectorised the portable set only in part. SSE2 has no blend, so a select is and / and-not
-//! / or.
+//! SSE2 is the x86-64 baseline, so these run on any x86-64 CPU and need no check. The compiler
+//! vectorises the portable `Lanes` only in part: with these the baseline force loop runs in
+//! 0.88x (2D) and 0.77x (3D) its hand-written twin's time, with `Lanes` in 1.10x and 0.94x
+//! (`bench_kernels`). SSE2 has no blend, so a select is and / and-not / or.
 use super::{LaneMask, LaneVec, LANES};
 use std::arch::x86_64::*;
 

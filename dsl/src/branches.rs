@@ -116,6 +116,7 @@ pub fn arrange(
         done: vec![false; n],
         stmts,
     };
+    #[allow(clippy::too_many_arguments)] // the emitter's state, passed down the recursion
     fn emit(
         x: Id,
         em: &mut Emit,

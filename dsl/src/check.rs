@@ -34,13 +34,13 @@ impl Errors {
 fn dup_check<'a>(errs: &mut Errors, what: &str, names: impl IntoIterator<Item = &'a Ident>) {
     let mut seen: HashMap<String, &Ident> = HashMap::new();
     for n in names {
-        if seen.contains_key(&n.to_string()) {
+        if let std::collections::hash_map::Entry::Vacant(e) = seen.entry(n.to_string()) {
+            e.insert(n);
+        } else {
             errs.push(
                 n.span(),
                 format!("duplicate {what} `{n}`: each {what} must have its own name"),
             );
-        } else {
-            seen.insert(n.to_string(), n);
         }
     }
 }
@@ -92,7 +92,7 @@ pub fn check_module(m: &Module) -> syn::Result<()> {
     dup_check(&mut errs, "parameter", m.params.iter());
     dup_check(&mut errs, "loop", m.loops.iter().map(|l| &l.name));
     for f in &m.fields {
-        if m.params.iter().any(|p| *p == f.name) {
+        if m.params.contains(&f.name) {
             errs.push(
                 f.name.span(),
                 format!("`{}` is declared both as a field and as a parameter", f.name),

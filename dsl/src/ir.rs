@@ -206,6 +206,8 @@ impl Dag {
     // Negations are absorbed or moved outwards by identities that are exact in IEEE
     // arithmetic (a + (-b) == a - b, (-a) b == -(a b)), so they change no result's bits
     // (beyond the sign of a zero) and cost no instruction where an add or a sum takes them.
+    // a guard `x == 0.0` says plainly that both zeros match
+    #[allow(clippy::redundant_guards)]
     pub fn add(&mut self, a: Id, b: Id) -> Id {
         match (self.const_value(a), self.const_value(b)) {
             (Some(x), Some(y)) => self.konst(x + y),
@@ -225,6 +227,7 @@ impl Dag {
             }
         }
     }
+    #[allow(clippy::redundant_guards)] // as in `add`
     pub fn sub(&mut self, a: Id, b: Id) -> Id {
         match (self.const_value(a), self.const_value(b)) {
             (Some(x), Some(y)) => self.konst(x - y),
@@ -244,6 +247,7 @@ impl Dag {
             _ => self.intern(Node::Sub(a, b), Level::Const),
         }
     }
+    #[allow(clippy::redundant_guards)] // as in `add`
     pub fn mul(&mut self, a: Id, b: Id) -> Id {
         match (self.const_value(a), self.const_value(b)) {
             (Some(x), Some(y)) => self.konst(x * y),
@@ -270,6 +274,7 @@ impl Dag {
             }
         }
     }
+    #[allow(clippy::redundant_guards)] // as in `add`
     pub fn div(&mut self, a: Id, b: Id) -> Id {
         match (self.const_value(a), self.const_value(b)) {
             (Some(x), Some(y)) if y != 0.0 => self.konst(x / y),

@@ -5,6 +5,9 @@
 //! scalar DAG of [`ir`], where common subexpressions of all fused operators merge and a-only
 //! factors are marked for hoisting), [`emit`] (unrolled Rust). The proc-macro crate
 //! `sphdsl-macros` is a thin wrapper over [`expand`].
+//! (clippy's needless_range_loop is allowed: component loops index several arrays by the
+//! same k, as the formulas do)
+#![allow(clippy::needless_range_loop)]
 pub mod ast;
 pub mod branches;
 pub mod check;

@@ -7,7 +7,9 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// The body of the `sph_ops! { .. }` invocation in a solver source file.
 fn module_of(file: &str) -> TokenStream {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../solver/ops/src/ops").join(file);
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../solver/ops/src/ops")
+        .join(file);
     let text = std::fs::read_to_string(&path).unwrap();
     let start = text.find("sph_ops! {").expect("an sph_ops! invocation") + "sph_ops! ".len();
     let body = &text[start..];
@@ -107,14 +109,20 @@ fn fuzz(file: &str, mutants: usize, seed: u64) {
         match r {
             Ok(Ok(())) => compiled += 1,
             Ok(Err(e)) => {
-                assert!(!e.to_string().trim().is_empty(), "{file}: an error without a message for\n{text}");
+                assert!(
+                    !e.to_string().trim().is_empty(),
+                    "{file}: an error without a message for\n{text}"
+                );
                 refused += 1;
             }
             Err(_) => panic!("{file}: the compiler panicked on this mutant:\n{text}"),
         }
     }
     eprintln!("{file}: {mutants} mutants, {compiled} compile, {refused} refused with errors");
-    assert!(refused > mutants / 10, "{file}: the mutations should mostly break it ({refused} refused)");
+    assert!(
+        refused > mutants / 10,
+        "{file}: the mutations should mostly break it ({refused} refused)"
+    );
 }
 
 #[test]

@@ -168,14 +168,14 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<D>, reps: usiz
     }
     let t = Interleaved::run(reps, &mut loops);
     drop(loops);
-    if lanes.is_some() {
+    if let Some((base, wide)) = lanes {
         assert!(
             o6.iter()
                 .zip(o7.iter())
                 .all(|(a, b)| format!("{a:?}") == format!("{b:?}")),
             "the lane form gave other bits in {} than in {}",
-            lanes.unwrap().1 .0.name(),
-            lanes.unwrap().0 .0.name()
+            wide.0.name(),
+            base.0.name()
         );
     }
     rows.push(Row {

@@ -275,12 +275,12 @@ pub fn evaluate<const D: usize>(
         // B of this evaluation, B/rho times the density each particle's h implies (as
         // Phantom's density loop takes it); the primitives replace it with the summed density's
         let Particles { b, bevol, m, h, .. } = &mut *p;
-        b.par_iter_mut().zip(bevol.par_iter().zip(m.par_iter().zip(h.par_iter()))).for_each(
-            |(b, (be, (&m, &h)))| {
+        b.par_iter_mut()
+            .zip(bevol.par_iter().zip(m.par_iter().zip(h.par_iter())))
+            .for_each(|(b, (be, (&m, &h)))| {
                 let rho = m * (hfact / h).powi(D as i32);
                 *b = [be[0] * rho, be[1] * rho, be[2] * rho];
-            },
-        );
+            });
     }
     // the density outputs go straight into the particle storage, chunk by chunk; only the new
     // h waits in a buffer, since every particle's search reads the old h of the others
@@ -300,7 +300,14 @@ pub fn evaluate<const D: usize>(
         ..
     } = &mut *p;
     // the accelerations of the last force evaluation (the Cullen-Dehnen switch's D(div v)/Dt)
-    let inp = density::Inputs { x, h, m, v, acc: dvdt, B: b };
+    let inp = density::Inputs {
+        x,
+        h,
+        m,
+        v,
+        acc: dvdt,
+        B: b,
+    };
     // a grid for the rare particle whose h outgrows its list, built by the first that needs it
     let grid = LazyGrid::<D> {
         grid: std::sync::OnceLock::new(),
@@ -720,6 +727,7 @@ fn solve_h<const D: usize>(
         let out = eval.eval(inp, &density::Params {}, bnd, &ai, list);
         let f = out.rho - rhoh(h);
         let fp = out.drhodh + D as f64 * rhoh(h) / h;
+        #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must take this branch: the negated comparison is true for it
         if !(fp > 0.0) || !f.is_finite() {
             break;
         }

@@ -290,7 +290,7 @@ impl Run {
     fn predict(&mut self, dt: f64) -> Result<(), SolverError> {
         // by the step count and the state, which a snapshot keeps: a restarted run re-sorts
         // at the same steps
-        if self.numerics.reorder_every > 0 && self.steps % self.numerics.reorder_every == 0 {
+        if self.numerics.reorder_every > 0 && self.steps.is_multiple_of(self.numerics.reorder_every) {
             let t = Instant::now();
             let (x, h, r, bnd) = (&self.p.x, &self.p.h, self.radius(), &self.domain.bnd);
             let scattered = in_dim!(self.dim, scattered_share(x, h, r, bnd));

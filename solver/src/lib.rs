@@ -1,6 +1,9 @@
 //! `spmhd`: smoothed particle magnetohydrodynamics with constrained hyperbolic divergence
 //! cleaning (Tricco & Price 2012; the psi/c_h form of Tricco, Price & Bate 2016), assembled
 //! from kernels that the `sph_ops!` DSL generates.
+//! (clippy's needless_range_loop is allowed: component loops index several arrays by the
+//! same k, as the formulas do)
+#![allow(clippy::needless_range_loop)]
 extern crate self as spmhd;
 
 pub mod analysis;

@@ -30,7 +30,9 @@ pub fn scattered_share<const D: usize>(x: &[[f64; 3]], h: &[f64], radius: f64, b
             let r2 = bnd.r2::<D>(&x[a + 1], &x[a]);
             let reach = radius * h[a].max(h[a + 1]);
             // a NaN distance counts as apart
-            !(r2 <= reach * reach)
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
+            let apart = !(r2 <= reach * reach);
+            apart
         })
         .count();
     apart as f64 / (x.len() - 1) as f64

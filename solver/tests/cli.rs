@@ -236,7 +236,10 @@ fn a_killed_run_leaves_only_whole_snapshots() {
         let rp = write_scene(&dir, &format!("restart{k}.toml"), &restart);
         let o = spmhd(&["validate", &rp]);
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-        eprintln!("killed after {ms} ms: {} whole snapshots, the last restarts", snaps.len());
+        eprintln!(
+            "killed after {ms} ms: {} whole snapshots, the last restarts",
+            snaps.len()
+        );
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -273,7 +276,11 @@ fn a_scene_too_large_validates_at_once_and_is_refused_by_run() {
 #[test]
 fn a_scene_named_like_a_path_is_refused() {
     let dir = tmpdir("escape");
-    let path = write_scene(&dir, "escape.toml", &GOOD.replacen("name = \"cli_test\"", "name = \"../../escaped\"", 1));
+    let path = write_scene(
+        &dir,
+        "escape.toml",
+        &GOOD.replacen("name = \"cli_test\"", "name = \"../../escaped\"", 1),
+    );
     for cmd in ["validate", "run"] {
         let o = spmhd(&[cmd, &path]);
         assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));

@@ -2,6 +2,7 @@
 //! symmetric div B with difference grad psi) satisfy the discrete identity to round-off with
 //! non-uniform h and Omega != 1; difference with difference does not, nor does ndspmhd's
 //! pair-averaged difference operator (defined here, outside the solver, in the DSL).
+#![allow(clippy::needless_range_loop)] // component loops index several arrays by the same k
 use spmhd::config::DivBOperator;
 use spmhd::conjugacy::{check, check_cleaning_pair};
 use spmhd::derivs::Domain;

@@ -6,6 +6,7 @@
 //! difference operators are exact for linear fields (SPEC.md 7 item 4) and the symmetric
 //! ones too where h, rho and Omega are uniform. Open boundaries: particles within two
 //! kernel radii of an edge are masked out.
+#![allow(clippy::needless_range_loop)] // component loops index several arrays by the same k
 use spmhd::config::*;
 use spmhd::derivs::Domain;
 use spmhd::integrate::Simulation;

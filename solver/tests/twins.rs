@@ -632,7 +632,14 @@ fn density_cullen_dehnen_and_grad_b_all_kernels_1d_2d_3d() {
             .enumerate()
             {
                 for c in 0..9 {
-                    st.record(&what, a, ["rmatrix", "dv_sum", "da_sum", "grad_b"][t], gt[c], ht[c], sc[t][c]);
+                    st.record(
+                        &what,
+                        a,
+                        ["rmatrix", "dv_sum", "da_sum", "grad_b"][t],
+                        gt[c],
+                        ht[c],
+                        sc[t][c],
+                    );
                 }
             }
             // D(div v)/Dt against the magnitudes of its traces' terms

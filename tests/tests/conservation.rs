@@ -12,11 +12,11 @@ fn jittered_orszag_tang(nx: usize) -> spmhd::setups::Setup {
     let mut r = 0x2545f4914f6cdd1du64;
     let dx = 1.0 / nx as f64;
     for x in s.particles.x.iter_mut() {
-        for k in 0..2 {
+        for xk in x.iter_mut().take(2) {
             r ^= r << 13;
             r ^= r >> 7;
             r ^= r << 17;
-            x[k] += 0.1 * dx * ((r >> 11) as f64 / (1u64 << 53) as f64 - 0.5);
+            *xk += 0.1 * dx * ((r >> 11) as f64 / (1u64 << 53) as f64 - 0.5);
         }
     }
     s

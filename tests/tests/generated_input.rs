@@ -7,8 +7,25 @@ use spmhd::scene;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 const HOSTILE: &[&str] = &[
-    "-1", "0", "1e308", "-1e-300", "nan", "inf", "-inf", "4097", "3", "1.5", "\"\"", "\"../../x\"", "\"M4\"",
-    "\"none\"", "true", "[1, 2]", "{ a = 1 }", "\"\\u00e9\"", "18446744073709551616",
+    "-1",
+    "0",
+    "1e308",
+    "-1e-300",
+    "nan",
+    "inf",
+    "-inf",
+    "4097",
+    "3",
+    "1.5",
+    "\"\"",
+    "\"../../x\"",
+    "\"M4\"",
+    "\"none\"",
+    "true",
+    "[1, 2]",
+    "{ a = 1 }",
+    "\"\\u00e9\"",
+    "18446744073709551616",
 ];
 
 fn mutant(text: &str, next: &mut impl FnMut(usize) -> usize) -> String {
@@ -59,13 +76,18 @@ fn mutated_scenes_are_valid_or_refused_never_a_panic() {
         for _ in 0..300 {
             let m = mutant(text, &mut next);
             let r = catch_unwind(AssertUnwindSafe(|| {
-                scene::parse(&m, "mutant.toml").map(|sc| Plan::new(&sc.physics, sc.numerics.kernel, sc.dim()).map(|_| ()))
+                scene::parse(&m, "mutant.toml")
+                    .map(|sc| Plan::new(&sc.physics, sc.numerics.kernel, sc.dim()).map(|_| ()))
             }));
             match r {
                 Ok(Ok(Ok(()))) => valid += 1,
                 Ok(Ok(Err(e))) => panic!("{name}: a valid scene without a plan ({}):\n{m}", e.0),
                 Ok(Err(e)) => {
-                    assert!(e.0.starts_with("mutant.toml"), "{name}: the message names no place: {}\n{m}", e.0);
+                    assert!(
+                        e.0.starts_with("mutant.toml"),
+                        "{name}: the message names no place: {}\n{m}",
+                        e.0
+                    );
                     refused += 1;
                 }
                 Err(_) => panic!("{name}: the scene parser panicked on:\n{m}"),

@@ -1,4 +1,5 @@
 //! 2D Orszag-Tang vortex to t = 0.5 (SPEC.md 6.4) at the default Courant number 0.3.
+#![allow(clippy::needless_range_loop)] // component loops index several arrays by the same k
 use spmhd::config::*;
 use spmhd::diagnostics::compute;
 use spmhd::integrate::Simulation;

@@ -22,7 +22,12 @@ struct Measured {
 }
 
 fn measure(tr: &Trace) -> Measured {
-    assert!(tr.failure.is_none(), "{}: {}", tr.label, tr.failure.as_deref().unwrap_or(""));
+    assert!(
+        tr.failure.is_none(),
+        "{}: {}",
+        tr.label,
+        tr.failure.as_deref().unwrap_or("")
+    );
     let d0 = tr.diags[0];
     let moved = tr.diags.iter().map(|d| (d.e_kin - d0.e_kin).abs()).fold(0.0, f64::max);
     let energy = tr.diags.iter().map(|d| (d.e_tot - d0.e_tot).abs()).fold(0.0, f64::max) / moved;

@@ -195,6 +195,7 @@ pub trait LaneVec:
     fn splat(self, v: f64) -> Self;
     /// `f(b)` for each neighbour index of the group.
     fn load(self, bs: &Self::Idx, f: impl Fn(usize) -> f64) -> Self;
+    #[allow(clippy::wrong_self_convention)] // the receiver is the lane set the value is made in
     fn from_array(self, a: Self::Arr) -> Self;
     fn to_array(self) -> Self::Arr;
     /// The first `k` lanes hold.

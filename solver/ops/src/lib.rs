@@ -7,6 +7,9 @@
 //! A crate of its own so that the generated loops are compiled once: a crate's unit-test
 //! harness recompiles the crate, and this crate's unit tests (lane sets, kernels) leave the
 //! loops out; the loops are tested through the solver (`solver/tests/`).
+//! (clippy's needless_range_loop is allowed: component loops index several arrays by the
+//! same k, as the formulas do)
+#![allow(clippy::needless_range_loop)]
 pub mod kernels;
 pub mod lanes;
 #[cfg(not(test))]

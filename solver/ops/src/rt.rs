@@ -52,8 +52,8 @@ impl Boundary {
     /// `lengths[k] = Some(L)` for a periodic axis.
     pub fn new(lengths: [Option<f64>; 3]) -> Self {
         let mut b = Self::default();
-        for k in 0..3 {
-            if let Some(l) = lengths[k] {
+        for (k, l) in lengths.into_iter().enumerate() {
+            if let Some(l) = l {
                 b.period[k] = l;
                 b.inv_period[k] = 1.0 / l;
             }

@@ -120,6 +120,9 @@ const fn kind_of<K: Kernel>() -> KernelKind {
 /// fixed (one copy per valid value of them).
 macro_rules! forms {
     ($lp:ident, $coarse:ident, $fixed:ident, $general_in:ident, $general:ident) => {
+        // one arm per instruction set, its `if const` inside: an arm cannot be `cfg`'d and
+        // const-guarded at once
+        #[allow(clippy::collapsible_match)]
         fn $fixed<K: Kernel, const D: usize, const KEY: u64>(
             eff: &$lp::Effects,
             isa: Option<LaneIsa>,
@@ -152,6 +155,7 @@ macro_rules! forms {
             missing()
         }
 
+        #[allow(clippy::collapsible_match)] // as in `$fixed`
         fn $general_in<K: Kernel, const D: usize, const MASK: u64, const BITS: u64>(
             eff: &$lp::Effects,
             isa: Option<LaneIsa>,

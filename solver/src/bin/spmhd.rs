@@ -143,7 +143,10 @@ fn main() -> ExitCode {
             // scene larger than the machine's memory
             let fits = scene::estimate::estimate(&sc)
                 .and_then(|est| scene::estimate::check_fits(&sc, &est, scene::estimate::available_bytes()));
-            if let Err(e) = spmhd::scene::restart::check_restart(&sc).map_err(|e| e.to_string()).and(fits.map_err(|e| e.0)) {
+            if let Err(e) = spmhd::scene::restart::check_restart(&sc)
+                .map_err(|e| e.to_string())
+                .and(fits.map_err(|e| e.0))
+            {
                 eprintln!("error: {e}");
                 return ExitCode::from(2);
             }

@@ -89,6 +89,7 @@ pub struct Grid {
 pub fn extent(p: &Particles, domain: &Domain) -> ([f64; 2], [f64; 2]) {
     let mut ext = [[domain.lo[0], domain.hi[0]], [domain.lo[1], domain.hi[1]]];
     for (k, e) in ext.iter_mut().enumerate() {
+        #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must take this branch: the negated comparison is true for it
         if !(e[1] > e[0]) || !e[0].is_finite() || !e[1].is_finite() {
             let lo = p.x.iter().map(|x| x[k]).fold(f64::INFINITY, f64::min);
             let hi = p.x.iter().map(|x| x[k]).fold(f64::NEG_INFINITY, f64::max);
@@ -363,6 +364,7 @@ fn tick_label(v: f64, step: f64) -> String {
 /// Round tick values between lo and hi (about n of them), and their step.
 fn round_ticks(lo: f64, hi: f64, n: usize) -> (Vec<f64>, f64) {
     let span = hi - lo;
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must take this branch: the negated comparison is true for it
     if !(span > 0.0) {
         return (vec![lo], 1.0);
     }

@@ -297,6 +297,7 @@ impl<const D: usize> CellGrid<D> {
         // each chunk's final block, its own hits merged with the pairs handed to its particles
         // (disjoint sets, both in index order), trimmed to its exact size: a list is about a
         // quarter of the solver's memory, and a block grown by doubling holds up to twice it
+        #[allow(clippy::type_complexity)] // (the block, its (particle, start, length) index)
         let finals: Vec<(Vec<u32>, Vec<(u32, u32, u32)>)> = chunks
             .into_par_iter()
             .map(|ch| {
@@ -640,7 +641,7 @@ const BITS: usize = 64;
 /// reach a). Without a branch per value.
 #[inline(always)]
 fn hit_bits<const AVX2: bool, const GIVE: bool>(r2: &[f64], t: f64, rb2: &[f64]) -> (u64, u64) {
-    debug_assert!(r2.len() <= BITS && r2.len() % 4 == 0 && (!GIVE || rb2.len() == r2.len()));
+    debug_assert!(r2.len() <= BITS && r2.len().is_multiple_of(4) && (!GIVE || rb2.len() == r2.len()));
     #[cfg(target_arch = "x86_64")]
     if AVX2 {
         use std::arch::x86_64::*;

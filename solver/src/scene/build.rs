@@ -53,7 +53,9 @@ impl Scene {
         // the name is a folder under the output directory: never a path out of it
         let name_ok = !s.name.is_empty()
             && !s.name.starts_with('.')
-            && s.name.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
+            && s.name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
         if !name_ok {
             return Err(bad(
                 origin,
@@ -198,7 +200,7 @@ impl Scene {
                     },
                     // the force loop's own values (`effect div_b` in force_ops.rs)
                     div_b: DivBOperator::parse(choice(origin, "physics.cleaning.div_b", &c.div_b)?)
-                    .expect("one of its own names"),
+                        .expect("one of its own names"),
                 })
             }
         };
@@ -255,7 +257,7 @@ impl Scene {
                         _ => ResistivitySwitch::Constant,
                     },
                     signal: ResistivitySignal::parse(choice(origin, "physics.resistivity.signal", &r.signal)?)
-                    .expect("one of its own names"),
+                        .expect("one of its own names"),
                 })
             }
         };

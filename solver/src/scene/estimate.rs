@@ -42,7 +42,10 @@ pub fn estimate(scene: &Scene) -> Result<Estimate, SceneError> {
     } else {
         let (n1, n2) = (count(EXACT_UP_TO / 2)? as f64, count(EXACT_UP_TO)? as f64);
         let power = (n2 / n1).log2();
-        ((n2 * (res as f64 / EXACT_UP_TO as f64).powf(power)).round() as usize, false)
+        (
+            (n2 * (res as f64 / EXACT_UP_TO as f64).powf(power)).round() as usize,
+            false,
+        )
     };
     Ok(Estimate {
         particles,
@@ -55,7 +58,11 @@ pub fn estimate(scene: &Scene) -> Result<Estimate, SceneError> {
 pub fn available_bytes() -> Option<f64> {
     let s = std::fs::read_to_string("/proc/meminfo").ok()?;
     let line = s.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    line.split_whitespace().nth(1)?.parse::<f64>().ok().map(|kb| kb * 1024.0)
+    line.split_whitespace()
+        .nth(1)?
+        .parse::<f64>()
+        .ok()
+        .map(|kb| kb * 1024.0)
 }
 
 /// An error if the scene's estimated memory exceeds `available` bytes.

@@ -76,7 +76,12 @@ fn malformed_toml_is_reported_with_its_line() {
 /// key and table present (a new field in `schema.rs` fails to compile here until it is added).
 fn every_key() -> Vec<String> {
     let full = SceneFile {
-        scene: SceneSection { name: "n".into(), dimension: 2, end_time: 1.0, description: "d".into() },
+        scene: SceneSection {
+            name: "n".into(),
+            dimension: 2,
+            end_time: 1.0,
+            description: "d".into(),
+        },
         setup: SetupSection {
             problem: "p".into(),
             resolution: Some(1),
@@ -84,8 +89,15 @@ fn every_key() -> Vec<String> {
             field: Some(1.0),
             file: Some("f".into()),
         },
-        numerics: NumericsSection { hfact: Some(1.2), ..Default::default() },
-        eos: EosSection { kind: "k".into(), gamma: Some(1.4), sound_speed: Some(1.0) },
+        numerics: NumericsSection {
+            hfact: Some(1.2),
+            ..Default::default()
+        },
+        eos: EosSection {
+            kind: "k".into(),
+            gamma: Some(1.4),
+            sound_speed: Some(1.0),
+        },
         physics: PhysicsSection {
             mhd: true,
             euler_potentials: true,
@@ -97,8 +109,17 @@ fn every_key() -> Vec<String> {
                 speed: "s".into(),
                 div_b: "d".into(),
             }),
-            viscosity: Some(ViscositySection { alpha: 1.0, beta: 2.0, switch: "s".into(), alpha_min: Some(0.0) }),
-            resistivity: Some(ResistivitySection { alpha_b: 1.0, switch: "s".into(), signal: "s".into() }),
+            viscosity: Some(ViscositySection {
+                alpha: 1.0,
+                beta: 2.0,
+                switch: "s".into(),
+                alpha_min: Some(0.0),
+            }),
+            resistivity: Some(ResistivitySection {
+                alpha_b: 1.0,
+                switch: "s".into(),
+                signal: "s".into(),
+            }),
             conductivity: Some(ConductivitySection { alpha_u: 1.0 }),
         },
         output: OutputSection::default(),
@@ -113,7 +134,11 @@ fn flatten(prefix: &str, v: &toml::Value, out: &mut Vec<String>) {
     match v {
         toml::Value::Table(t) => {
             for (k, v) in t {
-                let p = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                let p = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
                 flatten(&p, v, out);
             }
         }
@@ -138,7 +163,7 @@ fn documented_defaults_are_the_schema_defaults() {
     let text = "[scene]\nname = \"t\"\ndimension = 2\nend_time = 0.1\n[setup]\nproblem = \"p\"\n[eos]\ntype = \"adiabatic\"\n\
         [physics]\n[physics.cleaning]\nsigma = 0.2\n[physics.viscosity]\n[physics.resistivity]\n[physics.conductivity]\n\
         [output]\n[numerics]\n";
-    let file: SceneFile = toml::from_str(&text).unwrap();
+    let file: SceneFile = toml::from_str(text).unwrap();
     let v = toml::Value::try_from(&file).unwrap();
     let mut checked = 0;
     for k in keys::KEYS {
@@ -164,16 +189,27 @@ fn each_choice_key_accepts_exactly_its_documented_choices() {
     // a value outside the choices is refused with the documented list in the message
     let base: toml::Value = toml::from_str(BUILTIN.iter().find(|(n, _)| *n == "default").unwrap().1).unwrap();
     for k in keys::KEYS {
-        let keys::Allowed::Choices(choices) = k.allowed else { continue };
+        let keys::Allowed::Choices(choices) = k.allowed else {
+            continue;
+        };
         let mut v = base.clone();
         let (table, name) = k.path.rsplit_once('.').unwrap();
         let t = table.split('.').fold(&mut v, |v, t| {
-            v.as_table_mut().unwrap().entry(t).or_insert(toml::Value::Table(Default::default()))
+            v.as_table_mut()
+                .unwrap()
+                .entry(t)
+                .or_insert(toml::Value::Table(Default::default()))
         });
-        t.as_table_mut().unwrap().insert(name.into(), toml::Value::String("no_such_value".into()));
+        t.as_table_mut()
+            .unwrap()
+            .insert(name.into(), toml::Value::String("no_such_value".into()));
         let e = err(&toml::to_string(&v).unwrap());
         assert!(e.contains(&format!("`{}`", k.path)), "{e}");
-        let listed = choices.iter().map(|c| format!("\"{c}\"")).collect::<Vec<_>>().join(", ");
+        let listed = choices
+            .iter()
+            .map(|c| format!("\"{c}\""))
+            .collect::<Vec<_>>()
+            .join(", ");
         assert!(e.ends_with(&format!("allowed: {listed}")), "{}: {e}", k.path);
     }
 }
@@ -224,6 +260,9 @@ fn a_scene_larger_than_the_machine_is_refused_with_its_estimate() {
     let lattice = 4096.0 * 4730.0 * 24.0;
     assert!((est.particles as f64 / lattice - 1.0).abs() < 0.02, "{}", est.particles);
     let e = estimate::check_fits(&s, &est, Some(16e9)).unwrap_err().0;
-    assert!(e.contains(&est.particles.to_string()) && e.contains("GB") && e.contains("setup.resolution"), "{e}");
+    assert!(
+        e.contains(&est.particles.to_string()) && e.contains("GB") && e.contains("setup.resolution"),
+        "{e}"
+    );
     assert!(estimate::check_fits(&s, &est, Some(est.bytes * 1.01)).is_ok());
 }

@@ -92,12 +92,7 @@ pub fn product(a: &[f64; 9], b: &[f64; 9]) -> [f64; 9] {
     p
 }
 
-fn eval_with<K: Kernel, const D: usize, const ALL: bool>(
-    inp: &Inputs,
-    bnd: &Boundary,
-    ai: &A,
-    nbrs: &[u32],
-) -> Out {
+fn eval_with<K: Kernel, const D: usize, const ALL: bool>(inp: &Inputs, bnd: &Boundary, ai: &A, nbrs: &[u32]) -> Out {
     let dim = D as f64;
     let h_a = ai.h;
     let hi_a = 1.0 / h_a;

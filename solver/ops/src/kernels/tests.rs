@@ -87,6 +87,7 @@ fn m4_is_the_cubic_spline_in_scalar_and_lane_forms() {
             (got.0 - w).abs() < 1e-14 && (got.1 - dw).abs() < 1e-14,
             "q = {q}: {got:?}, want ({w}, {dw})"
         );
+        #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must take this branch: the negated comparison is true for it
         if !(q < 2.0) {
             assert_eq!(
                 (got.0.to_bits(), got.1.to_bits()),

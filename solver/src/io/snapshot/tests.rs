@@ -398,7 +398,10 @@ fn a_flipped_bit_is_refused_never_read_silently() {
     }
     // the value 1234.5678 of Coordinates: a flip in it must be refused
     let needle = 1234.5678f64.to_le_bytes();
-    let at = clean.windows(8).position(|w| w == needle).expect("the coordinate is in the file");
+    let at = clean
+        .windows(8)
+        .position(|w| w == needle)
+        .expect("the coordinate is in the file");
     let mut bytes = clean.clone();
     bytes[at + 3] ^= 0x10;
     std::fs::write(&path, &bytes).unwrap();

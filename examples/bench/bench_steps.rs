@@ -1,8 +1,8 @@
-//! Whole-step speed on the peers' problems (PEERS.md): the 2D Orszag-Tang vortex at
-//! 128 x 148 (NDSPMHD: 2.7 us/particle-step on 1 thread) and the 3D Orszag-Tang slab at
-//! 64 x 74 x 24 = 113,664 particles (Phantom: 13.8 us on 1 thread, 7.4 on 2), with 1 and 2
-//! threads, over a fixed number of steps from t = 0; then (with --scaling) the 3D slab at
-//! about 10^4, 10^5 and 10^6 particles, with the exponent of time per step against N.
+//! Whole-step speed on the peers' problems: the 2D Orszag-Tang vortex at 128 x 148
+//! (NDSPMHD's) and the 3D Orszag-Tang slab at 64 x 74 x 24 = 113,664 particles (Phantom's
+//! `orstang`), with 1 and 2 threads, over a fixed number of steps from t = 0; then (with
+//! --scaling) the 3D slab at about 10^4, 10^5 and 10^6 particles, with the exponent of time
+//! per step against N. The peers are timed beside it in one sitting by `peers_sitting.sh`.
 //! Not part of the test command: timings belong in benchmarks.
 //!
 //!     cargo run --release -p spmhd-examples --example bench_steps [-- --steps N --nx3 64 --nx2 128 --only 2d|3d --threads T --switch peers|mm|cd|constant --scaling --shuffle --reorder N --warm T --isa baseline|avx2|avx512 --reps R]
@@ -19,11 +19,7 @@ use spmhd::rt::Kernel;
 use spmhd::setups::{problems, Setup};
 use std::time::Instant;
 
-/// One core's measured double-precision ceiling on this machine kind (PEERS.md: AVX-512 FMA,
-/// built with -march=native).
-const PEAK_GFLOPS_CORE: f64 = 105.0;
-
-/// The ceiling of the widest instruction set our loops run in, at PEERS.md's 2.6 GHz: one add
+/// The ceiling of the widest instruction set our loops run in, at a nominal 2.6 GHz: one add
 /// and one multiply per cycle, each `f64_width` wide (no FMA: we never fuse, for the bits).
 fn isa_gflops_core() -> (&'static str, f64) {
     let isa = spmhd::rt::LaneIsa::best();
@@ -203,7 +199,7 @@ fn phases(ph: &PhaseTimes) -> String {
     )
 }
 
-fn report(name: &str, peer: (&str, f64, Option<f64>), r1: &Result, r2: &Result) {
+fn report(name: &str, r1: &Result, r2: &Result) {
     eprintln!(
         "{name}: {} neighbour-list builds in {} steps; {:.2} density evaluations per particle in each h iteration",
         r1.builds, r1.steps, r1.h_iterations
@@ -211,7 +207,7 @@ fn report(name: &str, peer: (&str, f64, Option<f64>), r1: &Result, r2: &Result) 
     let eff = efficiency(r1, r2);
     let (isa, isa_gflops) = isa_gflops_core();
     println!(
-        "| {name} | {} | {:.1} | {} | {:.3} ({} thr) | {:.3} ({} thr) | {eff:.0}% | {:.0} | {:.2} ({:.1}% of {:.0}; {:.0}% of {isa} {:.1}) | {:.2} | {:.2} |",
+        "| {name} | {} | {:.1} | {} | {:.3} ({} thr) | {:.3} ({} thr) | {eff:.0}% | {:.0} | {:.2} ({:.0}% of {isa} {:.1}) | {:.2} | {:.2} |",
         r1.n,
         r1.neighbours,
         r1.steps,
@@ -221,19 +217,13 @@ fn report(name: &str, peer: (&str, f64, Option<f64>), r1: &Result, r2: &Result) 
         r2.threads,
         r1.pairs / r1.wall / 1e6,
         r1.gflops(),
-        100.0 * r1.gflops() / (PEAK_GFLOPS_CORE * r1.threads as f64),
-        PEAK_GFLOPS_CORE * r1.threads as f64,
         100.0 * r1.gflops() / (isa_gflops * r1.threads as f64),
         isa_gflops * r1.threads as f64,
         r1.bytes as f64 / r1.n as f64 / 1e3,
         r1.peak_mb * 1e3 / r1.n as f64,
     );
-    let (pname, p1, p2) = peer;
-    let mut ratios = format!("  {name}: ours / {pname} = {:.2} ({} thr)", r1.us() / p1, r1.threads);
-    if let Some(p2) = p2 {
-        ratios += &format!(", {:.2} ({} thr)", r2.us() / p2, r2.threads);
-    }
-    println!("{ratios}; phases ({} thr): {}", r1.threads, phases(&r1.phases));
+    // the peers are timed beside this in one sitting: examples/bench/peers_sitting.sh
+    println!("  {name}: phases ({} thr): {}", r1.threads, phases(&r1.phases));
     println!("  phases ({} thr): {}", r2.threads, phases(&r2.phases));
     let step = r1.wall / r1.steps as f64;
     let every = if r1.reorder_every > 0 {
@@ -269,7 +259,7 @@ fn report(name: &str, peer: (&str, f64, Option<f64>), r1: &Result, r2: &Result) 
 }
 
 fn header() {
-    println!("| problem | particles | neighbours | steps | us/particle-step | us/particle-step | parallel efficiency | Mpairs/s | GFLOP/s (share of peak) | arrays kB/particle | peak RSS kB/particle |");
+    println!("| problem | particles | neighbours | steps | us/particle-step | us/particle-step | parallel efficiency | Mpairs/s | GFLOP/s (share of the instruction set's ceiling) | arrays kB/particle | peak RSS kB/particle |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
 }
 
@@ -277,7 +267,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     spmhd_examples::check_flags(
         &args,
-        "bench_steps: whole steps on the peers' problems (PEERS.md), 1 and 2 threads; see the doc comment of examples/bench/bench_steps.rs",
+        "bench_steps: whole steps on the peers' problems, 1 and 2 threads; see the doc comment of examples/bench/bench_steps.rs",
         &[
             ("--steps", true),
             ("--nx2", true),
@@ -376,17 +366,17 @@ fn main() {
             ..Default::default()
         });
         let (a, b) = alternated("2D Orszag-Tang", reps, t1, t2, |t| run::<M4, 2>(&s, steps, t, warm));
-        report("2D Orszag-Tang", ("NDSPMHD", 2.7, None), &a, &b);
+        report("2D Orszag-Tang", &a, &b);
     }
     if only != "2d" && only != "scaling" {
-        // Phantom's scheme (PEERS.md): sigma = 1, alpha_B = 1 with |v x rhat|, conductivity, Borve ramp
+        // Phantom's orstang scheme: sigma = 1, alpha_B = 1 with |v x rhat|, conductivity, Borve ramp
         let mut s = problems::orszag_tang_3d(nx3);
         with_switch(&mut s, 3);
         prepare(&mut s);
         let (a, b) = alternated("3D Orszag-Tang slab", reps, t1, t2, |t| {
             run::<M4, 3>(&s, steps, t, warm)
         });
-        report("3D Orszag-Tang slab", ("Phantom", 13.8, Some(7.4)), &a, &b);
+        report("3D Orszag-Tang slab", &a, &b);
     }
     if args.iter().any(|a| a == "--scaling") || only == "scaling" {
         // the slab keeps its 24 layers: N grows as nx^2

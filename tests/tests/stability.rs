@@ -8,6 +8,9 @@ use spmhd::setups::problems;
 use spmhd::study::{trace, Trace, TraceOptions};
 
 const MIN_SEPARATION: f64 = 0.2;
+/// the symmetric div B over the difference one near the blob's surface: measured 3.03
+/// (`surface_div_b_sym`; 1.000 in the interior), asserted with a margin of 1.5
+const SURFACE_RATIO: f64 = 2.0;
 
 fn check_stable(tr: &Trace, energy_tolerance: f64) {
     assert!(
@@ -60,33 +63,128 @@ fn orszag_tang_to_t_1_with_cleaning_and_no_resistivity() {
 }
 
 #[test]
-fn low_beta_blast_stays_stable() {
-    // plasma beta = 2 P / B^2 = 2 * 0.1 / 25 = 0.008 outside the blast
+fn mhd_blast_to_its_end_time() {
+    // TP12's blast, B = 10 (plasma beta 0.02 outside), to t = 0.2: |dE/E| measured 2.05e-3
+    let tr = trace::<2>(
+        "MHD blast 48, B = 10, to 0.2",
+        problems::mhd_blast_2d(48, 10.0),
+        &TraceOptions::to(0.2),
+    );
+    check_stable(&tr, 3e-3);
+    assert!((tr.last().t - 0.2).abs() < 1e-12);
+}
+
+#[test]
+fn low_beta_blast_to_t_0_2() {
+    // plasma beta = 2 P / B^2 = 2 * 0.1 / 25 = 0.008 outside the blast: |dE/E| measured 4.73e-3
     let s = problems::mhd_blast_2d(48, 5.0);
     let beta = 2.0 * 0.1 / 25.0;
     assert!(beta <= 0.01);
-    let tr = trace::<2>("MHD blast 48, beta 0.008", s, &TraceOptions::to(0.05));
-    check_stable(&tr, 0.02);
+    let tr = trace::<2>("MHD blast 48, beta 0.008, to 0.2", s, &TraceOptions::to(0.2));
+    check_stable(&tr, 7e-3);
+    assert!((tr.last().t - 0.2).abs() < 1e-12);
 }
 
+/// The free-surface blob stays stable with the Borve correction on. The energy that the
+/// correction adds there (9% by t = 0.1, against 0.36% without it) is a property of the
+/// symmetric div B it subtracts, not a bug: the symmetric operator,
+/// rho_a sum_b m_b (B_a/rho_a^2 + B_b/rho_b^2) . grad_a W_ab, is not zeroth-order consistent,
+/// so where the kernel sum is not flat, at a surface facing vacuum, it reads a divergence
+/// the field does not have (three times the difference operator's there, equal to it in the
+/// interior: `surface_div_b_sym`), and the correction's force -B (div B)^sym / rho pushes
+/// the surface. Phantom ramps the term off above plasma beta 10; the blob has beta 8.
 #[test]
-fn magnetised_blob_with_a_free_surface_stays_stable() {
-    let s = problems::magnetised_blob_2d(64, 0.5);
-    let tr = trace::<2>("magnetised blob, free surface", s, &TraceOptions::to(0.1));
-    check_stable(&tr, 0.02);
+fn free_surface_blob_with_the_borve_correction_stays_stable() {
+    let mut s = problems::magnetised_blob_2d(64, 0.5);
+    s.physics.borve = Some(Borve::BetaRamp);
+    let with = trace::<2>("magnetised blob, Borve ramp", s, &TraceOptions::to(0.1));
+    // measured: |dE/E| 8.92e-2 with the ramp, 3.59e-3 without
+    check_stable(&with, 0.12);
+    let without = trace::<2>(
+        "magnetised blob, no Borve",
+        problems::magnetised_blob_2d(64, 0.5),
+        &TraceOptions::to(0.1),
+    );
+    check_stable(&without, 5e-3);
     // it expands into vacuum: the kinetic energy has grown from zero
-    assert!(tr.last().e_kin > 0.01 * tr.diags[0].e_tot);
+    assert!(without.last().e_kin > 0.01 * without.diags[0].e_tot);
+    let gain = |t: &Trace| {
+        t.diags
+            .iter()
+            .map(|d| d.e_tot - t.diags[0].e_tot)
+            .fold(f64::MIN, f64::max)
+    };
+    assert!(
+        gain(&with) > 10.0 * gain(&without).abs(),
+        "the Borve term is what adds the energy"
+    );
 }
 
 #[test]
-fn ten_thousand_steps_of_divergence_advection() {
-    // with the usual dissipation (Morris-Monaghan switch): with none at all, particle noise
-    // grows unchecked over this many steps
-    let mut s = problems::divergence_advection(16, true, false);
-    s.physics.viscosity = Some(Viscosity::morris_monaghan());
+fn surface_div_b_sym() {
+    // the blob's field, measured by both operators: near the surface (within 2h) the
+    // symmetric one reads a divergence several times the difference one's, which vanishes
+    // for a uniform field whatever the particles' arrangement
+    let mut s = problems::magnetised_blob_2d(64, 0.5);
+    s.physics.borve = Some(Borve::Always);
+    let sim = spmhd_tests::sim::<spmhd::kernels::M4, 2>(&s);
+    let p = &sim.p;
+    let mean = |f: &dyn Fn(usize) -> bool, v: &dyn Fn(usize) -> f64| {
+        let idx: Vec<usize> = (0..p.len()).filter(|&a| f(a)).collect();
+        idx.iter().map(|&a| v(a)).sum::<f64>() / idx.len() as f64
+    };
+    let r = |a: usize| (p.x[a][0].powi(2) + p.x[a][1].powi(2)).sqrt();
+    let surface = |a: usize| r(a) > 0.25 - 2.0 * p.h[a];
+    let interior = |a: usize| r(a) < 0.15;
+    let sym = |a: usize| (p.h[a] * p.div_b_sym[a]).abs();
+    let diff = |a: usize| (p.h[a] * p.div_b[a]).abs();
+    let (ss, sd) = (mean(&surface, &sym), mean(&surface, &diff));
+    let (is, id) = (mean(&interior, &sym), mean(&interior, &diff));
+    println!("mean h|div B|: surface symmetric {ss:.3e}, difference {sd:.3e}; interior symmetric {is:.3e}, difference {id:.3e}");
+    assert!(ss > SURFACE_RATIO * sd, "{ss:e} against {sd:e}");
+    assert!((is / id - 1.0).abs() < 0.05, "the interior: {is:e} against {id:e}");
+}
+
+#[test]
+fn ten_thousand_steps_of_orszag_tang_64() {
+    // 64 x 74 = 4,736 particles, 10^4 steps (to t = 33.7): |dE/E| measured 7.69e-3
     let mut to = TraceOptions::to(f64::INFINITY);
     to.max_steps = Some(10_000);
-    let tr = trace::<2>("divergence advection, 10 000 steps", s, &to);
+    let tr = trace::<2>("Orszag-Tang 64, 10^4 steps", problems::orszag_tang_2d(64), &to);
     assert_eq!(tr.steps, 10_000);
-    check_stable(&tr, 0.01);
+    check_stable(&tr, 1e-2);
+}
+
+/// The negative controls: the non-conjugate pairing (difference div B with difference
+/// grad psi, Price & Monaghan 2005) on the same runs at Courant 0.3. At the moving density
+/// jump it blows up (the time step collapses to zero by t = 0.89, the energy to 1e148)
+/// where the constrained scheme keeps |dE/E| at 6.0e-4 to t = 2. At the free surface (to
+/// t = 0.1) and in Orszag-Tang 64 (to t = 1) it does not fail: |dE/E| 1.19e-2 against
+/// 3.59e-3, and 7.04e-3 against 7.00e-3.
+#[test]
+fn non_conjugate_cleaning_blows_up_where_constrained_does_not() {
+    let mut s = problems::divergence_advection(32, true, true);
+    if s.physics.cleaning.is_none() {
+        s.physics.cleaning = Some(Cleaning {
+            sigma: 0.2,
+            ..Default::default()
+        });
+    }
+    let constrained = trace::<2>("density jump, constrained", s.clone(), &TraceOptions::to(2.0));
+    check_stable(&constrained, 1e-3);
+    s.physics.cleaning.as_mut().expect("cleaning is on").div_b = DivBOperator::NonConjugate;
+    let pm05 = trace::<2>("density jump, non-conjugate", s, &TraceOptions::to(2.0));
+    let e0 = pm05.diags[0].e_tot;
+    let worst = pm05
+        .diags
+        .iter()
+        .map(|d| ((d.e_tot - e0) / e0).abs())
+        .fold(0.0, f64::max);
+    println!(
+        "non-conjugate: {} steps to t = {:.3}, {}, |dE/E| up to {worst:.2e}",
+        pm05.steps,
+        pm05.last().t,
+        pm05.failure.as_deref().unwrap_or("no failure")
+    );
+    assert!(pm05.failure.is_some() || !worst.is_finite() || worst > 1.0);
 }

@@ -493,7 +493,9 @@ fn line_plot(
     area.draw_text(title, &(FONT, 24).into_font().color(&BLACK), (84, 14))
         .map_err(&e)?;
     let mut cb = ChartBuilder::on(area);
-    let legend_w = if legend { 200 } else { 0 };
+    // the legend's width from its longest label (about 10 px a character at this size)
+    let longest = series.iter().map(|s| s.name.chars().count()).max().unwrap_or(0) as i32;
+    let legend_w = if legend { 60 + 10 * longest } else { 0 };
     cb.margin_top(64)
         .margin_right(30 + legend_w)
         .x_label_area_size(60)

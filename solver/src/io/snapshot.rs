@@ -1,8 +1,11 @@
-//! HDF5 snapshots with `hdf5-pure` (no system library). The layout follows SWIFT/Gadget
-//! names where it can, so that h5py reads it directly and SPH loaders find what they expect:
+//! HDF5 snapshots with `hdf5-pure` (no system library). The layout is Gadget's HDF5 one where
+//! it has a name (yt's Gadget frontend loads it: `yt.load("snap_00001.h5")`; its domain is
+//! [0, BoxSize]^3, so a box not at the origin needs `bounding_box=` from BoxLo and BoxHi),
+//! and SWIFT's names for the MHD fields; h5py reads it directly:
 //!
 //! ```text
-//! /Header                  attributes: Time, Step, Dimension, BoxSize[3] (hi - lo), BoxLo[3],
+//! /Header                  attributes: Time, Step, Dimension, BoxSize (the largest side, as
+//!                          Gadget's cubic box), BoxLo[3],
 //!                          BoxHi[3], Periodic[3], NumPart_ThisFile[6], NumPart_Total[6],
 //!                          NumPart_Total_HighWord[6], MassTable[6], NumFilesPerSnapshot,
 //!                          Redshift, Units ("code units, mu0 = 1"), Code, Kernel, Scene (TOML),
@@ -10,9 +13,9 @@
 //! /PartType0/Coordinates               (n, 3) f64  x (all three components, whatever the dimension)
 //!           /Velocities                (n, 3) f64  v
 //!           /Masses                    (n)    f64  m
-//!           /SmoothingLengths          (n)    f64  h
-//!           /Densities                 (n)    f64  rho
-//!           /InternalEnergies          (n)    f64  u (specific)
+//!           /SmoothingLength           (n)    f64  h
+//!           /Density                   (n)    f64  rho
+//!           /InternalEnergy            (n)    f64  u (specific)
 //!           /MagneticFluxDensities     (n, 3) f64  B = rho * (B/rho)
 //!           /MagneticFluxDensitiesPerDensity (n, 3) f64  B/rho, the evolved variable
 //!           /CleaningField             (n)    f64  psi/c_h (or psi in the TP12 form), evolved
@@ -67,7 +70,9 @@ impl Checksummed for hdf5_pure::DatasetBuilder {
 }
 
 pub const UNITS: &str = "code units, mu0 = 1";
-pub const VERSION: i64 = 1;
+/// 2: Gadget's names for h, rho and u, a scalar BoxSize, checksummed datasets (version 1
+/// files, with SWIFT's plural names, are read too)
+pub const VERSION: i64 = 2;
 
 /// What a snapshot holds.
 #[derive(Clone, Debug)]
@@ -221,13 +226,13 @@ pub fn snapshot_bytes(
 
     // header
     let mut hd = fb.create_group("Header");
-    let size: Vec<f64> = (0..3).map(|k| domain.hi[k] - domain.lo[k]).collect();
+    let size = (0..3).map(|k| domain.hi[k] - domain.lo[k]).fold(0.0, f64::max);
     let periodic: Vec<i32> = (0..3).map(|k| (domain.bnd.period[k] > 0.0) as i32).collect();
     hd.set_attr("Time", AttrValue::F64(t));
     hd.set_attr("Redshift", AttrValue::F64(0.0));
     hd.set_attr("Step", AttrValue::I64(step as i64));
     hd.set_attr("Dimension", AttrValue::I32(dim as i32));
-    hd.set_attr("BoxSize", AttrValue::F64Array(size));
+    hd.set_attr("BoxSize", AttrValue::F64(size));
     hd.set_attr("BoxLo", AttrValue::F64Array(domain.lo.to_vec()));
     hd.set_attr("BoxHi", AttrValue::F64Array(domain.hi.to_vec()));
     hd.set_attr("Periodic", AttrValue::I32Array(periodic));
@@ -279,9 +284,9 @@ pub fn snapshot_bytes(
     );
     vec3(&mut g, "Velocities", v, "velocities");
     scal(&mut g, "Masses", m, "masses");
-    scal(&mut g, "SmoothingLengths", h, "smoothing lengths h");
-    scal(&mut g, "Densities", rho, "SPH densities");
-    scal(&mut g, "InternalEnergies", u, "specific thermal energies");
+    scal(&mut g, "SmoothingLength", h, "smoothing lengths h");
+    scal(&mut g, "Density", rho, "SPH densities");
+    scal(&mut g, "InternalEnergy", u, "specific thermal energies");
     vec3(&mut g, "MagneticFluxDensities", &bfield, "B = rho (B/rho), mu0 = 1");
     vec3(
         &mut g,
@@ -520,14 +525,22 @@ fn parse(bytes: Vec<u8>) -> Result<Snapshot, String> {
     let s3 =
         |g: &hdf5_pure::Group, gname: &str, name: &str| read_f64s(g, gname, name, n, Some(3), false).map(|v| to3(&v));
 
+    // Gadget's name, or SWIFT's plural of version 1
+    let named = |gadget: &'static str, swift: &'static str| {
+        if pt.dataset(gadget).is_ok() {
+            gadget
+        } else {
+            swift
+        }
+    };
     let mut p = Particles::new(
         s3(&pt, "PartType0", "Coordinates")?,
         s1(&pt, "PartType0", "Masses")?,
-        s1(&pt, "PartType0", "SmoothingLengths")?,
+        s1(&pt, "PartType0", named("SmoothingLength", "SmoothingLengths"))?,
     );
     p.v = s3(&pt, "PartType0", "Velocities")?;
-    p.u = s1(&pt, "PartType0", "InternalEnergies")?;
-    p.rho = s1(&pt, "PartType0", "Densities")?;
+    p.u = s1(&pt, "PartType0", named("InternalEnergy", "InternalEnergies"))?;
+    p.rho = s1(&pt, "PartType0", named("Density", "Densities"))?;
     p.bevol = s3(&pt, "PartType0", "MagneticFluxDensitiesPerDensity")?;
     p.psi_ev = s1(&pt, "PartType0", "CleaningField")?;
     p.c_h = s1(&pt, "PartType0", "CleaningSpeed")?;

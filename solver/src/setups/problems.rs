@@ -543,8 +543,9 @@ pub fn magnetised_blob_2d(nx: usize, b0: f64) -> Setup {
             eos: Eos::Adiabatic { gamma },
             mhd: true,
             // no Borve term: at beta = 8 there is no tensile instability to stop, and at a vacuum
-            // edge the symmetric div B it subtracts is an edge effect: it injects 9% of the
-            // total energy by t = 0.1 here (the term is not conservative)
+            // edge the symmetric div B it subtracts reads three times the difference one's
+            // divergence, an edge effect of the operator: with the term the blob gains 9% of
+            // its energy by t = 0.1 (tests/tests/stability.rs measures both)
             borve: None,
             cleaning: Some(Cleaning {
                 sigma: 0.2,

@@ -525,8 +525,9 @@ over-cleaning c_h = 4 v_fast (Tricco, Price & Bate 2016; Phantom's `overcleanfac
             "no control",
             "resistivity only",
             "damped cleaning",
-            "cleaning / resistivity",
-            "cleaning / no control",
+            "over-cleaned (c_h = 4 v_fast)",
+            "cleaning / resistivity (damped / over-cleaned)",
+            "cleaning / no control (damped / over-cleaned)",
         ],
         &rows,
     );
@@ -541,8 +542,7 @@ to t = 0.2 (the scene's end time), damped cleaning (σ = 0.2, psi/c_h), \
 the div B in the psi equation either the difference operator (with symmetric grad psi) or the symmetric one \
 (with difference grad psi); both pairings are conjugate. The symmetric operator also measures particle disorder \
 (the talk: it sees \"irregularities in magnetic field + particle disorder\"), which the shocked shell has plenty of, \
-so the cleaning removes magnetic energy to correct a divergence that is not there. An earlier version of this \
-study stopped at t = 0.05, where the two differ by 0.1% and the claim could not be seen.",
+so the cleaning removes magnetic energy to correct a divergence that is not there. At t = 0.05 the two differ by 0.1%: the claim shows only over the whole run.",
         sz.blast
     ));
     let curves: Vec<Curve> = b

@@ -153,7 +153,7 @@ fn derived_fields_are_what_the_header_says() {
     let h = f.group("Header").unwrap().attrs().unwrap();
     assert_eq!(h["Units"].as_str(), Some(UNITS));
     assert_eq!(h["NumPart_ThisFile"].to_i64s().unwrap()[0], 10);
-    assert_eq!(h["BoxSize"].to_f64s().unwrap(), vec![1.0, 1.0, 0.0]);
+    assert_eq!(h["BoxSize"].to_f64s().unwrap(), vec![1.0]);
 }
 
 #[test]
@@ -285,7 +285,7 @@ print("time", repr(float(h["Time"])))
 print("step", int(h["Step"]))
 print("dim", int(h["Dimension"]))
 print("npart", int(h["NumPart_ThisFile"][0]))
-print("box", " ".join(repr(float(b)) for b in h["BoxSize"]))
+print("box", repr(float(h["BoxSize"])))
 print("units", s(h["Units"]))
 print("scene_ok", s(h["Scene"]) == sys.argv[2])
 print("coords", g["Coordinates"].shape, repr(float(g["Coordinates"][7, 1])))
@@ -293,7 +293,7 @@ print("B", g["MagneticFluxDensities"].shape, repr(float(g["MagneticFluxDensities
 print("names", ",".join(sorted(g.keys())))
 print("restart", ",".join(sorted(f["RestartState"].keys())))
 print("allx", " ".join(repr(float(c)) for c in g["Coordinates"][()].ravel()))
-print("allh", " ".join(repr(float(c)) for c in g["SmoothingLengths"][()]))
+print("allh", " ".join(repr(float(c)) for c in g["SmoothingLength"][()]))
 "#;
     let out = std::process::Command::new(&python)
         .args(["-c", script, path.to_str().unwrap(), SCENE])
@@ -317,7 +317,7 @@ print("allh", " ".join(repr(float(c)) for c in g["SmoothingLengths"][()]))
     assert_eq!(line("step"), "step 12");
     assert_eq!(line("dim"), "dim 2");
     assert_eq!(line("npart"), "npart 30");
-    assert_eq!(line("box"), "box 1.0 1.0 0.0");
+    assert_eq!(line("box"), "box 1.0");
     assert_eq!(line("units"), format!("units {UNITS}"));
     assert_eq!(line("scene_ok"), "scene_ok True");
     assert_eq!(line("coords"), format!("coords (30, 3) {:?}", 1.0 / 10.0f64));
@@ -326,9 +326,9 @@ print("allh", " ".join(repr(float(c)) for c in g["SmoothingLengths"][()]))
         "Coordinates",
         "Velocities",
         "Masses",
-        "SmoothingLengths",
-        "Densities",
-        "InternalEnergies",
+        "SmoothingLength",
+        "Density",
+        "InternalEnergy",
         "MagneticFluxDensities",
         "MagneticFluxDensitiesPerDensity",
         "CleaningField",
@@ -407,5 +407,72 @@ fn a_flipped_bit_is_refused_never_read_silently() {
     std::fs::write(&path, &bytes).unwrap();
     let e = read_snapshot(&path).expect_err("a flipped coordinate must be refused");
     eprintln!("{refused} of 40 random flips refused, {harmless} harmless; a flipped coordinate: {e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// yt opens a snapshot with its Gadget frontend and reads the particles' masses, positions and
+/// densities as written (checked where Python has yt; required with SPMHD_REQUIRE_READERS).
+#[test]
+fn yt_loads_a_snapshot() {
+    let python = std::env::var("SPMHD_PYTHON").unwrap_or_else(|_| "python3".into());
+    let has = std::process::Command::new(&python)
+        .args(["-c", "import yt"])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if !has {
+        assert!(
+            std::env::var_os("SPMHD_REQUIRE_READERS").is_none(),
+            "`{python} -c \"import yt\"` fails, and SPMHD_REQUIRE_READERS is set"
+        );
+        eprintln!("note: `{python} -c \"import yt\"` fails here; the yt check is skipped");
+        return;
+    }
+    let dir = tmpdir("yt");
+    let path = dir.join("snap_00001.h5");
+    let n = 64;
+    let mut p = awkward_particles(n);
+    for a in 0..n {
+        p.x[a] = [(a % 8) as f64 / 8.0 + 0.0625, (a / 8) as f64 / 8.0 + 0.0625, 0.0];
+        p.m[a] = 1.0 / n as f64;
+        p.rho[a] = 1.0 + a as f64 / 16.0;
+        p.h[a] = 0.15;
+    }
+    let dom = Domain::periodic_box([0.0, 0.0, 0.0], [1.0, 1.0, 0.0], 2);
+    write_snapshot(&path, &p, 0.25, 3, 2, &dom, SCENE, None).unwrap();
+    let script = r#"
+import sys, yt
+yt.set_log_level(50)
+ds = yt.load(sys.argv[1])
+ad = ds.all_data()
+print("n", len(ad["PartType0", "Masses"]))
+print("mass", repr(float(ad["PartType0", "Masses"].sum())))
+print("rho_max", repr(float(ad["PartType0", "Density"].max())))
+print("x_max", repr(float(ad["PartType0", "Coordinates"][:, 0].max())))
+print("time", repr(float(ds.current_time)))
+"#;
+    let out = std::process::Command::new(&python)
+        .args(["-c", script, path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "yt failed: {}\n{stdout}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let line = |k: &str| {
+        stdout
+            .lines()
+            .find(|l| l.starts_with(&format!("{k} ")))
+            .unwrap_or_else(|| panic!("no `{k}` in {stdout}"))
+            .to_string()
+    };
+    assert_eq!(line("n"), format!("n {n}"));
+    let mass: f64 = p.m.iter().sum();
+    assert_eq!(line("mass"), format!("mass {:?}", mass));
+    assert_eq!(line("rho_max"), format!("rho_max {:?}", 1.0 + 63.0 / 16.0));
+    assert_eq!(line("x_max"), format!("x_max {:?}", 7.0 / 8.0 + 0.0625));
+    assert!(line("time").starts_with("time 0.25"), "{}", line("time"));
     std::fs::remove_dir_all(&dir).unwrap();
 }

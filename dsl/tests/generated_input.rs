@@ -125,13 +125,21 @@ fn fuzz(file: &str, mutants: usize, seed: u64) {
     );
 }
 
+/// SPMHD_FUZZ_SCALE=k runs k times as many mutants (by hand; CI runs 10,000 a target)
+fn scale() -> usize {
+    std::env::var("SPMHD_FUZZ_SCALE")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1)
+}
+
 #[test]
 fn mutated_density_and_local_operators_never_panic_the_compiler() {
-    fuzz("density_ops.rs", 300, 0x2545f4914f6cdd1d);
-    fuzz("local_ops.rs", 300, 0x9e3779b97f4a7c15);
+    fuzz("density_ops.rs", 5000 * scale(), 0x2545f4914f6cdd1d);
+    fuzz("local_ops.rs", 5000 * scale(), 0x9e3779b97f4a7c15);
 }
 
 #[test]
 fn mutated_force_operators_never_panic_the_compiler() {
-    fuzz("force_ops.rs", 200, 0xd1b54a32d192ed03);
+    fuzz("force_ops.rs", 10_000 * scale(), 0xd1b54a32d192ed03);
 }

@@ -193,19 +193,44 @@ fn ctrl_c_writes_a_snapshot_that_restarts() {
 }
 
 /// A run killed at any moment (SIGKILL, no chance to clean up) loses nothing it had written:
-/// every snapshot in its folder reads, bit-checked, and the last one restarts. A snapshot is
-/// written to a temporary name and renamed, so a kill mid-write leaves only the temporary.
+/// every snapshot in its folder reads (checksums verified), and the newest restarts and ends
+/// with the same bits as the run that was never killed. A snapshot is written to a temporary
+/// name and renamed, so a kill mid-write leaves only the temporary. The kills are timed from
+/// the folder's activity: each waits for the k-th file to appear (a temporary or a
+/// snapshot), then a delay that walks through a write.
 #[cfg(unix)]
 #[test]
-fn a_killed_run_leaves_only_whole_snapshots() {
-    use std::time::Duration;
+fn killed_runs_leave_only_whole_snapshots_that_restart_to_the_same_bits() {
+    use std::time::{Duration, Instant};
+    const KILLS: usize = 20;
     let dir = tmpdir("killed");
-    let text = GOOD
-        .replacen("end_time = 0.02", "end_time = 10.0", 1)
-        .replacen("resolution = 16", "resolution = 48", 1)
-        .replacen("every = 0.01", "every = 0.002", 1);
-    let path = write_scene(&dir, "long.toml", &text);
-    for (k, ms) in [700u64, 1300, 2100].into_iter().enumerate() {
+    let t_end = 0.06;
+    let scene = |problem: &str| {
+        GOOD.replacen("end_time = 0.02", &format!("end_time = {t_end}"), 1)
+            .replacen("problem = \"orszag_tang\"\nresolution = 16", problem, 1)
+            .replacen("resolution = 16", "resolution = 32", 1)
+            .replacen("every = 0.01", "every = 0.004", 1)
+    };
+    let path = write_scene(&dir, "run.toml", &scene("problem = \"orszag_tang\"\nresolution = 32"));
+    // the run that is never killed
+    let whole = dir.join("whole");
+    let o = spmhd(&["run", &path, "--quiet", "--out", whole.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let last_of = |d: &Path| -> PathBuf {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| {
+                p.file_name().unwrap().to_str().unwrap().starts_with("snap_")
+                    && p.extension().is_some_and(|e| e == "h5")
+            })
+            .collect();
+        v.sort();
+        v.pop().expect("a snapshot")
+    };
+    let want = spmhd::io::read_snapshot(&last_of(&whole)).unwrap();
+    let mut restarted = 0;
+    for k in 0..KILLS {
         let out = dir.join(format!("out{k}"));
         let mut child = Command::new(BIN)
             .args(["run", &path, "--out", out.to_str().unwrap(), "--quiet"])
@@ -213,34 +238,63 @@ fn a_killed_run_leaves_only_whole_snapshots() {
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
-        std::thread::sleep(Duration::from_millis(ms));
+        // the (k / 2 + 1)-th file in the folder, then 0-9 ms: early and late in a write
+        let files = k / 2 + 1;
+        let t0 = Instant::now();
+        while std::fs::read_dir(&out).map(|d| d.count()).unwrap_or(0) < files && t0.elapsed() < Duration::from_secs(30)
+        {
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        std::thread::sleep(Duration::from_millis((k * 7 % 10) as u64));
         child.kill().unwrap();
         child.wait().unwrap();
-        let mut snaps: Vec<PathBuf> = std::fs::read_dir(&out)
+        let snaps: Vec<PathBuf> = std::fs::read_dir(&out)
             .unwrap()
             .map(|e| e.unwrap().path())
             .filter(|p| p.extension().is_some_and(|e| e == "h5"))
             .collect();
-        snaps.sort();
-        assert!(!snaps.is_empty(), "killed after {ms} ms: no snapshot written yet");
         for s in &snaps {
-            spmhd::io::read_snapshot(s).unwrap_or_else(|e| panic!("killed after {ms} ms: {}: {e}", s.display()));
+            spmhd::io::read_snapshot(s).unwrap_or_else(|e| panic!("kill {k}: {}: {e}", s.display()));
         }
-        // the last one restarts
-        let last = snaps.last().unwrap();
-        let restart = GOOD.replacen(
-            "problem = \"orszag_tang\"\nresolution = 16",
-            &format!("problem = \"snapshot\"\nfile = \"{}\"", last.display()),
-            1,
+        if snaps.is_empty() {
+            continue;
+        }
+        // the newest restarts and ends on the same bits
+        let newest = last_of(&out);
+        let rp = write_scene(
+            &dir,
+            &format!("restart{k}.toml"),
+            &scene(&format!("problem = \"snapshot\"\nfile = \"{}\"", newest.display())),
         );
-        let rp = write_scene(&dir, &format!("restart{k}.toml"), &restart);
-        let o = spmhd(&["validate", &rp]);
-        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-        eprintln!(
-            "killed after {ms} ms: {} whole snapshots, the last restarts",
-            snaps.len()
+        let rout = dir.join(format!("restart{k}"));
+        let o = spmhd(&["run", &rp, "--quiet", "--out", rout.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(0), "kill {k}: {}", stderr(&o));
+        let got = spmhd::io::read_snapshot(&last_of(&rout)).unwrap();
+        assert_eq!(got.t.to_bits(), want.t.to_bits(), "kill {k}");
+        for (a, b) in got.particles.x.iter().zip(&want.particles.x) {
+            assert!(
+                a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits()),
+                "kill {k}: positions differ"
+            );
+        }
+        for (a, b) in got.particles.bevol.iter().zip(&want.particles.bevol) {
+            assert!(
+                a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits()),
+                "kill {k}: B/rho differs"
+            );
+        }
+        assert!(
+            got.particles
+                .u
+                .iter()
+                .zip(&want.particles.u)
+                .all(|(p, q)| p.to_bits() == q.to_bits()),
+            "kill {k}: u"
         );
+        restarted += 1;
     }
+    eprintln!("{KILLS} kills: every snapshot left whole; {restarted} restarts from the newest ended on the uninterrupted run's bits");
+    assert!(restarted >= KILLS / 2, "{restarted}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -286,5 +340,63 @@ fn a_scene_named_like_a_path_is_refused() {
         assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
         assert!(stderr(&o).contains("scene.name"), "{}", stderr(&o));
     }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A full disk: the run's files may not grow past 64 kB (RLIMIT_FSIZE, SIGXFSZ ignored, so a
+/// write past it fails with EFBIG), less than one snapshot. The run stops with a message
+/// naming the file and the cause and a non-zero status; the snapshot an earlier run wrote
+/// under that name is intact, and no temporary file is left.
+#[cfg(unix)]
+#[test]
+fn a_full_disk_stops_the_run_and_keeps_the_previous_snapshot() {
+    use std::os::unix::process::CommandExt;
+    let dir = tmpdir("full");
+    let path = write_scene(&dir, "full.toml", GOOD);
+    let out = dir.join("out");
+    let o = spmhd(&["run", &path, "--quiet", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let first = out.join("snap_00000.h5");
+    let before = std::fs::read(&first).unwrap();
+    assert!(
+        before.len() > 64 * 1024,
+        "a snapshot is larger than the limit: {}",
+        before.len()
+    );
+    let mut cmd = Command::new(BIN);
+    cmd.args(["run", &path, "--quiet", "--out", out.to_str().unwrap()]);
+    unsafe {
+        cmd.pre_exec(|| {
+            libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+            let lim = libc::rlimit {
+                rlim_cur: 64 * 1024,
+                rlim_max: 64 * 1024,
+            };
+            if libc::setrlimit(libc::RLIMIT_FSIZE, &lim) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    let o = cmd.output().unwrap();
+    let e = stderr(&o);
+    assert_ne!(o.status.code(), Some(0), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+    assert!(
+        e.contains("snap_00000.h5") && (e.contains("large") || e.contains("EFBIG") || e.contains("27")),
+        "{e}"
+    );
+    assert_eq!(
+        std::fs::read(&first).unwrap(),
+        before,
+        "the previous snapshot is intact"
+    );
+    let tmp: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "tmp"))
+        .collect();
+    assert!(tmp.is_empty(), "temporary files left: {tmp:?}");
+    eprintln!("full disk: {}", e.trim());
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -5,6 +5,10 @@ use spmhd::kernels::M4;
 use spmhd::setups::problems;
 use spmhd_tests::sim;
 
+/// |dE_tot| over the largest E_psi in undamped cleaning: measured 6.2e-2 (1.49e-4 of
+/// 2.41e-3; the total is 40.2), asserted with a margin of 1.6
+const ENERGY_OF_PSI: f64 = 0.1;
+
 /// The Orszag-Tang vortex with particles jittered by 10% of the spacing, so that no lattice
 /// symmetry cancels the momentum sums.
 fn jittered_orszag_tang(nx: usize) -> spmhd::setups::Setup {
@@ -56,7 +60,10 @@ fn borve_correction_breaks_momentum_conservation_by_a_div_b_sized_amount() {
 
 #[test]
 fn undamped_cleaning_conserves_total_energy_including_psi_over_divergence_advection() {
-    // sigma = 0, no dissipation: E_kin + E_th + E_mag + E_psi conserved to 1e-3 (KDK, O(dt^2)).
+    // sigma = 0, no dissipation: E_kin + E_th + E_mag + E_psi conserved up to the KDK
+    // integrator's O(dt^2) error, measured against the energy under test: the largest
+    // energy the cleaning wave carries (E_psi), not the total, which the thermal energy
+    // dominates
     let mut s = problems::divergence_advection(40, true, false);
     s.physics.cleaning = Some(Cleaning {
         sigma: 0.0,
@@ -70,11 +77,18 @@ fn undamped_cleaning_conserves_total_energy_including_psi_over_divergence_advect
         let dt = sim.timestep().min(1.0 - sim.t);
         sim.step(dt).unwrap();
         let d = compute(&sim.p, &sim.physics, sim.t);
-        worst = worst.max((d.e_tot - e0).abs() / e0);
+        worst = worst.max((d.e_tot - e0).abs());
         max_psi = max_psi.max(d.e_psi);
     }
+    println!(
+        "|dE_tot| <= {worst:.3e}, max E_psi {max_psi:.3e}, E_tot {e0:.3e}: ratio {:.3e}",
+        worst / max_psi
+    );
     assert!(max_psi > 0.0, "the cleaning field must have been excited");
-    assert!(worst < 1e-3, "relative energy error {worst:e}");
+    assert!(
+        worst < ENERGY_OF_PSI * max_psi,
+        "energy error {worst:e} against the wave's {max_psi:e}"
+    );
 }
 
 #[test]

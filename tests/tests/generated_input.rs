@@ -2,6 +2,8 @@
 //! random mutations (a line deleted, repeated or swapped; a value replaced by one from a set
 //! of hostile values; the text cut short; a stray character). Every mutant is either a valid
 //! scene, whose plan is made, or refused with a message that names a place: never a panic.
+//! One valid mutant in ten that holds at most 5,000 particles also runs a step, which
+//! succeeds or stops with a clear error.
 use spmhd::plan::Plan;
 use spmhd::scene;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -62,8 +64,15 @@ fn mutant(text: &str, next: &mut impl FnMut(usize) -> usize) -> String {
     lines.join("\n")
 }
 
+/// 11 built-in scenes x 910 = 10,010 mutants (SPMHD_FUZZ_SCALE=k runs k times as many)
+const PER_SCENE: usize = 910;
+
 #[test]
 fn mutated_scenes_are_valid_or_refused_never_a_panic() {
+    let scale: usize = std::env::var("SPMHD_FUZZ_SCALE")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1);
     let mut s = 0x2545f4914f6cdd1du64;
     let mut next = |n: usize| {
         s ^= s << 13;
@@ -71,16 +80,21 @@ fn mutated_scenes_are_valid_or_refused_never_a_panic() {
         s ^= s << 17;
         (s % n.max(1) as u64) as usize
     };
-    let (mut valid, mut refused) = (0, 0);
+    let (mut valid, mut refused, mut stepped) = (0, 0, 0);
     for (name, text) in scene::BUILTIN {
-        for _ in 0..300 {
+        for _ in 0..PER_SCENE * scale {
             let m = mutant(text, &mut next);
             let r = catch_unwind(AssertUnwindSafe(|| {
                 scene::parse(&m, "mutant.toml")
                     .map(|sc| Plan::new(&sc.physics, sc.numerics.kernel, sc.dim()).map(|_| ()))
             }));
             match r {
-                Ok(Ok(Ok(()))) => valid += 1,
+                Ok(Ok(Ok(()))) => {
+                    valid += 1;
+                    if valid % 10 == 0 {
+                        stepped += one_step(&m) as usize;
+                    }
+                }
                 Ok(Ok(Err(e))) => panic!("{name}: a valid scene without a plan ({}):\n{m}", e.0),
                 Ok(Err(e)) => {
                     assert!(
@@ -94,6 +108,33 @@ fn mutated_scenes_are_valid_or_refused_never_a_panic() {
             }
         }
     }
-    eprintln!("{} mutants: {valid} valid, {refused} refused", valid + refused);
+    eprintln!(
+        "{} mutants: {valid} valid, {refused} refused; {stepped} valid ones ran a step",
+        valid + refused
+    );
     assert!(refused > 0 && valid > 0);
+}
+
+/// One step of a valid scene if it is small: true if it ran (a step, or a clear error).
+fn one_step(text: &str) -> bool {
+    let sc = scene::parse(text, "mutant.toml").unwrap();
+    let small = scene::estimate::estimate(&sc).is_ok_and(|e| e.particles <= 5000);
+    if !small {
+        return false;
+    }
+    let r = catch_unwind(AssertUnwindSafe(|| {
+        let Ok(setup) = scene::build_setup(&sc) else { return };
+        let mut to = spmhd::study::TraceOptions::to(f64::INFINITY);
+        to.max_steps = Some(1);
+        let tr = match sc.dim() {
+            1 => spmhd::study::trace::<1>("mutant", setup, &to),
+            2 => spmhd::study::trace::<2>("mutant", setup, &to),
+            _ => spmhd::study::trace::<3>("mutant", setup, &to),
+        };
+        if let Some(f) = &tr.failure {
+            assert!(!f.trim().is_empty(), "a failure without a message");
+        }
+    }));
+    assert!(r.is_ok(), "a valid scene panicked in its first step:\n{text}");
+    true
 }

@@ -69,6 +69,45 @@ impl Checksummed for hdf5_pure::DatasetBuilder {
     }
 }
 
+/// A digest of a snapshot's state: the sum, over its datasets, of a 64-bit FNV-1a hash of
+/// each one's group, name and values' bits, plus one of the header's state (time, step,
+/// dimension, box, scene text). It covers what the datasets' checksums do not: their shapes
+/// and names and the header, so a flipped bit in a file's structure cannot change what a
+/// restart reads without the reader noticing (`RestartState/StateDigest`, checked on read).
+struct Digest(std::cell::Cell<u64>);
+
+impl Digest {
+    fn fnv(words: impl Iterator<Item = u64>, label: &str) -> u64 {
+        let mut h = 0xcbf29ce484222325u64;
+        for b in label.bytes().map(u64::from).chain(words) {
+            h = (h ^ b).wrapping_mul(0x100000001b3);
+        }
+        h
+    }
+    fn add(&self, group: &str, name: &str, words: impl Iterator<Item = u64>) {
+        let h = Self::fnv(words, &format!("{group}/{name}"));
+        self.0.set(self.0.get().wrapping_add(h));
+    }
+    fn f64s(&self, group: &str, name: &str, v: &[f64]) {
+        self.add(group, name, v.iter().map(|x| x.to_bits()));
+    }
+    fn of_header(t: f64, step: u64, dim: usize, domain: &Domain, scene_text: &str) -> Digest {
+        let d = Digest(std::cell::Cell::new(0));
+        let mut w = vec![t.to_bits(), step, dim as u64];
+        w.extend(
+            domain
+                .lo
+                .iter()
+                .chain(&domain.hi)
+                .chain(&domain.bnd.period)
+                .map(|x| x.to_bits()),
+        );
+        w.extend(scene_text.bytes().map(u64::from));
+        d.add("Header", "state", w.into_iter());
+        d
+    }
+}
+
 pub const UNITS: &str = "code units, mu0 = 1";
 /// 2: Gadget's names for h, rho and u, a scalar BoxSize, checksummed datasets (version 1
 /// files, with SWIFT's plural names, are read too)
@@ -252,15 +291,19 @@ pub fn snapshot_bytes(
     hd.set_attr("SnapshotVersion", AttrValue::I64(VERSION));
     fb.add_group(hd.finish());
 
+    let dig = Digest::of_header(t, step, dim, domain, scene_text);
     // PartType0: what a reader wants
     let mut g = fb.create_group("PartType0");
     let vec3 = |g: &mut hdf5_pure::GroupBuilder, name: &str, data: &[[f64; 3]], what: &str| {
+        let flat = flat3(data);
+        dig.f64s("PartType0", name, &flat);
         g.create_dataset(name)
-            .with_f64_data(&flat3(data))
+            .with_f64_data(&flat)
             .checksummed(&[nn, 3])
             .set_attr("Description", AttrValue::VarLenString(what.into()));
     };
     let scal = |g: &mut hdf5_pure::GroupBuilder, name: &str, data: &[f64], what: &str| {
+        dig.f64s("PartType0", name, data);
         g.create_dataset(name)
             .with_f64_data(data)
             .checksummed(&[nn])
@@ -305,6 +348,7 @@ pub fn snapshot_bytes(
     scal(&mut g, "ViscosityParameters", alpha, "artificial viscosity alpha");
     scal(&mut g, "Pressures", pressure, "pressures");
     let ids: Vec<u64> = if full(id.len()) { id.clone() } else { (0..nn).collect() };
+    dig.add("PartType0", "ParticleIDs", ids.iter().copied());
     g.create_dataset("ParticleIDs")
         .with_u64_data(&ids)
         .checksummed(&[nn])
@@ -326,11 +370,14 @@ pub fn snapshot_bytes(
         ),
     );
     let rs3 = |r: &mut hdf5_pure::GroupBuilder, name: &str, d: &[[f64; 3]]| {
+        let flat = flat3(d);
+        dig.f64s("RestartState", name, &flat);
         r.create_dataset(name)
-            .with_f64_data(&flat3(d))
+            .with_f64_data(&flat)
             .checksummed(&[d.len() as u64, 3]);
     };
     let rs1 = |r: &mut hdf5_pure::GroupBuilder, name: &str, d: &[f64]| {
+        dig.f64s("RestartState", name, d);
         r.create_dataset(name).with_f64_data(d).checksummed(&[d.len() as u64]);
     };
     rs1(&mut r, "c_h", c_h);
@@ -350,8 +397,10 @@ pub fn snapshot_bytes(
     rs3(&mut r, "dbevol", dbevol);
     rs1(&mut r, "div_b", div_b);
     rs1(&mut r, "div_b_sym", div_b_sym);
+    let gb = flat9(grad_b);
+    dig.f64s("RestartState", "grad_b", &gb);
     r.create_dataset("grad_b")
-        .with_f64_data(&flat9(grad_b))
+        .with_f64_data(&gb)
         .checksummed(&[grad_b.len() as u64, 9]);
     rs3(&mut r, "curl_b", curl_b);
     rs1(&mut r, "drhodt", drhodt);
@@ -378,6 +427,7 @@ pub fn snapshot_bytes(
             rs1(&mut r, "list_h", &[]);
         }
     }
+    r.set_attr("StateDigest", AttrValue::U64(dig.0.get()));
     fb.add_group(r.finish());
 
     fb.finish()
@@ -608,6 +658,7 @@ fn parse(bytes: Vec<u8>) -> Result<Snapshot, String> {
             true
         }
     };
+    verify_digest(&file, t, step as u64, dim, &domain, &scene_text)?;
     Ok(Snapshot {
         particles: p,
         t,
@@ -619,6 +670,62 @@ fn parse(bytes: Vec<u8>) -> Result<Snapshot, String> {
         list_x,
         list_h,
     })
+}
+
+/// The state read against `RestartState/StateDigest` (files of version 2 on carry one; the
+/// version itself is an attribute, so a flip there makes the file an older one, whose
+/// fields the reader then checks by their shapes):
+/// every dataset of both groups, as stored, and the header's state.
+fn verify_digest(file: &File, t: f64, step: u64, dim: usize, domain: &Domain, scene_text: &str) -> Result<(), String> {
+    let version = file
+        .group("Header")
+        .ok()
+        .and_then(|h| h.attrs().ok())
+        .and_then(|a| a.get("SnapshotVersion").and_then(|v| v.as_i64()))
+        .unwrap_or(1);
+    if version < 2 {
+        return Ok(());
+    }
+    // every file of version 2 on has its RestartState and its digest
+    let corrupt =
+        |what: &str| format!("{what} is missing, which every snapshot of version {version} has: the file is corrupt");
+    let r = file
+        .group("RestartState")
+        .map_err(|_| corrupt("the `RestartState` group"))?;
+    let attrs = r
+        .attrs()
+        .map_err(|e| format!("cannot read the `RestartState` attributes: {e}"))?;
+    let want = attrs
+        .get("StateDigest")
+        .and_then(|a| a.as_u64())
+        .ok_or_else(|| corrupt("`RestartState/StateDigest`"))?;
+    let dig = Digest::of_header(t, step, dim, domain, scene_text);
+    for gname in ["PartType0", "RestartState"] {
+        let g = file.group(gname).map_err(|e| format!("no `{gname}` group ({e})"))?;
+        let names = g.datasets().map_err(|e| format!("cannot list `{gname}`: {e}"))?;
+        for name in names {
+            let d = g
+                .dataset(&name)
+                .map_err(|e| format!("cannot open `{gname}/{name}`: {e}"))?;
+            let dtype = d
+                .dtype()
+                .map_err(|e| format!("cannot read the type of `{gname}/{name}`: {e}"))?;
+            match dtype {
+                DType::U64 => {
+                    let v = d.read_u64().map_err(|e| format!("cannot read `{gname}/{name}`: {e}"))?;
+                    dig.add(gname, &name, v.into_iter());
+                }
+                _ => {
+                    let v = d.read_f64().map_err(|e| format!("cannot read `{gname}/{name}`: {e}"))?;
+                    dig.f64s(gname, &name, &v);
+                }
+            }
+        }
+    }
+    if dig.0.get() != want {
+        return Err("its contents do not match its digest (`RestartState/StateDigest`): the file is corrupt".into());
+    }
+    Ok(())
 }
 
 fn read_ids(g: &hdf5_pure::Group, n: usize) -> Result<Vec<u64>, String> {

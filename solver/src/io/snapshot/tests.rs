@@ -245,25 +245,56 @@ fn a_failed_write_leaves_the_old_snapshot() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// h5py reads the file (checked where Python has h5py; SPMHD_PYTHON names another
-/// interpreter, for example a virtual environment's).
-#[test]
-fn h5py_reads_a_snapshot() {
+/// The Python interpreter (SPMHD_PYTHON, or python3) if it imports `module`. Without it the
+/// reader checks are skipped, except where SPMHD_REQUIRE_READERS is set (CI installs h5py
+/// and yt in .ci/run), where its absence fails.
+fn python_with(module: &str) -> Option<String> {
     let python = std::env::var("SPMHD_PYTHON").unwrap_or_else(|_| "python3".into());
     let has = std::process::Command::new(&python)
-        .args(["-c", "import h5py"])
+        .args(["-c", &format!("import {module}")])
         .output()
         .map(|o| o.status.success())
         .unwrap_or(false);
-    if !has {
-        // CI installs h5py (.ci/run) and requires this check; elsewhere it is optional
-        assert!(
-            std::env::var_os("SPMHD_REQUIRE_READERS").is_none(),
-            "`{python} -c \"import h5py\"` fails, and SPMHD_REQUIRE_READERS is set"
-        );
-        eprintln!("note: `{python} -c \"import h5py\"` fails here; the h5py check is skipped");
-        return;
+    if has {
+        return Some(python);
     }
+    assert!(
+        std::env::var_os("SPMHD_REQUIRE_READERS").is_none(),
+        "`{python} -c \"import {module}\"` fails, and SPMHD_REQUIRE_READERS is set"
+    );
+    eprintln!("note: `{python} -c \"import {module}\"` fails here; the {module} check is skipped");
+    None
+}
+
+/// Run `script` with `args`; its output as `key -> the whole line`, for the lines that start
+/// with a key and a space.
+fn run_python(python: &str, script: &str, args: &[&str]) -> impl Fn(&str) -> String {
+    let out = std::process::Command::new(python)
+        .arg("-c")
+        .arg(script)
+        .args(args)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{python} failed: {}\n{stdout}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprintln!("{stdout}");
+    move |k: &str| {
+        stdout
+            .lines()
+            .find(|l| l.starts_with(&format!("{k} ")))
+            .unwrap_or_else(|| panic!("no `{k}` in {stdout}"))
+            .to_string()
+    }
+}
+
+/// h5py reads the file (where Python has h5py: `python_with`).
+#[test]
+fn h5py_reads_a_snapshot() {
+    let Some(python) = python_with("h5py") else { return };
     let dir = tmpdir("h5py");
     let path = dir.join("snap.h5");
     let mut p = awkward_particles(30);
@@ -295,24 +326,7 @@ print("restart", ",".join(sorted(f["RestartState"].keys())))
 print("allx", " ".join(repr(float(c)) for c in g["Coordinates"][()].ravel()))
 print("allh", " ".join(repr(float(c)) for c in g["SmoothingLength"][()]))
 "#;
-    let out = std::process::Command::new(&python)
-        .args(["-c", script, path.to_str().unwrap(), SCENE])
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "h5py failed: {}\n{stdout}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    eprintln!("{stdout}");
-    let line = |k: &str| {
-        stdout
-            .lines()
-            .find(|l| l.starts_with(&format!("{k} ")))
-            .unwrap_or_else(|| panic!("no `{k}` in {stdout}"))
-            .to_string()
-    };
+    let line = run_python(&python, script, &[path.to_str().unwrap(), SCENE]);
     assert_eq!(line("time"), "time 0.375");
     assert_eq!(line("step"), "step 12");
     assert_eq!(line("dim"), "dim 2");
@@ -358,10 +372,11 @@ print("allh", " ".join(repr(float(c)) for c in g["SmoothingLength"][()]))
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// Random bit flips anywhere in the file are either refused by the reader (the datasets'
-/// Fletcher-32 checksums, or the file's structure) or leave what it reads unchanged (a flip
-/// in padding or an unused byte): never different values read silently. And a flip inside
-/// the particle data is always refused.
+/// Random bit flips anywhere in the file, and truncations at random lengths, are either
+/// refused by the reader (the datasets' Fletcher-32 checksums, or the file's structure) or
+/// leave what it reads unchanged (a flip in padding or an unused byte): never a panic, never
+/// different values read silently. A flip inside the particle data is always refused.
+/// 5,000 of each (SPMHD_FUZZ_SCALE=k runs k times as many).
 #[test]
 fn a_flipped_bit_is_refused_never_read_silently() {
     let dir = tmpdir("bitflip");
@@ -378,13 +393,25 @@ fn a_flipped_bit_is_refused_never_read_silently() {
         seed ^= seed << 17;
         (seed % n as u64) as usize
     };
-    let (mut refused, mut harmless) = (0, 0);
-    for _ in 0..40 {
+    let scale: usize = std::env::var("SPMHD_FUZZ_SCALE")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1);
+    let cases = 5000 * scale;
+    let (mut refused, mut harmless, mut truncated) = (0, 0, 0);
+    for case in 0..2 * cases {
         let mut bytes = clean.clone();
         let at = next(bytes.len());
-        bytes[at] ^= 1 << next(8);
+        if case < cases {
+            bytes[at] ^= 1 << next(8);
+        } else {
+            bytes.truncate(at);
+        }
         std::fs::write(&path, &bytes).unwrap();
-        match read_snapshot(&path) {
+        let read = std::panic::catch_unwind(|| read_snapshot(&path))
+            .unwrap_or_else(|_| panic!("the reader panicked on case {case} (byte {at})"));
+        match read {
+            Err(_) if case >= cases => truncated += 1,
             Err(_) => refused += 1,
             Ok(s) => {
                 bits_equal(&s.particles, &want.particles)
@@ -406,42 +433,23 @@ fn a_flipped_bit_is_refused_never_read_silently() {
     bytes[at + 3] ^= 0x10;
     std::fs::write(&path, &bytes).unwrap();
     let e = read_snapshot(&path).expect_err("a flipped coordinate must be refused");
-    eprintln!("{refused} of 40 random flips refused, {harmless} harmless; a flipped coordinate: {e}");
+    assert!(
+        truncated > cases * 9 / 10,
+        "a truncated file is nearly always refused: {truncated}"
+    );
+    eprintln!("{cases} random bit flips and {cases} truncations: {refused} flips and {truncated} truncations refused, {harmless} read back identical; a flipped coordinate: {e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// yt opens a snapshot with its Gadget frontend and reads the particles' masses, positions and
-/// densities as written (checked where Python has yt; required with SPMHD_REQUIRE_READERS).
+/// yt opens a 2D and a 3D snapshot with its Gadget frontend, reads the particles' masses,
+/// positions and densities as written and the box, and projects the density (where Python
+/// has yt: `python_with`).
 #[test]
 fn yt_loads_a_snapshot() {
-    let python = std::env::var("SPMHD_PYTHON").unwrap_or_else(|_| "python3".into());
-    let has = std::process::Command::new(&python)
-        .args(["-c", "import yt"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !has {
-        assert!(
-            std::env::var_os("SPMHD_REQUIRE_READERS").is_none(),
-            "`{python} -c \"import yt\"` fails, and SPMHD_REQUIRE_READERS is set"
-        );
-        eprintln!("note: `{python} -c \"import yt\"` fails here; the yt check is skipped");
-        return;
-    }
+    let Some(python) = python_with("yt") else { return };
     let dir = tmpdir("yt");
-    let path = dir.join("snap_00001.h5");
-    let n = 64;
-    let mut p = awkward_particles(n);
-    for a in 0..n {
-        p.x[a] = [(a % 8) as f64 / 8.0 + 0.0625, (a / 8) as f64 / 8.0 + 0.0625, 0.0];
-        p.m[a] = 1.0 / n as f64;
-        p.rho[a] = 1.0 + a as f64 / 16.0;
-        p.h[a] = 0.15;
-    }
-    let dom = Domain::periodic_box([0.0, 0.0, 0.0], [1.0, 1.0, 0.0], 2);
-    write_snapshot(&path, &p, 0.25, 3, 2, &dom, SCENE, None).unwrap();
     let script = r#"
-import sys, yt
+import sys, yt, numpy as np
 yt.set_log_level(50)
 ds = yt.load(sys.argv[1])
 ad = ds.all_data()
@@ -449,30 +457,49 @@ print("n", len(ad["PartType0", "Masses"]))
 print("mass", repr(float(ad["PartType0", "Masses"].sum())))
 print("rho_max", repr(float(ad["PartType0", "Density"].max())))
 print("x_max", repr(float(ad["PartType0", "Coordinates"][:, 0].max())))
+print("box", repr(float(ds.domain_right_edge[0] - ds.domain_left_edge[0])))
 print("time", repr(float(ds.current_time)))
+# an SPH projection of the density along z, on a 16 x 16 image
+frb = ds.proj(("gas", "density"), 2).to_frb(ds.domain_width[0], 16)
+img = np.asarray(frb["gas", "density"])
+print("projection", bool(np.isfinite(img).all()), bool(img.max() > 0))
 "#;
-    let out = std::process::Command::new(&python)
-        .args(["-c", script, path.to_str().unwrap()])
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "yt failed: {}\n{stdout}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let line = |k: &str| {
-        stdout
-            .lines()
-            .find(|l| l.starts_with(&format!("{k} ")))
-            .unwrap_or_else(|| panic!("no `{k}` in {stdout}"))
-            .to_string()
-    };
-    assert_eq!(line("n"), format!("n {n}"));
-    let mass: f64 = p.m.iter().sum();
-    assert_eq!(line("mass"), format!("mass {:?}", mass));
-    assert_eq!(line("rho_max"), format!("rho_max {:?}", 1.0 + 63.0 / 16.0));
-    assert_eq!(line("x_max"), format!("x_max {:?}", 7.0 / 8.0 + 0.0625));
-    assert!(line("time").starts_with("time 0.25"), "{}", line("time"));
+    for dim in [2, 3] {
+        let path = dir.join(format!("snap_{dim}d.h5"));
+        let per: usize = if dim == 2 { 8 } else { 4 };
+        let n = per.pow(dim as u32);
+        let mut p = awkward_particles(n);
+        for a in 0..n {
+            let c = [a % per, (a / per) % per, a / (per * per)];
+            p.x[a] = [0.0; 3];
+            for k in 0..dim {
+                p.x[a][k] = (c[k] as f64 + 0.5) / per as f64;
+            }
+            p.m[a] = 1.0 / n as f64;
+            p.rho[a] = 1.0 + a as f64 / 16.0;
+            p.h[a] = 1.5 / per as f64;
+        }
+        let hi = if dim == 2 { [1.0, 1.0, 0.0] } else { [1.0; 3] };
+        let dom = Domain::periodic_box([0.0; 3], hi, dim);
+        write_snapshot(&path, &p, 0.25, 3, dim, &dom, SCENE, None).unwrap();
+        let line = run_python(&python, script, &[path.to_str().unwrap()]);
+        assert_eq!(line("n"), format!("n {n}"), "{dim}D");
+        // the run's own figures: the total mass, the box, the densities and positions written
+        let mass: f64 = p.m.iter().sum();
+        assert_eq!(line("mass"), format!("mass {:?}", mass), "{dim}D");
+        assert_eq!(line("box"), "box 1.0", "{dim}D");
+        assert_eq!(
+            line("rho_max"),
+            format!("rho_max {:?}", 1.0 + (n - 1) as f64 / 16.0),
+            "{dim}D"
+        );
+        assert_eq!(
+            line("x_max"),
+            format!("x_max {:?}", (per as f64 - 0.5) / per as f64),
+            "{dim}D"
+        );
+        assert!(line("time").starts_with("time 0.25"), "{}", line("time"));
+        assert_eq!(line("projection"), "projection True True", "{dim}D");
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

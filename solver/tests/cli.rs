@@ -400,3 +400,72 @@ fn a_full_disk_stops_the_run_and_keeps_the_previous_snapshot() {
     eprintln!("full disk: {}", e.trim());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Corrupted snapshots through the command line: bit flips and truncations of a real
+/// snapshot, given to `render` and to a restart scene (`validate` and `run`). Each exits 0
+/// (a flip in an unused byte) or 2 with one message naming the file; never a panic.
+#[test]
+fn corrupted_snapshots_exit_2_through_render_and_restart() {
+    let dir = tmpdir("corrupt-cli");
+    let path = write_scene(&dir, "s.toml", GOOD);
+    let out = dir.join("out");
+    let o = spmhd(&["run", &path, "--quiet", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let clean = std::fs::read(out.join("snap_00001.h5")).unwrap();
+    let mut seed = 0x2545f4914f6cdd1du64;
+    let mut next = |n: usize| {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed % n as u64) as usize
+    };
+    let bad = dir.join("bad.h5");
+    let restart = write_scene(
+        &dir,
+        "restart.toml",
+        &GOOD.replacen(
+            "problem = \"orszag_tang\"\nresolution = 16",
+            &format!("problem = \"snapshot\"\nfile = \"{}\"", bad.display()),
+            1,
+        ),
+    );
+    let (mut refused, mut accepted) = (0, 0);
+    for case in 0..40 {
+        let mut bytes = clean.clone();
+        let at = next(bytes.len());
+        if case % 2 == 0 {
+            bytes[at] ^= 1 << next(8);
+        } else {
+            bytes.truncate(at);
+        }
+        std::fs::write(&bad, &bytes).unwrap();
+        for args in [
+            vec![
+                "render",
+                bad.to_str().unwrap(),
+                "--out",
+                dir.join("pics").to_str().unwrap(),
+            ],
+            vec!["validate", &restart],
+            vec!["run", &restart, "--quiet", "--out", dir.join("rout").to_str().unwrap()],
+        ] {
+            let o = spmhd(&args);
+            let e = stderr(&o);
+            assert!(!e.contains("panicked"), "case {case} {args:?}: {e}");
+            match o.status.code() {
+                Some(0) => accepted += 1,
+                Some(2) => {
+                    assert!(
+                        e.contains("bad.h5") && e.trim_end().lines().count() == 1,
+                        "case {case} {args:?}: {e}"
+                    );
+                    refused += 1;
+                }
+                c => panic!("case {case} {args:?}: exit {c:?}: {e}"),
+            }
+        }
+    }
+    eprintln!("40 corrupted snapshots x (render, validate, run): {refused} refused with exit 2, {accepted} accepted");
+    assert!(refused > 60, "{refused}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

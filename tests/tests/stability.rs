@@ -188,3 +188,43 @@ fn non_conjugate_cleaning_blows_up_where_constrained_does_not() {
     );
     assert!(pm05.failure.is_some() || !worst.is_finite() || worst > 1.0);
 }
+
+/// 10^5 steps of divergence advection with cleaning (a small periodic scene: 12 across,
+/// with the Morris-Monaghan switch, whose dissipation keeps particle noise in check): the
+/// total energy and the divergence error stay within the bounds measured, and the final
+/// state has the same bits with 1 and 2 threads.
+#[test]
+fn a_hundred_thousand_steps_stay_bounded_with_the_same_bits_on_1_and_2_threads() {
+    use spmhd::diagnostics::compute;
+    use spmhd::kernels::M4;
+    let go = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut s = problems::divergence_advection(12, true, false);
+            s.physics.viscosity = Some(Viscosity::morris_monaghan());
+            let mut sim = spmhd_tests::sim::<M4, 2>(&s);
+            let e0 = compute(&sim.p, &sim.physics, 0.0).e_tot;
+            let (mut energy, mut div_b) = (0.0f64, 0.0f64);
+            for step in 1..=100_000u64 {
+                let dt = sim.timestep();
+                sim.step(dt).unwrap();
+                if step % 1000 == 0 {
+                    let d = compute(&sim.p, &sim.physics, sim.t);
+                    energy = energy.max(((d.e_tot - e0) / e0).abs());
+                    div_b = div_b.max(d.div_b_mean);
+                }
+            }
+            (sim.into_run().p, energy, div_b)
+        })
+    };
+    let (one, energy, div_b) = go(1);
+    let (two, _, _) = go(2);
+    println!("10^5 steps: |dE/E| <= {energy:.3e}, mean h|div B|/|B| <= {div_b:.3e}");
+    assert!(one.x == two.x && one.v == two.v && one.u == two.u && one.bevol == two.bevol && one.psi_ev == two.psi_ev);
+    assert!(energy < LONG_RUN_ENERGY, "{energy:e}");
+    assert!(div_b < LONG_RUN_DIV_B, "{div_b:e}");
+}
+
+// measured by the test above (|dE/E| 7.37e-5, mean h|div B|/|B| 6.07e-6), margins of 2
+const LONG_RUN_ENERGY: f64 = 1.5e-4;
+const LONG_RUN_DIV_B: f64 = 1.2e-5;

@@ -27,16 +27,28 @@ fn conjugate_cleaning_never_creates_energy_at_a_density_jump_and_the_non_conjuga
     );
 }
 
+/// TP12 abstract: the optimal damping in 2D is sigma = 0.2-0.3. The optimum of the
+/// time-averaged mean h|div B|/|B| (moving divergence advection to t = 0.5, steps of 0.05)
+/// moves with resolution: measured 0.45 at nx 32 (0.40 within 0.1%) and 0.20 at nx 64 (0.25
+/// within 2.4%); the time-averaged maximum gives 0.50 and 0.30. The damping time is
+/// h/(sigma c_h), so critical damping of the bump's longest mode, of wavenumber k, falls at
+/// sigma ~ k h, which halves with h: TP12's 0.2-0.3 holds at 64 across, not at 32.
 #[test]
-fn the_damping_sweep_has_its_optimum_between_0_15_and_0_4() {
-    // TP12 abstract: the optimal damping in 2D is sigma = 0.2-0.3; the bound [0.15, 0.4]
-    let sigmas: Vec<f64> = (0..=10).map(|i| i as f64 / 10.0).collect();
-    let sw = divergence::sigma_sweep(32, 0.5, &sigmas, &StudyOptions::numbers_only());
-    println!("{:?}", sw.points);
-    assert!((0.15..=0.4).contains(&sw.optimum), "optimum sigma = {}", sw.optimum);
+fn the_damping_optimum_is_tp12s_at_64_across_and_moves_with_h() {
+    let fine = |lo: usize, hi: usize| (lo..=hi).map(|i| i as f64 * 0.05).collect::<Vec<f64>>();
+    let sw64 = divergence::sigma_sweep(64, 0.5, &fine(0, 10), &StudyOptions::numbers_only());
+    println!("nx 64: {:?}", sw64.points);
+    assert!(
+        (0.2..=0.3).contains(&sw64.optimum),
+        "optimum sigma at 64 = {}",
+        sw64.optimum
+    );
+    let sw32 = divergence::sigma_sweep(32, 0.5, &fine(2, 14), &StudyOptions::numbers_only());
+    println!("nx 32: {:?}", sw32.points);
+    assert!(sw32.optimum >= 0.35, "optimum sigma at 32 = {}", sw32.optimum);
     // and damping helps at all: sigma = 0 is clearly worse than the optimum
-    let at = |s: f64| sw.points.iter().find(|p| (p.0 - s).abs() < 1e-9).unwrap().1;
-    assert!(at(0.0) > 2.0 * at(sw.optimum));
+    let at = |s: f64| sw64.points.iter().find(|p| (p.0 - s).abs() < 1e-9).unwrap().1;
+    assert!(at(0.0) > 4.0 * at(sw64.optimum), "measured 5.3x");
 }
 
 #[test]

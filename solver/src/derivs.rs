@@ -48,11 +48,20 @@ pub struct PhaseTimes {
     pub integrate: f64,
     pub diagnostics: f64,
     pub output: f64,
+    /// the run loop's copies of the last good state (`run::KEEP_EVERY`)
+    pub keep: f64,
 }
 
 impl PhaseTimes {
     pub fn total(&self) -> f64 {
-        self.neighbours + self.density + self.force + self.local + self.integrate + self.diagnostics + self.output
+        self.neighbours
+            + self.density
+            + self.force
+            + self.local
+            + self.integrate
+            + self.diagnostics
+            + self.output
+            + self.keep
     }
 }
 

@@ -109,6 +109,16 @@ impl Particles {
         self.id.extend(from..n as u64);
     }
 
+    /// Become a copy of `other`, reusing this set's allocations (a memcpy, without the
+    /// allocation and page faults of a clone).
+    pub fn copy_from(&mut self, other: &Particles) {
+        macro_rules! cp {
+            ($($f:ident),*) => { $( self.$f.clone_from(&other.$f); )* };
+        }
+        with_fields!(cp);
+        self.id.clone_from(&other.id);
+    }
+
     /// Bytes the particle arrays hold (their capacity), all fields.
     pub fn bytes(&self) -> usize {
         macro_rules! by {

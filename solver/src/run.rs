@@ -38,7 +38,7 @@ impl RunSummary {
         let tot = ph.total().max(1e-30);
         let last = self.diagnostics.last().copied().unwrap_or_default();
         format!(
-            "cost: {} particles, {} steps, {:.2} s wall, {:.3} us/particle-step ({:.1} neighbours); phases: neighbours {:.0}%, density {:.0}%, force {:.0}%, local {:.0}%, integrate {:.0}%, diagnostics {:.0}%, output {:.0}%; final mean h|div B|/|B| = {:.3e}",
+            "cost: {} particles, {} steps, {:.2} s wall, {:.3} us/particle-step ({:.1} neighbours); phases: neighbours {:.0}%, density {:.0}%, force {:.0}%, local {:.0}%, integrate {:.0}%, diagnostics {:.0}%, output {:.0}%, keeping the last good state {:.1}%; final mean h|div B|/|B| = {:.3e}",
             self.particles,
             self.steps,
             self.wall,
@@ -51,6 +51,7 @@ impl RunSummary {
             100.0 * ph.integrate / tot,
             100.0 * ph.diagnostics / tot,
             100.0 * ph.output / tot,
+            100.0 * ph.keep / tot,
             last.div_b_mean
         )
     }
@@ -128,6 +129,8 @@ pub fn run_setup<const D: usize>(scene: &Scene, setup: Setup, opt: &RunOptions) 
     // a `problem = "snapshot"` scene continues at the snapshot's time, step and exact state
     crate::scene::restart::resume(scene, &mut sim).map_err(RunError::Io)?;
     let (mut next_out, outputs_done) = crate::io::output_clock(sim.t, every);
+    // the state a failed step falls back to: particles, time, step
+    let mut kept = (sim.p.clone(), sim.t, sim.steps);
     let mut snaps = crate::io::SnapshotSeries::new(scene.file.output.snapshots, &scene.text, &opt.out_dir);
     snaps.index = outputs_done;
     let diag_path = opt.out_dir.join("diagnostics.txt");
@@ -179,13 +182,20 @@ pub fn run_setup<const D: usize>(scene: &Scene, setup: Setup, opt: &RunOptions) 
             });
         }
         dt = dt.min(t_end - sim.t).min(next_out - sim.t).max(1e-300);
-        let before = sim.p.clone();
+        if sim.steps % KEEP_EVERY == 0 {
+            let t0 = Instant::now();
+            kept.0.copy_from(&sim.p);
+            (kept.1, kept.2) = (sim.t, sim.steps);
+            sim.ws.times.keep += t0.elapsed().as_secs_f64();
+        }
         if let Err(error) = sim.step(dt) {
-            // keep the last good state
-            sim.p = before;
+            // back to the last good state kept, which is written as the last good snapshot
+            let (step, t) = (sim.steps + 1, sim.t);
+            std::mem::swap(&mut sim.p, &mut kept.0);
+            (sim.t, sim.steps) = (kept.1, kept.2);
             return Err(RunError::Solver {
-                step: sim.steps + 1,
-                t: sim.t,
+                step,
+                t,
                 error,
                 last_good: snaps.write_last_good(&sim),
             });
@@ -242,6 +252,13 @@ pub fn run_setup<const D: usize>(scene: &Scene, setup: Setup, opt: &RunOptions) 
 }
 
 /// Run a scene: build its setup and dispatch on the dimension (once, not per pair).
+/// Steps between copies of the state a failed step falls back to. A copy is a memcpy of every
+/// particle array (0.8-0.9 kB a particle): one every step took 5.0-5.2% of a run of
+/// Orszag-Tang 128 x 148 (200 steps, the cost line's "keeping" share), one in 8 steps
+/// 0.6-0.7%. A failure then falls back at most 7 steps, which a restart from the last good
+/// snapshot runs again.
+pub const KEEP_EVERY: u64 = 8;
+
 pub fn run_scene(scene: &Scene, opt: &RunOptions) -> Result<RunSummary, RunError> {
     let setup = crate::scene::build_setup(scene).map_err(|e| RunError::Io(e.0))?;
     match scene.dim() {

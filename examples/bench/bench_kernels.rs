@@ -80,14 +80,7 @@ fn bench<K: Kernel, const D: usize>(label: &str, sim: &Simulation<D>, reps: usiz
     let hmax = p.h.iter().cloned().fold(0.0, f64::max);
     let grid = CellGrid::<D>::build(&p.x, bnd, sim.domain.lo, K::RADIUS * hmax);
     let own: NeighbourList = grid.list(&p.h, K::RADIUS, bnd, PairRule::OwnH);
-    let dinp = density::Inputs {
-        x: &p.x,
-        h: &p.h,
-        m: &p.m,
-        v: &p.v,
-        acc: &p.dvdt,
-        B: &p.b,
-    };
+    let dinp = spmhd::derivs::density_inputs(p);
     let deff = handwritten::density::effects();
     // the variants compiled in the solver crate (spmhd::variants), as the solver runs them
     let dens = spmhd::variants::density_form(kind, D, &deff).unwrap();

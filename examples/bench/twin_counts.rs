@@ -136,14 +136,7 @@ fn run<K: Kernel, const D: usize>(label: &str, sim: &spmhd::integrate::Simulatio
     let grid = CellGrid::<D>::build(&p.x, bnd, sim.domain.lo, K::RADIUS * hmax);
     let c = Case {
         force_in: spmhd::derivs::force_inputs(p),
-        density_in: density::Inputs {
-            x: &p.x,
-            h: &p.h,
-            m: &p.m,
-            v: &p.v,
-            acc: &p.dvdt,
-            B: &p.b,
-        },
+        density_in: spmhd::derivs::density_inputs(p),
         bnd,
         force_list: filter_max_h::<D>(sim.ws.force_list(), &p.x, &p.h, K::RADIUS, bnd),
         own_list: grid.list(&p.h, K::RADIUS, bnd, PairRule::OwnH),

@@ -287,7 +287,7 @@ pub fn evaluate<const D: usize>(
         b.par_iter_mut()
             .zip(bevol.par_iter().zip(m.par_iter().zip(h.par_iter())))
             .for_each(|(b, (be, (&m, &h)))| {
-                let rho = m * (hfact / h).powi(D as i32);
+                let rho = rho_of_h::<D>(m, h, hfact);
                 *b = [be[0] * rho, be[1] * rho, be[2] * rho];
             });
     }
@@ -620,6 +620,25 @@ pub fn evaluate<const D: usize>(
 }
 
 /// The force loop's inputs: slices of the particle storage.
+/// The density a particle's h stands for, h = hfact (m/rho)^(1/D): the h iteration solves
+/// for it, and the field estimate before the density loop uses it.
+fn rho_of_h<const D: usize>(m: f64, h: f64, hfact: f64) -> f64 {
+    m * (hfact / h).powi(D as i32)
+}
+
+/// The density loop's inputs from the particles (the accelerations of the last force
+/// evaluation, and B as the particles hold it).
+pub fn density_inputs(p: &Particles) -> density::Inputs<'_> {
+    density::Inputs {
+        x: &p.x,
+        h: &p.h,
+        m: &p.m,
+        v: &p.v,
+        acc: &p.dvdt,
+        B: &p.b,
+    }
+}
+
 pub fn force_inputs(p: &Particles) -> force::Inputs<'_> {
     force::Inputs {
         x: &p.x,
@@ -724,7 +743,7 @@ fn solve_h<const D: usize>(
         grid.get()
             .gather(inp.x, bnd, a, radius * *cand_h, |_, r2| r2 < r2max, cand);
     };
-    let rhoh = |h: f64| m * (hfact / h).powi(D as i32);
+    let rhoh = |h: f64| rho_of_h::<D>(m, h, hfact);
     let mut h = h0;
     for it in 0..60 {
         if h > cand_h {

@@ -45,6 +45,17 @@ every = 0.01
 pictures = false
 "#;
 
+/// The `.h5` files in `dir`, sorted by name.
+fn snapshots_in(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "h5"))
+        .collect();
+    v.sort();
+    v
+}
+
 fn write_scene(dir: &Path, name: &str, text: &str) -> String {
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
@@ -216,17 +227,11 @@ fn killed_runs_leave_only_whole_snapshots_that_restart_to_the_same_bits() {
     let whole = dir.join("whole");
     let o = spmhd(&["run", &path, "--quiet", "--out", whole.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let last_of = |d: &Path| -> PathBuf {
-        let mut v: Vec<PathBuf> = std::fs::read_dir(d)
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| {
-                p.file_name().unwrap().to_str().unwrap().starts_with("snap_")
-                    && p.extension().is_some_and(|e| e == "h5")
-            })
-            .collect();
-        v.sort();
-        v.pop().expect("a snapshot")
+    let last_of = |d: &Path| {
+        snapshots_in(d)
+            .into_iter()
+            .rfind(|p| p.file_name().unwrap().to_str().unwrap().starts_with("snap_"))
+            .expect("a snapshot")
     };
     let want = spmhd::io::read_snapshot(&last_of(&whole)).unwrap();
     let mut restarted = 0;
@@ -248,11 +253,7 @@ fn killed_runs_leave_only_whole_snapshots_that_restart_to_the_same_bits() {
         std::thread::sleep(Duration::from_millis((k * 7 % 10) as u64));
         child.kill().unwrap();
         child.wait().unwrap();
-        let snaps: Vec<PathBuf> = std::fs::read_dir(&out)
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.extension().is_some_and(|e| e == "h5"))
-            .collect();
+        let snaps = snapshots_in(&out);
         for s in &snaps {
             spmhd::io::read_snapshot(s).unwrap_or_else(|e| panic!("kill {k}: {}: {e}", s.display()));
         }

@@ -123,7 +123,13 @@ fn one_step(text: &str) -> bool {
         return false;
     }
     let r = catch_unwind(AssertUnwindSafe(|| {
-        let Ok(setup) = scene::build_setup(&sc) else { return };
+        let setup = match scene::build_setup(&sc) {
+            Ok(s) => s,
+            Err(e) => {
+                assert!(!e.0.trim().is_empty(), "a set-up error without a message");
+                return;
+            }
+        };
         let mut to = spmhd::study::TraceOptions::to(f64::INFINITY);
         to.max_steps = Some(1);
         let tr = match sc.dim() {

@@ -76,8 +76,8 @@ fn mhd_blast_3d_scene_runs_to_its_end_t_0_02() {
     assert!(m.div_b_mean < DIVB_BLAST, "{}", m.div_b_mean);
 }
 
-// The bounds: each test's printed value, measured on the same bits with 1 and 2 threads and
-// in every instruction set, times the margin in its comment.
+// The bounds: each test's printed value, measured on this project's AVX2 host, times the
+// margin in its comment.
 // Orszag-Tang: 3.57e-3 (the Borve term and the cleaning's damping; x1.4), 1.27e-5 (the
 // Borve term is not momentum-conserving; x1.6), 2.45e-2 (x1.2).
 const ENERGY_OT: f64 = 5e-3;

@@ -2,11 +2,10 @@
 //! that `validate` answers at once and `run` refuses a scene the machine cannot hold.
 use super::{build_setup, Scene, SceneError};
 
-/// Resident bytes a run holds per particle, an upper figure: the particle arrays, the
-/// neighbour list and the loops' outputs take 0.7 kB (2D) to 0.9 kB (3D) a particle
-/// (`bench_steps` prints them); the set-up's copy, the snapshot writer's buffers and the
-/// pictures about double that (the accuracy-cost report's peak column: 46-62 MB at 32,768
-/// particles in 2D).
+/// Resident bytes a run holds per particle, an upper figure. `bench_steps` measures the
+/// arrays at 0.75 kB (2D) and 0.91 kB (3D) a particle and the process's resident peak at 1.9
+/// and 2.3 kB; the accuracy-cost report's peak column gives 46-62 MB at 32,768 particles in
+/// 2D (1.4-1.9 kB). 1D is not measured: its arrays are those of 2D with fewer neighbours.
 pub fn bytes_per_particle(dim: usize) -> f64 {
     match dim {
         1 => 1.0e3,

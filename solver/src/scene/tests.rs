@@ -253,7 +253,7 @@ fn the_estimate_follows_each_setup_within_its_lattice_rounding() {
 #[test]
 fn a_scene_larger_than_the_machine_is_refused_with_its_estimate() {
     // the 3D slab at 4096 across: 4096 x 4730 x 24 = 465 million particles, not built; the
-    // estimate, scaled from 24 and 48 across, is 1.0% high (the rows' rounding)
+    // estimate, scaled from 24 and 48 across, is 1.03% high (the rows' rounding; bound 2%)
     let mut s = parse(BUILTIN.iter().find(|(n, _)| *n == "orszag_tang_3d").unwrap().1, "ot3d").unwrap();
     s.file.setup.resolution = Some(4096);
     let est = estimate::estimate(&s).unwrap();

@@ -308,6 +308,29 @@ pub struct Numerics {
     /// steps between checks of the particles' order in memory: a check re-sorts them along a
     /// Hilbert curve, for cache locality, when they have scattered (`crate::ordering`); 0 never
     pub reorder_every: u64,
+    /// one step for all particles, or each on its own (`crate::blocks`)
+    pub time_steps: TimeSteps,
+}
+
+/// How particles share time steps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum TimeSteps {
+    /// every particle on the smallest step of any: the default, since it conserves momentum
+    /// to round-off and costs nothing extra where the steps span less than a factor of 4
+    #[default]
+    Global,
+    /// each particle on its own power-of-two fraction of a block (`crate::blocks`)
+    Individual,
+}
+
+impl TimeSteps {
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "global" => Some(TimeSteps::Global),
+            "individual" => Some(TimeSteps::Individual),
+            _ => None,
+        }
+    }
 }
 
 impl Default for Numerics {
@@ -319,6 +342,7 @@ impl Default for Numerics {
             courant: 0.3,
             force_factor: 0.25,
             reorder_every: 16,
+            time_steps: TimeSteps::Global,
         }
     }
 }

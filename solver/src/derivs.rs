@@ -254,6 +254,9 @@ impl Workspace {
 }
 
 /// Evaluate every derivative for the current state, with the loops of `plan` (made from `ph`).
+/// With `active` (individual time steps: the particles due, in increasing order), only those
+/// get new h, density and rates; the others keep their last ones and enter as neighbours with
+/// their predicted values.
 pub fn evaluate<const D: usize>(
     p: &mut Particles,
     ph: &Physics,
@@ -261,6 +264,7 @@ pub fn evaluate<const D: usize>(
     num: &Numerics,
     dom: &Domain,
     ws: &mut Workspace,
+    active: Option<&[u32]>,
 ) -> Result<(), SolverError> {
     let var = &plan.effects;
     let radius = plan.kernel.radius();
@@ -343,60 +347,92 @@ pub fn evaluate<const D: usize>(
     let mut h_new = std::mem::take(&mut ws.h_new);
     h_new.resize(n, 0.0);
     let (cand, cand_h, drift) = (&ws.cand, &ws.cand_h, &ws.drift);
-    // per chunk: its h iterations, or the first particle that failed
-    let chunks: Vec<Result<usize, SolverError>> = (
-        h_new.par_chunks_mut(DENSITY_CHUNK),
-        rho.par_chunks_mut(DENSITY_CHUNK),
-        omega.par_chunks_mut(DENSITY_CHUNK),
-        div_v.par_chunks_mut(DENSITY_CHUNK),
-        curl_v.par_chunks_mut(DENSITY_CHUNK),
-        ddivv_dt.par_chunks_mut(DENSITY_CHUNK),
-        grad_b.par_chunks_mut(DENSITY_CHUNK),
-    )
-        .into_par_iter()
-        .enumerate()
-        .map(|(c, (hn, rho, omega, div_v, curl_v, ddivv_dt, grad_b))| {
-            let mut its = 0;
-            for i in 0..hn.len() {
-                let a = c * DENSITY_CHUNK + i;
-                // the list holds every b within R h_margin h_a0 - drift_a of a
-                let reach = h_margin::<D>() * cand_h[a] - drift[a] / radius;
-                let (ha, o, it) = solve_h::<D>(
-                    a,
-                    &inp,
-                    &dom.bnd,
-                    &grid,
-                    cand.of(a),
-                    reach,
-                    dens_eval,
-                    hfact,
-                    tol,
-                    radius,
-                )?;
-                hn[i] = ha;
-                rho[i] = o.rho;
-                omega[i] = o.omega;
-                if with_div_v {
-                    div_v[i] = o.div_v;
-                }
-                if with_curl_v {
-                    curl_v[i] = o.curl_v;
-                }
-                if with_cd {
-                    ddivv_dt[i] = o.ddivv_dt;
-                }
-                if with_grad_b {
-                    grad_b[i] = o.grad_b;
-                }
-                its += it;
-            }
-            Ok(its)
-        })
-        .collect();
+    // the list holds every b within R h_margin h_a0 - drift_a of a
+    let solve = |a: usize| {
+        let reach = h_margin::<D>() * cand_h[a] - drift[a] / radius;
+        solve_h::<D>(
+            a,
+            &inp,
+            &dom.bnd,
+            &grid,
+            cand.of(a),
+            reach,
+            dens_eval,
+            hfact,
+            tol,
+            radius,
+        )
+    };
     let mut its = 0;
-    for r in chunks {
-        // the first failure in particle order, whatever the thread count
-        its += r?;
+    if let Some(act) = active {
+        h_new.copy_from_slice(inp.h);
+        let solved: Vec<_> = act
+            .par_iter()
+            .with_min_len(DENSITY_CHUNK)
+            .map(|&a| solve(a as usize))
+            .collect();
+        for (&a, r) in act.iter().zip(solved) {
+            // the first failure in particle order
+            let (ha, o, it) = r?;
+            let a = a as usize;
+            h_new[a] = ha;
+            rho[a] = o.rho;
+            omega[a] = o.omega;
+            if with_div_v {
+                div_v[a] = o.div_v;
+            }
+            if with_curl_v {
+                curl_v[a] = o.curl_v;
+            }
+            if with_cd {
+                ddivv_dt[a] = o.ddivv_dt;
+            }
+            if with_grad_b {
+                grad_b[a] = o.grad_b;
+            }
+            its += it;
+        }
+    } else {
+        // per chunk: its h iterations, or the first particle that failed
+        let chunks: Vec<Result<usize, SolverError>> = (
+            h_new.par_chunks_mut(DENSITY_CHUNK),
+            rho.par_chunks_mut(DENSITY_CHUNK),
+            omega.par_chunks_mut(DENSITY_CHUNK),
+            div_v.par_chunks_mut(DENSITY_CHUNK),
+            curl_v.par_chunks_mut(DENSITY_CHUNK),
+            ddivv_dt.par_chunks_mut(DENSITY_CHUNK),
+            grad_b.par_chunks_mut(DENSITY_CHUNK),
+        )
+            .into_par_iter()
+            .enumerate()
+            .map(|(c, (hn, rho, omega, div_v, curl_v, ddivv_dt, grad_b))| {
+                let mut its = 0;
+                for i in 0..hn.len() {
+                    let (ha, o, it) = solve(c * DENSITY_CHUNK + i)?;
+                    hn[i] = ha;
+                    rho[i] = o.rho;
+                    omega[i] = o.omega;
+                    if with_div_v {
+                        div_v[i] = o.div_v;
+                    }
+                    if with_curl_v {
+                        curl_v[i] = o.curl_v;
+                    }
+                    if with_cd {
+                        ddivv_dt[i] = o.ddivv_dt;
+                    }
+                    if with_grad_b {
+                        grad_b[i] = o.grad_b;
+                    }
+                    its += it;
+                }
+                Ok(its)
+            })
+            .collect();
+        for r in chunks {
+            // the first failure in particle order, whatever the thread count
+            its += r?;
+        }
     }
     ws.h_iterations += its;
     p.h.par_chunks_mut(COPY_CHUNK)
@@ -476,22 +512,20 @@ pub fn evaluate<const D: usize>(
             sw_out,
         )?;
     }
+    // the switches' values are rates and targets of a step: the particles not due keep theirs
     match &ph.resistivity {
         Some(Resistivity {
             switch: ResistivitySwitch::TriccoPrice,
             ..
-        }) => p.alpha_b.par_iter_mut().zip(&*sw_out).for_each(|(x, o)| *x = o.alpha_b),
+        }) => copy_due(&mut p.alpha_b, sw_out, active, |o| o.alpha_b),
         Some(Resistivity { alpha_b, .. }) => p.alpha_b.par_iter_mut().for_each(|x| *x = *alpha_b),
         None => {}
     }
     if var.switches.morris_monaghan {
-        p.dalpha.par_iter_mut().zip(&*sw_out).for_each(|(x, o)| *x = o.dalpha);
+        copy_due(&mut p.dalpha, sw_out, active, |o| o.dalpha);
     }
     if var.switches.cullen_dehnen {
-        p.alpha_loc
-            .par_iter_mut()
-            .zip(&*sw_out)
-            .for_each(|(x, o)| *x = o.alpha_loc);
+        copy_due(&mut p.alpha_loc, sw_out, active, |o| o.alpha_loc);
     }
     ws.times.local += t2.elapsed().as_secs_f64();
     // --- force loop
@@ -548,38 +582,60 @@ pub fn evaluate<const D: usize>(
     };
     finp.check_len(n)?;
     let nl = &ws.cand;
-    (
-        dvdt.par_chunks_mut(FORCE_CHUNK),
-        dudt.par_chunks_mut(FORCE_CHUNK),
-        drhodt.par_chunks_mut(FORCE_CHUNK),
-        vsig_max.par_chunks_mut(FORCE_CHUNK),
-        dbevol.par_chunks_mut(FORCE_CHUNK),
-        div_b.par_chunks_mut(FORCE_CHUNK),
-        div_b_sym.par_chunks_mut(FORCE_CHUNK),
-        grad_b.par_chunks_mut(FORCE_CHUNK),
-        curl_b.par_chunks_mut(FORCE_CHUNK),
-    )
-        .into_par_iter()
-        .enumerate()
-        .for_each(
-            |(c, (dvdt, dudt, drhodt, vsig, dbevol, div_b, div_b_sym, grad_b, curl_b))| {
-                for i in 0..dvdt.len() {
-                    let a = c * FORCE_CHUNK + i;
-                    let o = feval.eval(&finp, &fpar, &dom.bnd, &finp.load_a(a), nl.of(a));
-                    dvdt[i] = o.dvdt;
-                    dudt[i] = o.dudt;
-                    drhodt[i] = o.drhodt;
-                    vsig[i] = o.vsig_max;
-                    if mhd {
-                        dbevol[i] = o.dbevol;
-                        div_b[i] = o.div_b;
-                        div_b_sym[i] = o.div_b_sym;
-                        grad_b[i] = o.grad_b;
-                        curl_b[i] = o.curl_b;
+    let eval_a = |a: usize| feval.eval(&finp, &fpar, &dom.bnd, &finp.load_a(a), nl.of(a));
+    if let Some(act) = active {
+        let outs: Vec<force::Out> = act
+            .par_iter()
+            .with_min_len(FORCE_CHUNK)
+            .map(|&a| eval_a(a as usize))
+            .collect();
+        for (&a, o) in act.iter().zip(outs) {
+            let a = a as usize;
+            dvdt[a] = o.dvdt;
+            dudt[a] = o.dudt;
+            drhodt[a] = o.drhodt;
+            vsig_max[a] = o.vsig_max;
+            if mhd {
+                dbevol[a] = o.dbevol;
+                div_b[a] = o.div_b;
+                div_b_sym[a] = o.div_b_sym;
+                grad_b[a] = o.grad_b;
+                curl_b[a] = o.curl_b;
+            }
+        }
+    } else {
+        (
+            dvdt.par_chunks_mut(FORCE_CHUNK),
+            dudt.par_chunks_mut(FORCE_CHUNK),
+            drhodt.par_chunks_mut(FORCE_CHUNK),
+            vsig_max.par_chunks_mut(FORCE_CHUNK),
+            dbevol.par_chunks_mut(FORCE_CHUNK),
+            div_b.par_chunks_mut(FORCE_CHUNK),
+            div_b_sym.par_chunks_mut(FORCE_CHUNK),
+            grad_b.par_chunks_mut(FORCE_CHUNK),
+            curl_b.par_chunks_mut(FORCE_CHUNK),
+        )
+            .into_par_iter()
+            .enumerate()
+            .for_each(
+                |(c, (dvdt, dudt, drhodt, vsig, dbevol, div_b, div_b_sym, grad_b, curl_b))| {
+                    for i in 0..dvdt.len() {
+                        let o = eval_a(c * FORCE_CHUNK + i);
+                        dvdt[i] = o.dvdt;
+                        dudt[i] = o.dudt;
+                        drhodt[i] = o.drhodt;
+                        vsig[i] = o.vsig_max;
+                        if mhd {
+                            dbevol[i] = o.dbevol;
+                            div_b[i] = o.div_b;
+                            div_b_sym[i] = o.div_b_sym;
+                            grad_b[i] = o.grad_b;
+                            curl_b[i] = o.curl_b;
+                        }
                     }
-                }
-            },
-        );
+                },
+            );
+    }
     ws.times.force += t4.elapsed().as_secs_f64();
     // --- cleaning field rate
     let t5 = Instant::now();
@@ -610,11 +666,19 @@ pub fn evaluate<const D: usize>(
             &cleaning_rate::Params { sigma: c.sigma },
             out,
         )?;
-        p.dpsi.par_iter_mut().zip(&*out).for_each(|(x, o)| *x = o.dpsi);
+        copy_due(&mut p.dpsi, out, active, |o| o.dpsi);
     }
     ws.times.local += t5.elapsed().as_secs_f64();
     check_finite(p)?;
     Ok(())
+}
+
+/// `dst[a] = f(out[a])` for the particles due (`active`), or for all.
+fn copy_due<O: Sync>(dst: &mut [f64], out: &[O], active: Option<&[u32]>, f: impl Fn(&O) -> f64 + Sync) {
+    match active {
+        Some(act) => act.iter().for_each(|&a| dst[a as usize] = f(&out[a as usize])),
+        None => dst.par_iter_mut().zip(out).for_each(|(x, o)| *x = f(o)),
+    }
 }
 
 /// The force loop's inputs: slices of the particle storage.

@@ -1,6 +1,8 @@
-//! Kick-drift-kick leapfrog with a global timestep (SPEC.md 5, Phantom's sequence without
-//! the velocity-error iteration): every evolved variable (v, u, B/rho, the cleaning field,
-//! alpha) gets the same kicks.
+//! Kick-drift-kick leapfrog (SPEC.md 5, Phantom's sequence without the velocity-error
+//! iteration): every evolved variable (v, u, B/rho, the cleaning field, alpha) gets the same
+//! kicks. Each particle is kicked on its own step of the time-step hierarchy (`crate::blocks`):
+//! with global steps, all on one.
+use crate::blocks::{self, Blocks};
 use crate::config::*;
 use crate::derivs::{evaluate, Domain, SolverError, Workspace};
 use crate::kernels::KernelKind;
@@ -70,8 +72,19 @@ impl<const D: usize> Simulation<D> {
 
     /// Every derivative: the solver's loops, then the extensions'.
     pub fn evaluate(&mut self) -> Result<(), SolverError> {
-        self.run.evaluate_loops()?;
+        self.evaluate_due(None)
+    }
+
+    /// The derivatives of the particles due (`None`: all).
+    fn evaluate_due(&mut self, due: Option<&[u32]>) -> Result<(), SolverError> {
+        self.run.evaluate_loops(due)?;
         let kernel = self.run.numerics.kernel;
+        if due.is_some() && !self.extensions.is_empty() {
+            return Err(SolverError::Variant(format!(
+                "the extension `{}` adds rates to every particle: it needs `time_steps = \"global\"`",
+                self.extensions[0].name()
+            )));
+        }
         for e in &mut self.extensions {
             e.add_rates(kernel, &mut self.run.p, self.run.ws.force_list(), &self.run.domain)?;
         }
@@ -89,12 +102,46 @@ impl<const D: usize> Simulation<D> {
         self.evaluate()
     }
 
-    /// One KDK step of size dt.
+    /// One KDK step of size dt for every particle (a block of one global step).
     pub fn step(&mut self, dt: f64) -> Result<(), SolverError> {
-        self.run.predict(dt)?;
-        self.evaluate()?;
-        self.run.correct(dt);
+        let sub = self.run.begin_substep(Some(dt), f64::INFINITY, true)?;
+        self.evaluate_due(sub.due.as_deref())?;
+        self.run.finish_substep(&sub);
         Ok(())
+    }
+
+    /// One step towards the time `limit` (not beyond it) in the run's time-step scheme: a
+    /// global step of the smallest particle step, or the substep to the next tick at which a
+    /// particle is due. Returns the time advanced.
+    pub fn advance(&mut self, limit: f64) -> Result<f64, SolverError> {
+        let t = self.run.t;
+        if limit <= t || limit.is_nan() {
+            return Err(SolverError::Variant(format!(
+                "cannot step towards t = {limit}: the run is already at t = {t}"
+            )));
+        }
+        match self.run.numerics.time_steps {
+            TimeSteps::Global => {
+                let dt = self.run.checked_timestep()?.min(limit - t).max(1e-300);
+                self.step(dt)?;
+            }
+            TimeSteps::Individual => {
+                let sub = self.run.begin_substep(None, limit, true)?;
+                self.evaluate_due(sub.due.as_deref())?;
+                self.run.finish_substep(&sub);
+            }
+        }
+        Ok(self.run.t - t)
+    }
+
+    /// One substep of the cleaning subsystem alone with individual time steps (the fluid
+    /// frozen, as in `cleaning_step`), towards the time `limit`. Returns the time advanced.
+    pub fn cleaning_advance(&mut self, limit: f64) -> Result<f64, SolverError> {
+        let t = self.run.t;
+        let sub = self.run.begin_substep(None, limit, false)?;
+        self.evaluate_due(sub.due.as_deref())?;
+        self.run.finish_substep(&sub);
+        Ok(self.run.t - t)
     }
 
     /// One KDK step of the cleaning subsystem alone (TPB16's machine-precision test): the
@@ -121,10 +168,23 @@ pub struct Run {
     /// the scheme of `physics` and `numerics.kernel`, and the two it was made from (remade
     /// when either changes)
     plan: (Plan, Physics, KernelKind),
-    /// the half-step values, kept between steps so that a step allocates nothing
-    half: Vec<HalfStep>,
+    /// each particle's half-kicked values of its current step
+    pub half: Vec<HalfStep>,
+    /// where each particle's step stands in the time-step hierarchy
+    pub blocks: Blocks,
+    /// particle updates (evaluations of one particle's rates) since the run began
+    pub updates: u64,
     /// the first timestep `checked_timestep` gave (0 before it)
     first_dt: f64,
+}
+
+/// One substep in flight: the tick it ends at and the particles due there (`None`: all).
+pub struct Substep {
+    at: u64,
+    pub due: Option<Vec<u32>>,
+    /// what is kicked, and whether the fluid moves (not for the cleaning subsystem alone)
+    ev: crate::plan::Evolved,
+    fluid: bool,
 }
 
 /// A timestep this fraction of the run's first means the run has gone unstable. A collapse
@@ -159,6 +219,7 @@ impl Run {
             physics.clone(),
             numerics.kernel,
         );
+        let n = p.len();
         let mut s = Run {
             dim,
             p,
@@ -169,7 +230,9 @@ impl Run {
             steps: 0,
             ws: Workspace::default(),
             plan,
-            half: Vec::new(),
+            half: vec![HalfStep::default(); n],
+            blocks: Blocks::new(n),
+            updates: 0,
             first_dt: 0.0,
         };
         s.domain.wrap_positions(&mut s.p.x);
@@ -206,8 +269,9 @@ impl Run {
         self.numerics.kernel.radius()
     }
 
-    /// The derivatives of the solver's own loops (a `Simulation` adds its extensions').
-    pub fn evaluate_loops(&mut self) -> Result<(), SolverError> {
+    /// The derivatives of the solver's own loops (a `Simulation` adds its extensions'), of
+    /// the particles `due` (`None`: all).
+    pub fn evaluate_loops(&mut self, due: Option<&[u32]>) -> Result<(), SolverError> {
         let plan = *self.plan()?;
         let Run {
             p,
@@ -217,7 +281,7 @@ impl Run {
             ws,
             ..
         } = self;
-        in_dim!(self.dim, evaluate(p, physics, &plan, numerics, domain, ws))?;
+        in_dim!(self.dim, evaluate(p, physics, &plan, numerics, domain, ws, due))?;
         if let Some(g) = &physics.gravity {
             if self.dim != 3 {
                 return Err(SolverError::Variant(format!(
@@ -227,7 +291,7 @@ impl Run {
             }
             let t = Instant::now();
             let method = crate::gravity::Method::Tree { theta: g.opening_angle };
-            crate::with_kernel!(numerics.kernel, K => crate::gravity::add_accelerations::<K>(p, &domain.bnd, ws.force_list(), method));
+            crate::with_kernel!(numerics.kernel, K => crate::gravity::add_accelerations::<K>(p, &domain.bnd, ws.force_list(), method, due));
             ws.times.gravity += t.elapsed().as_secs_f64();
         }
         Ok(())
@@ -257,7 +321,7 @@ impl Run {
 
     /// Bytes held by the run's arrays: particles, workspace (with the neighbour list), half step.
     pub fn bytes(&self) -> usize {
-        self.p.bytes() + self.ws.bytes() + self.half.capacity() * std::mem::size_of::<HalfStep>()
+        self.p.bytes() + self.ws.bytes() + self.half.capacity() * std::mem::size_of::<HalfStep>() + self.blocks.bytes()
     }
 
     /// Global timestep: Courant (with the cleaning speed), force and cleaning criteria.
@@ -297,9 +361,20 @@ impl Run {
     /// then the run is unstable somewhere (the error names the particle and its state).
     pub fn checked_timestep(&mut self) -> Result<f64, SolverError> {
         let dt = self.timestep();
+        self.check_collapse(dt, |run| {
+            (0..run.p.len())
+                .min_by(|&a, &b| run.particle_timestep(a).total_cmp(&run.particle_timestep(b)))
+                .unwrap_or(0)
+        })?;
+        Ok(dt)
+    }
+
+    /// An error if `dt`, the smallest step of a particle (`which` finds it), is not finite or
+    /// has fallen below `DT_COLLAPSE` of the run's first.
+    fn check_collapse(&mut self, dt: f64, which: impl Fn(&Run) -> usize) -> Result<(), SolverError> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(SolverError::NonFinite {
-                particle: 0,
+                particle: which(self),
                 quantity: "timestep",
                 value: dt,
             });
@@ -308,9 +383,7 @@ impl Run {
             self.first_dt = dt;
         }
         if dt < DT_COLLAPSE * self.first_dt {
-            let a = (0..self.p.len())
-                .min_by(|&a, &b| self.particle_timestep(a).total_cmp(&self.particle_timestep(b)))
-                .unwrap_or(0);
+            let a = which(self);
             let p = &self.p;
             let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
             return Err(SolverError::TimestepCollapse {
@@ -328,7 +401,7 @@ impl Run {
                 ),
             });
         }
-        Ok(dt)
+        Ok(())
     }
 
     /// Re-sort the particles along a Hilbert curve (`crate::ordering`). The rates move with
@@ -340,16 +413,93 @@ impl Run {
         self.p
             .permute(&order)
             .expect("hilbert_order gives a permutation of the particles");
+        if self.half.len() == order.len() {
+            self.half = order.iter().map(|&i| self.half[i as usize]).collect();
+        }
+        if self.blocks.level.len() == order.len() {
+            self.blocks.permute(&order);
+        }
         self.ws.forget_list();
         self.ws.times.neighbours += t.elapsed().as_secs_f64();
     }
 
-    /// The first half of a KDK step of size dt: a re-sort where due, the half kick, the
-    /// drift and the prediction of the end-of-step values; the derivatives come next.
-    fn predict(&mut self, dt: f64) -> Result<(), SolverError> {
-        // by the step count and the state, which a snapshot keeps: a restarted run re-sorts
-        // at the same steps
-        if self.numerics.reorder_every > 0 && self.steps.is_multiple_of(self.numerics.reorder_every) {
+    /// The first half of a substep: a new block if the last is over (with the re-sort where
+    /// due), new steps for the particles whose step ended (their levels, the limiter, the
+    /// neighbours it wakes, their first half kick), the drift of every particle to the next
+    /// tick at which one is due and the prediction of every evolved value there. With
+    /// `global_dt`, a block of one step of that size for all; else the block is at most as
+    /// long as the longest particle step and ends no later than `limit`.
+    fn begin_substep(&mut self, global_dt: Option<f64>, limit: f64, fluid: bool) -> Result<Substep, SolverError> {
+        let n = self.p.len();
+        if self.blocks.level.len() != n {
+            self.blocks = Blocks::new(n);
+        }
+        self.half.resize(n, HalfStep::default());
+        if self.blocks.over() {
+            self.begin_block(global_dt, limit)?;
+        } else {
+            self.new_steps_in_block(fluid)?;
+        }
+        let t0 = Instant::now();
+        let mut ev = self.plan()?.evolved;
+        if !fluid {
+            (ev.u, ev.alpha) = (false, None);
+        }
+        let at = self.blocks.next_tick();
+        let (domain, blocks) = (&self.domain, &self.blocks);
+        in_dim!(
+            self.dim,
+            kick_drift(&mut self.p, &mut self.half, ev, fluid, domain, blocks, at)
+        );
+        let due: Vec<u32> = (0..n as u32).filter(|&a| self.blocks.end[a as usize] == at).collect();
+        self.ws.times.integrate += t0.elapsed().as_secs_f64();
+        Ok(Substep {
+            at,
+            due: (due.len() < n).then_some(due),
+            ev,
+            fluid,
+        })
+    }
+
+    /// A new block at the current time: every particle starts a step.
+    fn begin_block(&mut self, global_dt: Option<f64>, limit: f64) -> Result<(), SolverError> {
+        let n = self.p.len();
+        let length = match global_dt {
+            Some(dt) => {
+                self.blocks.begin_block(self.t, dt);
+                self.blocks.level.iter_mut().for_each(|l| *l = 0);
+                dt
+            }
+            None => {
+                // each particle's step, at most twice its last
+                let dts: Vec<f64> = (0..n)
+                    .into_par_iter()
+                    .with_min_len(CHUNK)
+                    .map(|a| self.particle_timestep(a).min(2.0 * self.blocks.last_step(a)))
+                    .collect();
+                let smallest = dts.iter().copied().fold(f64::INFINITY, f64::min);
+                self.check_collapse(smallest, |_| {
+                    (0..n).min_by(|&a, &b| dts[a].total_cmp(&dts[b])).unwrap_or(0)
+                })?;
+                let longest = dts.iter().copied().fold(0.0, f64::max);
+                let length = longest.min(limit - self.t).max(1e-300);
+                self.blocks.begin_block(self.t, length);
+                for (a, &dt) in dts.iter().enumerate() {
+                    self.blocks.level[a] = blocks::level_for(dt, length, a)?;
+                }
+                let all: Vec<u32> = (0..n as u32).collect();
+                blocks::limit_levels(&mut self.blocks.level, &all, self.ws.force_list());
+                length
+            }
+        };
+        for a in 0..n {
+            self.blocks.end[a] = blocks::ticks_of(self.blocks.level[a]);
+        }
+        debug_assert!(length > 0.0);
+        // by the step count (global steps; individual ones at every block) and the state,
+        // which a snapshot keeps: a restarted run re-sorts at the same steps
+        let every = self.numerics.reorder_every;
+        if every > 0 && (global_dt.is_none() || self.steps.is_multiple_of(every)) {
             let t = Instant::now();
             let (x, h, r, bnd) = (&self.p.x, &self.p.h, self.radius(), &self.domain.bnd);
             let scattered = in_dim!(self.dim, scattered_share(x, h, r, bnd));
@@ -358,25 +508,103 @@ impl Run {
                 self.reorder();
             }
         }
-        let t0 = Instant::now();
-        let ev = self.plan()?.evolved;
-        let (n, domain) = (self.p.len(), &self.domain);
-        self.half.resize(n, HalfStep::default());
-        in_dim!(self.dim, kick_drift(&mut self.p, &mut self.half, ev, domain, dt));
-        self.ws.times.integrate += t0.elapsed().as_secs_f64();
         Ok(())
+    }
+
+    /// New steps, in mid-block, for the particles whose step ends now; and the neighbours
+    /// they leave more than one level coarser cut short.
+    fn new_steps_in_block(&mut self, fluid: bool) -> Result<(), SolverError> {
+        let starting = self.blocks.starting();
+        let tick = self.blocks.tick;
+        let length = self.blocks.length;
+        let dts: Vec<f64> = starting
+            .par_iter()
+            .with_min_len(CHUNK)
+            .map(|&a| {
+                self.particle_timestep(a as usize)
+                    .min(2.0 * self.blocks.last_step(a as usize))
+            })
+            .collect();
+        let smallest = dts.iter().copied().fold(f64::INFINITY, f64::min);
+        self.check_collapse(smallest, |_| {
+            let i = (0..dts.len()).min_by(|&i, &j| dts[i].total_cmp(&dts[j])).unwrap_or(0);
+            starting.get(i).map_or(0, |&a| a as usize)
+        })?;
+        let aligned = blocks::coarsest_at(tick);
+        for (&a, &dt) in starting.iter().zip(&dts) {
+            self.blocks.level[a as usize] = blocks::level_for(dt, length, a as usize)?.max(aligned);
+        }
+        let nl = self.ws.force_list();
+        blocks::limit_levels(&mut self.blocks.level, &starting, nl);
+        let mut mask = vec![false; self.p.len()];
+        starting.iter().for_each(|&a| mask[a as usize] = true);
+        let woken = blocks::to_wake(&self.blocks, &mask, nl);
+        let ev = self.plan.0.evolved;
+        for (b, level) in woken {
+            self.wake(b as usize, level, ev, fluid);
+        }
+        for &a in &starting {
+            let a = a as usize;
+            self.blocks.start[a] = tick;
+            self.blocks.end[a] = tick + blocks::ticks_of(self.blocks.level[a]);
+        }
+        Ok(())
+    }
+
+    /// Cut particle b's step short, to end at the next tick of `level`: its first half kick
+    /// and its drift so far become those of the shorter step.
+    fn wake(&mut self, b: usize, level: u8, ev: crate::plan::Evolved, fluid: bool) {
+        let bl = &mut self.blocks;
+        let end = blocks::next_on(level, bl.tick).min(bl.end[b]);
+        bl.level[b] = level;
+        if end == bl.end[b] {
+            return;
+        }
+        // half the step's shortening, and the time drifted since its start
+        let cut = 0.5 * (bl.span(bl.end[b] - bl.start[b]) - bl.span(end - bl.start[b]));
+        let drifted = bl.span(bl.tick - bl.start[b]);
+        bl.end[b] = end;
+        let (p, hs) = (&mut self.p, &mut self.half[b]);
+        if fluid {
+            for k in 0..3 {
+                hs.v[k] -= cut * p.dvdt[b][k];
+            }
+            // positions have the run's dimensions only
+            for k in 0..self.dim {
+                p.x[b][k] -= drifted * cut * p.dvdt[b][k];
+            }
+        }
+        if ev.u && fluid {
+            hs.u -= cut * p.dudt[b];
+        }
+        if ev.b {
+            for k in 0..3 {
+                hs.bevol[k] -= cut * p.dbevol[b][k];
+            }
+        }
+        if ev.psi {
+            hs.psi -= cut * p.dpsi[b];
+        }
+        if let (Some(AlphaUpdate::Rate { min, max }), true) = (ev.alpha, fluid) {
+            hs.alpha = (hs.alpha - cut * p.dalpha[b]).clamp(min, max);
+        }
     }
 }
 
-/// The half kick, the drift and the prediction of the end-of-step values with the old rates.
+/// Every particle to tick `at` of the block: the first half kick of those whose step starts
+/// now, the drift of all with their half-step velocity, the prediction of every evolved value
+/// at `at` with the rates of the step's start, and the predicted h of those due at `at`.
+/// Without `fluid`, positions, velocities and h stay as they are.
+#[allow(clippy::too_many_arguments)]
 fn kick_drift<const D: usize>(
     p: &mut Particles,
     half: &mut [HalfStep],
     ev: crate::plan::Evolved,
+    fluid: bool,
     domain: &Domain,
-    dt: f64,
+    bl: &Blocks,
+    at: u64,
 ) {
-    let hdt = 0.5 * dt;
     let (mhd, clean, energy, mm) = (ev.b, ev.psi, ev.u, ev.alpha);
     let Particles {
         x,
@@ -401,7 +629,7 @@ fn kick_drift<const D: usize>(
     let (dvdt, dudt, dbevol, dpsi, dalpha, rho, drhodt, d2hdt2) =
         (&*dvdt, &*dudt, &*dbevol, &*dpsi, &*dalpha, &*rho, &*drhodt, &*d2hdt2);
     let (alpha_loc, cs) = (&*alpha_loc, &*cs);
-    // half kick, drift, and prediction of the end-of-step values with the old rates
+    let drift = bl.span(at - bl.tick);
     (
         half.par_chunks_mut(CHUNK),
         x.par_chunks_mut(CHUNK),
@@ -418,58 +646,79 @@ fn kick_drift<const D: usize>(
             for i in 0..half.len() {
                 let a = c * CHUNK + i;
                 let hs = &mut half[i];
-                for k in 0..3 {
-                    hs.v[k] = v[i][k] + hdt * dvdt[a][k];
+                let (start, end) = (bl.start[a], bl.end[a]);
+                let dt = bl.span(end - start);
+                let hdt = 0.5 * dt;
+                if start == bl.tick {
+                    // the step starts: its first half kick
+                    if fluid {
+                        for k in 0..3 {
+                            hs.v[k] = v[i][k] + hdt * dvdt[a][k];
+                        }
+                    }
+                    if energy {
+                        hs.u = u[i] + hdt * dudt[a];
+                    }
+                    if mhd {
+                        for k in 0..3 {
+                            hs.bevol[k] = bevol[i][k] + hdt * dbevol[a][k];
+                        }
+                    }
+                    if clean {
+                        hs.psi = psi_ev[i] + hdt * dpsi[a];
+                    }
+                    match mm {
+                        Some(AlphaUpdate::Rate { min, max }) => hs.alpha = (alpha[i] + hdt * dalpha[a]).clamp(min, max),
+                        Some(AlphaUpdate::Target) => {
+                            // up to the target, else an implicit decay towards it over
+                            // h/(0.1 c_s), with the values of the last evaluation (Phantom)
+                            let (target, decay) = (alpha_loc[a], 0.1 * cs[a] / h[i]);
+                            alpha[i] = if alpha[i] < target {
+                                target
+                            } else {
+                                (alpha[i] + dt * target * decay) / (1.0 + dt * decay)
+                            };
+                        }
+                        None => {}
+                    }
+                    hs.hdot = rate_of_h::<D>(h[i], rho[a], drhodt[a]);
                 }
-                for k in 0..D {
-                    x[i][k] += dt * hs.v[k];
-                }
-                for k in 0..3 {
-                    v[i][k] = hs.v[k] + hdt * dvdt[a][k];
+                // the values at `at`, predicted with the step's first rates
+                let w = bl.span(at - start) - hdt;
+                if fluid {
+                    for k in 0..D {
+                        x[i][k] += drift * hs.v[k];
+                    }
+                    for k in 0..3 {
+                        v[i][k] = hs.v[k] + w * dvdt[a][k];
+                    }
                 }
                 if energy {
-                    hs.u = u[i] + hdt * dudt[a];
-                    u[i] = hs.u + hdt * dudt[a];
+                    u[i] = hs.u + w * dudt[a];
                 }
                 if mhd {
                     for k in 0..3 {
-                        hs.bevol[k] = bevol[i][k] + hdt * dbevol[a][k];
-                        bevol[i][k] = hs.bevol[k] + hdt * dbevol[a][k];
+                        bevol[i][k] = hs.bevol[k] + w * dbevol[a][k];
                     }
                 }
                 if clean {
-                    hs.psi = psi_ev[i] + hdt * dpsi[a];
-                    psi_ev[i] = hs.psi + hdt * dpsi[a];
+                    psi_ev[i] = hs.psi + w * dpsi[a];
                 }
-                match mm {
-                    Some(AlphaUpdate::Rate { min, max }) => {
-                        hs.alpha = (alpha[i] + hdt * dalpha[a]).clamp(min, max);
-                        alpha[i] = (hs.alpha + hdt * dalpha[a]).clamp(min, max);
-                    }
-                    Some(AlphaUpdate::Target) => {
-                        // up to the target, else an implicit decay towards it over
-                        // h/(0.1 c_s), with the values of the last evaluation (Phantom)
-                        let (target, decay) = (alpha_loc[a], 0.1 * cs[a] / h[i]);
-                        alpha[i] = if alpha[i] < target {
-                            target
-                        } else {
-                            (alpha[i] + dt * target * decay) / (1.0 + dt * decay)
-                        };
-                    }
-                    None => {}
+                if let Some(AlphaUpdate::Rate { min, max }) = mm {
+                    alpha[i] = (hs.alpha + w * dalpha[a]).clamp(min, max);
                 }
-                // predicted h from the continuity equation, as the iteration's first guess:
-                // to second order with the last step's d^2h/dt^2 (2D Orszag-Tang, 20 steps:
-                // 1.29 -> 1.00 density evaluations per particle), else to first order
-                let dhdt = rate_of_h::<D>(h[i], rho[a], drhodt[a]);
-                hs.hdot = dhdt;
-                let first = h[i] + dt * dhdt;
-                let second = first + 0.5 * dt * dt * d2hdt2[a];
-                let near = |hp: f64| hp > 0.5 * h[i] && hp < 2.0 * h[i];
-                if near(second) {
-                    h[i] = second;
-                } else if near(first) {
-                    h[i] = first;
+                if fluid && end == at {
+                    // predicted h from the continuity equation, as the iteration's first
+                    // guess: to second order with the last step's d^2h/dt^2 (2D Orszag-Tang,
+                    // 20 steps: 1.29 -> 1.00 density evaluations per particle), else to first
+                    let first = h[i] + dt * hs.hdot;
+                    let second = first + 0.5 * dt * dt * d2hdt2[a];
+                    let near = |hp: f64| hp > 0.5 * h[i] && hp < 2.0 * h[i];
+                    if near(second) {
+                        h[i] = second;
+                    } else if near(first) {
+                        h[i] = first;
+                    }
                 }
             }
             domain.wrap_positions(x);
@@ -477,26 +726,34 @@ fn kick_drift<const D: usize>(
 }
 
 impl Run {
-    /// The second half of a KDK step of size dt, with the new rates: the corrector.
-    fn correct(&mut self, dt: f64) {
+    /// The second half of a substep, with the new rates: the corrector of the particles due.
+    fn finish_substep(&mut self, sub: &Substep) {
         let t1 = Instant::now();
-        let ev = self.plan.0.evolved;
-        in_dim!(self.dim, kick_correct(&mut self.p, &self.half, ev, dt));
-        self.t += dt;
+        in_dim!(
+            self.dim,
+            kick_correct(&mut self.p, &self.half, sub.ev, sub.fluid, &self.blocks, sub.at)
+        );
+        self.blocks.tick = sub.at;
+        self.t = self.blocks.time_at(sub.at);
         self.steps += 1;
+        self.updates += sub.due.as_ref().map_or(self.p.len(), |d| d.len()) as u64;
         self.ws.times.integrate += t1.elapsed().as_secs_f64();
     }
 }
 
-/// The corrector of every evolved value, with the new rates; d^2h/dt^2 from the rates of h
-/// at the step's two ends.
-fn kick_correct<const D: usize>(p: &mut Particles, half: &[HalfStep], ev: crate::plan::Evolved, dt: f64) {
-    let hdt = 0.5 * dt;
+/// The corrector of every evolved value of the particles due at tick `at`, with the new
+/// rates; d^2h/dt^2 from the rates of h at the step's two ends.
+fn kick_correct<const D: usize>(
+    p: &mut Particles,
+    half: &[HalfStep],
+    ev: crate::plan::Evolved,
+    fluid: bool,
+    bl: &Blocks,
+    at: u64,
+) {
     let (mhd, clean, energy, mm) = (ev.b, ev.psi, ev.u, ev.alpha);
     let (dvdt, dudt, dbevol, dpsi, dalpha) = (&p.dvdt, &p.dudt, &p.dbevol, &p.dpsi, &p.dalpha);
     let (h, rho, drhodt) = (&p.h, &p.rho, &p.drhodt);
-    // corrector: second half kick with the new rates; d^2h/dt^2 from the rates of h at
-    // the step's two ends
     (
         half.par_chunks(CHUNK),
         p.v.par_chunks_mut(CHUNK),
@@ -511,9 +768,16 @@ fn kick_correct<const D: usize>(p: &mut Particles, half: &[HalfStep], ev: crate:
         .for_each(|(c, (half, v, u, bevol, psi_ev, alpha, d2hdt2))| {
             for (i, hs) in half.iter().enumerate() {
                 let a = c * CHUNK + i;
-                d2hdt2[i] = (rate_of_h::<D>(h[a], rho[a], drhodt[a]) - hs.hdot) / dt;
-                for k in 0..3 {
-                    v[i][k] = hs.v[k] + hdt * dvdt[a][k];
+                if bl.end[a] != at {
+                    continue;
+                }
+                let dt = bl.span(at - bl.start[a]);
+                let hdt = 0.5 * dt;
+                if fluid {
+                    d2hdt2[i] = (rate_of_h::<D>(h[a], rho[a], drhodt[a]) - hs.hdot) / dt;
+                    for k in 0..3 {
+                        v[i][k] = hs.v[k] + hdt * dvdt[a][k];
+                    }
                 }
                 if energy {
                     u[i] = hs.u + hdt * dudt[a];
@@ -573,15 +837,15 @@ fn rate_of_h<const D: usize>(h: f64, rho: f64, drhodt: f64) -> f64 {
 }
 
 /// The half-kicked evolved values of one particle, kept for the corrector.
-#[derive(Clone, Copy, Debug, Default)]
-struct HalfStep {
-    v: [f64; 3],
-    u: f64,
-    bevol: [f64; 3],
-    psi: f64,
-    alpha: f64,
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct HalfStep {
+    pub v: [f64; 3],
+    pub u: f64,
+    pub bevol: [f64; 3],
+    pub psi: f64,
+    pub alpha: f64,
     /// dh/dt at the step's start (continuity), for the next step's d^2h/dt^2
-    hdot: f64,
+    pub hdot: f64,
 }
 
 /// Particles per parallel work item of the integrator.

@@ -7,6 +7,7 @@
 extern crate self as spmhd;
 
 pub mod analysis;
+pub mod blocks;
 pub mod config;
 pub mod conjugacy;
 pub mod derivs;

@@ -52,6 +52,8 @@ pub struct Particles {
     pub vsig_max: Vec<f64>,
     /// the gravitational potential per unit mass (`crate::gravity`; G = 1)
     pub phi: Vec<f64>,
+    /// self-gravity's grad-h term zeta/Omega of the particle's last evaluation (`crate::gravity`)
+    pub zeta: Vec<f64>,
     // local rates
     pub dpsi: Vec<f64>,
     pub dalpha: Vec<f64>,
@@ -73,7 +75,7 @@ macro_rules! with_fields {
         $m!(
             x, v, u, bevol, psi_ev, alpha, alpha_ep, beta_ep, m, h, rho, omega, div_v, curl_v, ddivv_dt, p, cs, b,
             vwave, c_h, psi, f_borve, alpha_b, dvdt, dudt, dbevol, div_b, div_b_sym, grad_b, curl_b, drhodt, vsig_max,
-            phi, dpsi, dalpha, alpha_loc, d2hdt2
+            phi, zeta, dpsi, dalpha, alpha_loc, d2hdt2
         )
     };
 }

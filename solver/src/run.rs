@@ -16,6 +16,9 @@ use std::time::Instant;
 pub struct RunSummary {
     pub particles: usize,
     pub steps: u64,
+    /// particle updates (one particle's rates evaluated): particles x steps with global time
+    /// steps, fewer with individual ones
+    pub updates: u64,
     pub t: f64,
     pub wall: f64,
     pub diagnostics: Vec<Diagnostics>,
@@ -29,8 +32,9 @@ pub struct RunSummary {
 }
 
 impl RunSummary {
+    /// Wall time per particle update (per particle and step with global time steps).
     pub fn us_per_particle_step(&self) -> f64 {
-        self.wall * 1e6 / (self.particles as f64 * self.steps.max(1) as f64)
+        self.wall * 1e6 / self.updates.max(1) as f64
     }
     /// The cost line every run ends with.
     pub fn cost_line(&self) -> String {
@@ -38,9 +42,10 @@ impl RunSummary {
         let tot = ph.total().max(1e-30);
         let last = self.diagnostics.last().copied().unwrap_or_default();
         format!(
-            "cost: {} particles, {} steps, {:.2} s wall, {:.3} us/particle-step ({:.1} neighbours); phases: neighbours {:.0}%, density {:.0}%, force {:.0}%, local {:.0}%, gravity {:.0}%, integrate {:.0}%, diagnostics {:.0}%, output {:.0}%, keeping the last good state {:.1}%; final mean h|div B|/|B| = {:.3e}",
+            "cost: {} particles, {} steps, {} particle updates, {:.2} s wall, {:.3} us/particle-step ({:.1} neighbours); phases: neighbours {:.0}%, density {:.0}%, force {:.0}%, local {:.0}%, gravity {:.0}%, integrate {:.0}%, diagnostics {:.0}%, output {:.0}%, keeping the last good state {:.1}%; final mean h|div B|/|B| = {:.3e}",
             self.particles,
             self.steps,
+            self.updates,
             self.wall,
             self.us_per_particle_step(),
             self.mean_neighbours,
@@ -131,7 +136,7 @@ pub fn run_setup<const D: usize>(scene: &Scene, setup: Setup, opt: &RunOptions) 
     crate::scene::restart::resume(scene, &mut sim).map_err(RunError::Io)?;
     let (mut next_out, outputs_done) = crate::io::output_clock(sim.t, every);
     // the state a failed step falls back to: particles, time, step
-    let mut kept = (sim.p.clone(), sim.t, sim.steps);
+    let mut kept = (sim.p.clone(), sim.t, sim.steps, sim.half.clone(), sim.blocks.clone());
     let mut snaps = crate::io::SnapshotSeries::new(scene.file.output.snapshots, &scene.text, &opt.out_dir);
     snaps.index = outputs_done;
     let diag_path = opt.out_dir.join("diagnostics.txt");
@@ -169,36 +174,31 @@ pub fn run_setup<const D: usize>(scene: &Scene, setup: Setup, opt: &RunOptions) 
             interrupted = true;
             break;
         }
-        let mut dt = match sim.checked_timestep() {
-            Ok(dt) => dt,
-            Err(error) => {
-                return Err(RunError::Solver {
-                    step: sim.steps,
-                    t: sim.t,
-                    error,
-                    last_good: snaps.last_good.clone(),
-                })
-            }
-        };
-        dt = dt.min(t_end - sim.t).min(next_out - sim.t).max(1e-300);
         if sim.steps % KEEP_EVERY == 0 {
             let t0 = Instant::now();
             kept.0.copy_from(&sim.p);
             (kept.1, kept.2) = (sim.t, sim.steps);
+            kept.3.clone_from(&sim.half);
+            kept.4.clone_from(&sim.blocks);
             sim.ws.times.keep += t0.elapsed().as_secs_f64();
         }
-        if let Err(error) = sim.step(dt) {
-            // back to the last good state kept, which is written as the last good snapshot
-            let (step, t) = (sim.steps + 1, sim.t);
-            std::mem::swap(&mut sim.p, &mut kept.0);
-            (sim.t, sim.steps) = (kept.1, kept.2);
-            return Err(RunError::Solver {
-                step,
-                t,
-                error,
-                last_good: snaps.write_last_good(&sim),
-            });
-        }
+        let dt = match sim.advance(t_end.min(next_out)) {
+            Ok(dt) => dt,
+            Err(error) => {
+                // back to the last good state kept, which is written as the last good snapshot
+                let (step, t) = (sim.steps + 1, sim.t);
+                std::mem::swap(&mut sim.p, &mut kept.0);
+                std::mem::swap(&mut sim.half, &mut kept.3);
+                std::mem::swap(&mut sim.blocks, &mut kept.4);
+                (sim.t, sim.steps) = (kept.1, kept.2);
+                return Err(RunError::Solver {
+                    step,
+                    t,
+                    error,
+                    last_good: snaps.write_last_good(&sim),
+                });
+            }
+        };
         let t0 = Instant::now();
         if sim.t >= next_out * (1.0 - 1e-12) || sim.t >= t_end * (1.0 - 1e-12) {
             record(&sim, &mut diags, &mut diag_file);
@@ -237,6 +237,7 @@ pub fn run_setup<const D: usize>(scene: &Scene, setup: Setup, opt: &RunOptions) 
     Ok(RunSummary {
         particles: n,
         steps: sim.steps,
+        updates: sim.updates,
         t: sim.t,
         wall,
         diagnostics: diags,

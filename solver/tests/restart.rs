@@ -88,7 +88,7 @@ fn restart_difference(setup: Setup, name: &str, keep_list: bool, split: usize) -
     }
     let path = dir.join("snap.h5");
     let list = b.ws.list_origin().filter(|_| keep_list);
-    write_snapshot(&path, &b.p, b.t, b.steps, 2, &b.domain, "test", list).unwrap();
+    write_snapshot(&path, &b.p, b.t, b.steps, 2, &b.domain, "test", list, None).unwrap();
     let t_stop = b.t;
     drop(b);
     // a new simulation from the file, with the same physics, numerics and domain
@@ -322,5 +322,61 @@ fn a_failed_step_keeps_the_last_good_snapshot() {
     assert!(snap.list_origin().is_none(), "a failed step's list is not kept");
     assert!(first_difference(&snap.particles, &before).is_none());
     assert_eq!(read_snapshot(&dir.join("snap_00000.h5")).unwrap().step, 0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Individual time steps: a snapshot in the middle of a block, with particles on several
+/// levels, keeps where each particle's step stands (`RestartState/step_*`, `half_*`), and
+/// the run from it goes on with the same bits as the straight one.
+#[test]
+fn individual_steps_restart_bit_identically_in_the_middle_of_a_block() {
+    let dir = tmpdir("blocks");
+    let mut setup = problems::mhd_blast_2d(24, 3.0);
+    setup.numerics.time_steps = TimeSteps::Individual;
+    let (physics, numerics) = (setup.physics.clone(), setup.numerics.clone());
+    let limit = 1.0;
+    let mut a = setup.clone().start::<M4, 2>().unwrap();
+    for _ in 0..40 {
+        a.advance(limit).unwrap();
+    }
+    let mut b = setup.start::<M4, 2>().unwrap();
+    // to a substep inside a block, with more than one level in use
+    let mut split = 0;
+    while split < 20 || b.blocks.over() || b.blocks.level.iter().all(|&l| l == b.blocks.level[0]) {
+        b.advance(limit).unwrap();
+        split += 1;
+    }
+    assert!(split < 40, "no substep inside a block before step 40");
+    let path = dir.join("snap.h5");
+    let stepping = Some(io::Stepping {
+        blocks: &b.blocks,
+        half: &b.half,
+    });
+    write_snapshot(
+        &path,
+        &b.p,
+        b.t,
+        b.steps,
+        2,
+        &b.domain,
+        "test",
+        b.ws.list_origin(),
+        stepping,
+    )
+    .unwrap();
+    let snap = read_snapshot(&path).unwrap();
+    assert_eq!(snap.stepping.as_ref().map(|s| &s.0), Some(&b.blocks));
+    drop(b);
+    let mut c = Simulation::<2>::new(snap.particles.clone(), physics, numerics, snap.domain.clone()).unwrap();
+    io::restore(&mut c, &snap);
+    for _ in split..40 {
+        c.advance(limit).unwrap();
+    }
+    assert_eq!(c.t.to_bits(), a.t.to_bits(), "time");
+    assert_eq!(c.blocks, a.blocks, "the time-step hierarchy");
+    assert!(c.half == a.half, "the half steps");
+    if let Some(d) = first_difference(&a.p, &c.p) {
+        panic!("the restarted run differs at {d}");
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -45,7 +45,7 @@ fn neighbours(p: &Particles, bnd: &Boundary) -> NeighbourList {
 /// The accelerations by `method`, with the softening and grad-h terms from the neighbours.
 fn accelerations(p: &Particles, bnd: &Boundary, method: Method) -> (Vec<[f64; 3]>, f64) {
     let mut q = p.clone();
-    add_accelerations::<M4>(&mut q, bnd, &neighbours(p, bnd), method);
+    add_accelerations::<M4>(&mut q, bnd, &neighbours(p, bnd), method, None);
     let e_pot = 0.5 * q.m.iter().zip(&q.phi).map(|(m, f)| m * f).sum::<f64>();
     (q.dvdt, e_pot)
 }

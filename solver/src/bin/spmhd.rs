@@ -81,6 +81,16 @@ enum StudyCmd {
         #[arg(long)]
         quick: bool,
     },
+    /// What individual time steps save: global against individual steps on the MHD blast,
+    /// Orszag-Tang and the cloud-core collapse past its first core (updates, wall time).
+    TimeSteps {
+        /// report folder
+        #[arg(long, default_value = "reports/time-steps")]
+        out: PathBuf,
+        /// small sizes (about a minute)
+        #[arg(long)]
+        quick: bool,
+    },
     /// What accuracy costs in time: error against wall time over resolution, kernel, hfact,
     /// cleaning and dissipation, with the Pareto front.
     AccuracyCost {
@@ -98,6 +108,7 @@ fn study(which: StudyCmd) -> ExitCode {
         StudyCmd::Divergence { out, quick } => ("divergence", out.clone(), *quick),
         StudyCmd::AccuracyCost { out, quick } => ("accuracy-cost", out.clone(), *quick),
         StudyCmd::Collapse { out, quick } => ("collapse", out.clone(), *quick),
+        StudyCmd::TimeSteps { out, quick } => ("time-steps", out.clone(), *quick),
     };
     let opt = spmhd::study::StudyOptions {
         out: Some(out),
@@ -110,6 +121,7 @@ fn study(which: StudyCmd) -> ExitCode {
         StudyCmd::Divergence { .. } => spmhd::study::divergence::run(&opt).map(|s| (s.report, s.lines)),
         StudyCmd::AccuracyCost { .. } => spmhd::study::accuracy_cost::run(&opt).map(|s| (s.report, s.lines)),
         StudyCmd::Collapse { .. } => spmhd::study::collapse::run(&opt).map(|s| (s.report, s.lines)),
+        StudyCmd::TimeSteps { .. } => spmhd::study::time_steps::run(&opt).map(|s| (s.report, s.lines)),
     };
     match r {
         Ok((report, lines)) => {

@@ -52,59 +52,91 @@ struct Sums {
 }
 
 /// Adds the gravitational acceleration to `p.dvdt` and sets `p.phi` (the potential per unit
-/// mass, self term included, so that E_pot = 1/2 sum m phi). Needs this evaluation's rho,
-/// omega and the neighbour list `nl` (every pair within R max(h_a, h_b)), for the grad-h terms.
-pub fn add_accelerations<K: Kernel>(p: &mut Particles, bnd: &Boundary, nl: &NeighbourList, method: Method) -> Stats {
+/// mass, self term included, so that E_pot = 1/2 sum m phi) and `p.zeta` (the grad-h term's
+/// zeta/Omega). Needs this evaluation's rho, omega and the neighbour list `nl` (every pair
+/// within R max(h_a, h_b)), for the grad-h terms. With `active` (individual time steps: the
+/// particles due, in increasing order) only those are evaluated; the others' masses still
+/// attract, and their zeta is that of their last evaluation.
+pub fn add_accelerations<K: Kernel>(
+    p: &mut Particles,
+    bnd: &Boundary,
+    nl: &NeighbourList,
+    method: Method,
+    active: Option<&[u32]>,
+) -> Stats {
     let soft = Softening::of::<K>();
     let n = p.len();
+    let all: Vec<u32>;
+    let targets = match active {
+        Some(a) => a,
+        None => {
+            all = (0..n as u32).collect();
+            &all
+        }
+    };
     let table = (bnd.period.iter().all(|&l| l > 0.0)).then(|| ewald::for_box(bnd.period));
     let ewald = table.as_deref();
+    // the sums of the targets, in their order
     let sums: Vec<Sums> = match method {
         Method::Tree { theta } => {
             let tree = Tree::build(&p.x, &p.m, &p.h);
-            let leaves: Vec<usize> = (0..tree.nodes.len()).filter(|&i| tree.nodes[i].leaf).collect();
+            let mut due = vec![active.is_none(); n];
+            targets.iter().for_each(|&a| due[a as usize] = true);
+            let leaves: Vec<usize> = (0..tree.nodes.len())
+                .filter(|&i| {
+                    let nd = &tree.nodes[i];
+                    nd.leaf
+                        && tree.order[nd.start as usize..nd.end as usize]
+                            .iter()
+                            .any(|&a| due[a as usize])
+                })
+                .collect();
             let by_leaf: Vec<Vec<Sums>> = leaves
                 .par_iter()
                 .with_min_len(16)
                 .map(|&l| walk_leaf(&tree, l, p, bnd, ewald, theta))
                 .collect();
-            let mut sums = vec![Sums::default(); n];
+            let mut long = vec![Sums::default(); n];
             for (&l, s) in leaves.iter().zip(by_leaf) {
                 let nd = &tree.nodes[l];
                 for (&a, s) in tree.order[nd.start as usize..nd.end as usize].iter().zip(s) {
-                    sums[a as usize] = s;
+                    long[a as usize] = s;
                 }
             }
             // the tree's point masses made softened: the neighbours within either kernel
-            let corr: Vec<Sums> = (0..n)
-                .into_par_iter()
+            targets
+                .par_iter()
                 .with_min_len(256)
-                .map(|a| softening_correction(p, bnd, &soft, nl, a))
-                .collect();
-            for (s, c) in sums.iter_mut().zip(corr) {
-                for k in 0..3 {
-                    s.acc[k] += c.acc[k];
-                }
-                s.phi += c.phi;
-                s.dphidh = c.dphidh;
-            }
-            sums
+                .map(|&a| {
+                    let (mut s, c) = (long[a as usize], softening_correction(p, bnd, &soft, nl, a as usize));
+                    for k in 0..3 {
+                        s.acc[k] += c.acc[k];
+                    }
+                    s.phi += c.phi;
+                    s.dphidh = c.dphidh;
+                    s
+                })
+                .collect()
         }
-        Method::Direct => (0..n)
-            .into_par_iter()
+        Method::Direct => targets
+            .par_iter()
             .with_min_len(64)
-            .map(|a| direct(p, bnd, ewald, &soft, a))
+            .map(|&a| direct(p, bnd, ewald, &soft, a as usize))
             .collect(),
     };
     // zeta_a = (dh/drho)_a sum_b m_b d phi_ab(h_a)/dh_a, with h ~ rho^(-1/3)
-    let zeta_over_omega: Vec<f64> = (0..n)
-        .map(|a| -p.h[a] / (3.0 * p.rho[a]) * sums[a].dphidh / p.omega[a])
-        .collect();
+    p.zeta.resize(n, 0.0);
+    for (&a, s) in targets.iter().zip(&sums) {
+        let a = a as usize;
+        p.zeta[a] = -p.h[a] / (3.0 * p.rho[a]) * s.dphidh / p.omega[a];
+    }
+    let zeta_over_omega = &p.zeta;
     let r = K::RADIUS;
-    let grad_h: Vec<[f64; 3]> = (0..n)
-        .into_par_iter()
+    let grad_h: Vec<[f64; 3]> = targets
+        .par_iter()
         .with_min_len(256)
-        .map(|a| {
+        .map(|&a| {
+            let a = a as usize;
             // -1/2 sum_b m_b [zeta_a/Omega_a grad_a W_ab(h_a) + zeta_b/Omega_b grad_a W_ab(h_b)]
             let mut acc = [0.0; 3];
             for &b in nl.of(a) {
@@ -124,13 +156,14 @@ pub fn add_accelerations<K: Kernel>(p: &mut Particles, bnd: &Boundary, nl: &Neig
         })
         .collect();
     let mut stats = Stats::default();
-    for a in 0..n {
+    for ((&a, s), g) in targets.iter().zip(&sums).zip(&grad_h) {
+        let a = a as usize;
         for k in 0..3 {
-            p.dvdt[a][k] += sums[a].acc[k] + grad_h[a][k];
+            p.dvdt[a][k] += s.acc[k] + g[k];
         }
-        p.phi[a] = sums[a].phi;
-        stats.pairs += sums[a].pairs;
-        stats.nodes += sums[a].nodes;
+        p.phi[a] = s.phi;
+        stats.pairs += s.pairs;
+        stats.nodes += s.nodes;
     }
     stats
 }

@@ -9,7 +9,7 @@
 pub mod pictures;
 pub mod snapshot;
 
-pub use snapshot::{read_snapshot, write_snapshot, Snapshot};
+pub use snapshot::{read_snapshot, write_snapshot, Snapshot, Stepping};
 
 use crate::diagnostics::Diagnostics;
 use crate::integrate::Run;
@@ -41,6 +41,13 @@ pub fn restore(sim: &mut Run, snap: &Snapshot) {
             Some(o) => sim.rebuild_list_from(o),
             None => sim.ws.forget_list(),
         }
+    }
+    // a run with individual steps goes on from where each particle's step stood; one
+    // written between global steps (every step ends its block) starts a new block
+    let n = sim.p.len();
+    match &snap.stepping {
+        Some((blocks, half)) if snap.complete => (sim.blocks, sim.half) = (blocks.clone(), half.clone()),
+        _ => (sim.blocks, sim.half) = (crate::blocks::Blocks::new(n), vec![Default::default(); n]),
     }
     sim.t = snap.t;
     sim.steps = snap.step;
@@ -193,6 +200,10 @@ impl SnapshotSeries {
     /// make it the last good snapshot.
     fn write_state(&mut self, sim: &Run, path: PathBuf, keep_list: bool) -> Result<(), String> {
         let list = sim.ws.list_origin().filter(|_| keep_list);
+        let stepping = (sim.numerics.time_steps == crate::config::TimeSteps::Individual).then_some(Stepping {
+            blocks: &sim.blocks,
+            half: &sim.half,
+        });
         write_snapshot(
             &path,
             &sim.p,
@@ -202,6 +213,7 @@ impl SnapshotSeries {
             &sim.domain,
             &self.scene_text,
             list,
+            stepping,
         )?;
         self.last_good = Some(path);
         self.written_at = Some(sim.steps);

@@ -41,8 +41,10 @@
 //!
 //! Every value is stored as f64 exactly (no conversion). A file is built in memory, written
 //! to `<path>.tmp` and renamed over `<path>`, so a crash never leaves a torn snapshot.
+use crate::blocks::Blocks;
 use crate::derivs::{Domain, ListOrigin};
 use crate::diagnostics::div_b_error;
+use crate::integrate::HalfStep;
 use crate::particles::Particles;
 use crate::rt::Boundary;
 use hdf5_pure::{AttrValue, DType, File, FileBuilder};
@@ -133,6 +135,16 @@ pub struct Snapshot {
     /// none, or the file does not say): `io::restore` rebuilds that list
     pub list_x: Vec<[f64; 3]>,
     pub list_h: Vec<f64>,
+    /// where each particle's individual step stood (`RestartState/step_*`, `half_*`), if the
+    /// writing run had individual time steps
+    pub stepping: Option<(Blocks, Vec<HalfStep>)>,
+}
+
+/// A run's individual time steps: the hierarchy and each particle's half-kicked values.
+#[derive(Clone, Copy)]
+pub struct Stepping<'a> {
+    pub blocks: &'a Blocks,
+    pub half: &'a [HalfStep],
 }
 
 impl Snapshot {
@@ -162,6 +174,7 @@ pub fn tmp_path(path: &Path) -> PathBuf {
 }
 
 /// The snapshot's bytes (the whole HDF5 file).
+#[allow(clippy::too_many_arguments)]
 pub fn snapshot_bytes(
     p: &Particles,
     t: f64,
@@ -170,6 +183,7 @@ pub fn snapshot_bytes(
     domain: &Domain,
     scene_text: &str,
     list: Option<ListOrigin<'_>>,
+    stepping: Option<Stepping<'_>>,
 ) -> Result<Vec<u8>, String> {
     // Destructured without `..`: a field added to `Particles` must be added here too.
     let Particles {
@@ -207,6 +221,7 @@ pub fn snapshot_bytes(
         drhodt,
         vsig_max,
         phi,
+        zeta,
         dpsi,
         dalpha,
         alpha_loc,
@@ -254,6 +269,7 @@ pub fn snapshot_bytes(
             ("drhodt", drhodt.len()),
             ("vsig_max", vsig_max.len()),
             ("phi", phi.len()),
+            ("zeta", zeta.len()),
             ("dpsi", dpsi.len()),
             ("dalpha", dalpha.len()),
             ("alpha_loc", alpha_loc.len()),
@@ -439,6 +455,7 @@ pub fn snapshot_bytes(
     rs1(&mut r, "drhodt", drhodt);
     rs1(&mut r, "vsig_max", vsig_max);
     rs1(&mut r, "phi", phi);
+    rs1(&mut r, "zeta", zeta);
     rs1(&mut r, "dpsi", dpsi);
     rs1(&mut r, "dalpha", dalpha);
     rs1(&mut r, "alpha_loc", alpha_loc);
@@ -461,6 +478,35 @@ pub fn snapshot_bytes(
             rs1(&mut r, "list_h", &[]);
         }
     }
+    if let Some(st) = stepping {
+        let (b, hs) = (st.blocks, st.half);
+        if b.level.len() != n || hs.len() != n {
+            return Err(format!(
+                "the time-step hierarchy has {} particles and {} half steps for {n} particles",
+                b.level.len(),
+                hs.len()
+            ));
+        }
+        // ticks below 2^53 are exact as 64-bit floats
+        rs1(&mut r, "block", &[b.t0, b.length, b.tick as f64]);
+        rs1(
+            &mut r,
+            "step_start",
+            &b.start.iter().map(|&k| k as f64).collect::<Vec<_>>(),
+        );
+        rs1(&mut r, "step_end", &b.end.iter().map(|&k| k as f64).collect::<Vec<_>>());
+        rs1(
+            &mut r,
+            "step_level",
+            &b.level.iter().map(|&l| l as f64).collect::<Vec<_>>(),
+        );
+        rs3(&mut r, "half_v", &hs.iter().map(|h| h.v).collect::<Vec<_>>());
+        rs1(&mut r, "half_u", &hs.iter().map(|h| h.u).collect::<Vec<_>>());
+        rs3(&mut r, "half_bevol", &hs.iter().map(|h| h.bevol).collect::<Vec<_>>());
+        rs1(&mut r, "half_psi", &hs.iter().map(|h| h.psi).collect::<Vec<_>>());
+        rs1(&mut r, "half_alpha", &hs.iter().map(|h| h.alpha).collect::<Vec<_>>());
+        rs1(&mut r, "half_hdot", &hs.iter().map(|h| h.hdot).collect::<Vec<_>>());
+    }
     r.set_attr("StateDigest", AttrValue::U64(dig.0.get()));
     fb.add_group(r.finish());
 
@@ -481,8 +527,9 @@ pub fn write_snapshot(
     domain: &Domain,
     scene_text: &str,
     list: Option<ListOrigin<'_>>,
+    stepping: Option<Stepping<'_>>,
 ) -> Result<(), String> {
-    let bytes = snapshot_bytes(p, t, step, dim, domain, scene_text, list)
+    let bytes = snapshot_bytes(p, t, step, dim, domain, scene_text, list, stepping)
         .map_err(|e| format!("snapshot {}: {e}", path.display()))?;
     let tmp = tmp_path(path);
     let res = (|| -> std::io::Result<()> {
@@ -636,6 +683,7 @@ fn parse(bytes: Vec<u8>) -> Result<Snapshot, String> {
     }
 
     let (mut list_x, mut list_h) = (Vec::new(), Vec::new());
+    let mut stepping = None;
     let complete = match file.group("RestartState") {
         Err(_) => false,
         Ok(r) => {
@@ -673,6 +721,9 @@ fn parse(bytes: Vec<u8>) -> Result<Snapshot, String> {
             if r.dataset("phi").is_ok() {
                 p.phi = s1(&r, g, "phi")?;
             }
+            if r.dataset("zeta").is_ok() {
+                p.zeta = s1(&r, g, "zeta")?;
+            }
             p.dpsi = s1(&r, g, "dpsi")?;
             p.dalpha = s1(&r, g, "dalpha")?;
             // files written before the h predictor had a second-order term have none: the
@@ -693,6 +744,9 @@ fn parse(bytes: Vec<u8>) -> Result<Snapshot, String> {
                     return Err("`RestartState/list_x` and `list_h` must both be empty or both full".into());
                 }
             }
+            if r.dataset("step_start").is_ok() {
+                stepping = Some(read_stepping(&r, n)?);
+            }
             true
         }
     };
@@ -707,7 +761,67 @@ fn parse(bytes: Vec<u8>) -> Result<Snapshot, String> {
         complete,
         list_x,
         list_h,
+        stepping,
     })
+}
+
+/// The time-step hierarchy and half steps of `RestartState`.
+fn read_stepping(r: &hdf5_pure::Group, n: usize) -> Result<(Blocks, Vec<HalfStep>), String> {
+    let g = "RestartState";
+    let s1 = |name: &str| read_f64s(r, g, name, n, None, false);
+    let s3 = |name: &str| read_f64s(r, g, name, n, Some(3), false).map(|v| to3(&v));
+    let block = read_f64s(r, g, "block", 3, None, false)?;
+    let ticks = |name: &str| -> Result<Vec<u64>, String> {
+        s1(name)?
+            .into_iter()
+            .map(|k| {
+                (k >= 0.0 && k <= crate::blocks::TICKS as f64 && k.fract() == 0.0)
+                    .then_some(k as u64)
+                    .ok_or_else(|| format!("`{g}/{name}` holds {k}, not a tick of a block"))
+            })
+            .collect()
+    };
+    let level = s1("step_level")?
+        .into_iter()
+        .map(|l| {
+            (l >= 0.0 && l <= crate::blocks::MAX_LEVEL as f64 && l.fract() == 0.0)
+                .then_some(l as u8)
+                .ok_or_else(|| format!("`{g}/step_level` holds {l}, not a level"))
+        })
+        .collect::<Result<Vec<u8>, String>>()?;
+    let tick = block[2];
+    if !(tick >= 0.0 && tick <= crate::blocks::TICKS as f64 && tick.fract() == 0.0 && block[1] >= 0.0) {
+        return Err(format!(
+            "`{g}/block` holds {block:?}, not a block's start, length and tick"
+        ));
+    }
+    let blocks = Blocks {
+        t0: block[0],
+        length: block[1],
+        tick: tick as u64,
+        start: ticks("step_start")?,
+        end: ticks("step_end")?,
+        level,
+    };
+    let (v, u, bevol, psi, alpha, hdot) = (
+        s3("half_v")?,
+        s1("half_u")?,
+        s3("half_bevol")?,
+        s1("half_psi")?,
+        s1("half_alpha")?,
+        s1("half_hdot")?,
+    );
+    let half = (0..n)
+        .map(|a| HalfStep {
+            v: v[a],
+            u: u[a],
+            bevol: bevol[a],
+            psi: psi[a],
+            alpha: alpha[a],
+            hdot: hdot[a],
+        })
+        .collect();
+    Ok((blocks, half))
 }
 
 /// The state read against `RestartState/StateDigest` (files of version 2 on carry one; the

@@ -352,6 +352,8 @@ impl Scene {
             courant,
             force_factor,
             reorder_every: n.reorder_every,
+            time_steps: TimeSteps::parse(choice(origin, "numerics.time_steps", &n.time_steps)?)
+                .ok_or_else(|| bad(origin, "numerics.time_steps", "has no time-step scheme"))?,
         };
         // output and setup
         positive(origin, "output.every", file.output.every)?;

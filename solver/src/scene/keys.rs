@@ -49,6 +49,7 @@ pub const KEYS: &[Key] = &[
     Key { path: "numerics.courant", ty: "float", default: Value("0.3"), allowed: Rule("(0, 1]"), doc: "Courant factor of the time step" },
     Key { path: "numerics.force_factor", ty: "float", default: Value("0.25"), allowed: Rule("> 0"), doc: "factor of the force criterion of the time step" },
     Key { path: "numerics.h_tolerance", ty: "float", default: Value("0.0001"), allowed: Rule("(0, 0.01]"), doc: "relative tolerance of the h iteration" },
+    Key { path: "numerics.time_steps", ty: "string", default: Value("\"global\""), allowed: Choices(&["global", "individual"]), doc: "`global`: every particle on the smallest step of any (momentum conserved to round-off); `individual`: each on its own power-of-two step, within one level of its neighbours', evaluated only when due (pays where the steps span a wide range: a collapse, a blast)" },
     Key { path: "numerics.reorder_every", ty: "integer", default: Value("16"), allowed: Rule(">= 0"), doc: "steps between checks of the particles' order in memory (re-sorted along a Hilbert curve when they have scattered); 0 never" },
     Key { path: "eos.type", ty: "string", default: Required, allowed: Choices(&["adiabatic", "isothermal", "barotropic"]), doc: "equation of state; `barotropic` is Phantom's piecewise polytrope (`ieos = 8`, SPEC.md 2.4) and needs `[units]`" },
     Key { path: "eos.gamma", ty: "float", default: Derived("required with `type = \"adiabatic\"`"), allowed: Rule("> 1"), doc: "adiabatic index" },

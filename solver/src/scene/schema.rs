@@ -67,6 +67,9 @@ pub struct NumericsSection {
     /// them are not neighbours of the next one; 0 never re-sorts
     #[serde(default = "d_reorder")]
     pub reorder_every: u64,
+    /// "global" or "individual"
+    #[serde(default = "d_time_steps")]
+    pub time_steps: String,
 }
 
 fn d_kernel() -> String {
@@ -81,6 +84,9 @@ fn d_force() -> f64 {
 fn d_htol() -> f64 {
     1e-4
 }
+fn d_time_steps() -> String {
+    "global".into()
+}
 fn d_reorder() -> u64 {
     crate::config::Numerics::default().reorder_every
 }
@@ -94,6 +100,7 @@ impl Default for NumericsSection {
             force_factor: d_force(),
             h_tolerance: d_htol(),
             reorder_every: d_reorder(),
+            time_steps: d_time_steps(),
         }
     }
 }

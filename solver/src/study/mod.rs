@@ -6,6 +6,7 @@ pub mod accuracy_cost;
 pub mod collapse;
 pub mod divergence;
 mod report;
+pub mod time_steps;
 
 pub use report::Report;
 
@@ -61,6 +62,8 @@ pub struct Trace {
     pub dim: usize,
     pub particles: usize,
     pub steps: u64,
+    /// particle updates (`Run::updates`)
+    pub updates: u64,
     pub wall: f64,
     /// min over the run (sampled every few steps) of r_ab / max(h_a, h_b) over neighbours
     pub min_separation: f64,
@@ -135,6 +138,7 @@ fn trace_d<const D: usize>(label: &str, setup: Setup, opt: &TraceOptions) -> Tra
         dim: D,
         particles: n,
         steps: 0,
+        updates: 0,
         wall: 0.0,
         min_separation: f64::INFINITY,
         failure: None,
@@ -172,24 +176,28 @@ fn trace_d<const D: usize>(label: &str, setup: Setup, opt: &TraceOptions) -> Tra
         {
             break;
         }
-        let mut dt = match opt.dt {
-            Some(dt) => dt,
-            None => match sim.checked_timestep() {
-                Ok(dt) => dt,
+        let mut limit = t_end;
+        if next_keep < keep.len() {
+            limit = limit.min(keep[next_keep]);
+        }
+        let individual = sim.numerics.time_steps == crate::config::TimeSteps::Individual;
+        let r = match (opt.dt, opt.cleaning_only) {
+            (None, false) => sim.advance(limit).map(|_| ()),
+            (None, true) if individual => sim.cleaning_advance(limit).map(|_| ()),
+            (dt, cleaning_only) => match dt.map_or_else(|| sim.checked_timestep(), Ok) {
                 Err(e) => {
                     out.failure = Some(format!("step {}: {e}", sim.steps));
                     break;
                 }
+                Ok(dt) => {
+                    let dt = dt.min(limit - sim.t).max(1e-300);
+                    if cleaning_only {
+                        sim.cleaning_step(dt)
+                    } else {
+                        sim.step(dt)
+                    }
+                }
             },
-        };
-        dt = dt.min(t_end - sim.t);
-        if next_keep < keep.len() {
-            dt = dt.min(keep[next_keep] - sim.t).max(1e-300);
-        }
-        let r = if opt.cleaning_only {
-            sim.cleaning_step(dt)
-        } else {
-            sim.step(dt)
         };
         if let Err(e) = r {
             out.failure = Some(format!("step {}: {e}", sim.steps + 1));
@@ -209,6 +217,7 @@ fn trace_d<const D: usize>(label: &str, setup: Setup, opt: &TraceOptions) -> Tra
         out.kept.push((sim.t, sim.p.clone()));
     }
     out.steps = sim.steps;
+    out.updates = sim.updates;
     out.wall = start.elapsed().as_secs_f64();
     out
 }

@@ -75,7 +75,7 @@ fn round_trip_is_bit_exact_for_every_field() {
     let path = dir.join("snap.h5");
     let p = awkward_particles(257);
     let dom = sample_domain();
-    write_snapshot(&path, &p, 0.123_456_789_012_345_68, 4242, 2, &dom, SCENE, None).unwrap();
+    write_snapshot(&path, &p, 0.123_456_789_012_345_68, 4242, 2, &dom, SCENE, None, None).unwrap();
     assert!(!tmp_path(&path).exists(), "the temporary file is renamed away");
     let s = read_snapshot(&path).unwrap();
     bits_equal(&p, &s.particles).unwrap();
@@ -92,7 +92,7 @@ fn round_trip_is_bit_exact_for_every_field() {
     let lx: Vec<[f64; 3]> = p.x.iter().map(|x| [x[0] - 1e-3, -x[1], x[2] * 0.5]).collect();
     let lh: Vec<f64> = p.h.iter().map(|h| h * 0.99).collect();
     let list = ListOrigin { x: &lx, h: &lh };
-    write_snapshot(&path, &p, 1.0, 1, 3, &dom3, "", Some(list)).unwrap();
+    write_snapshot(&path, &p, 1.0, 1, 3, &dom3, "", Some(list), None).unwrap();
     let s = read_snapshot(&path).unwrap();
     assert_eq!(s.domain, dom3);
     assert_eq!(s.dim, 3);
@@ -114,6 +114,7 @@ fn round_trip_is_bit_exact_for_every_field() {
         &dom3,
         "",
         Some(ListOrigin { x: &lx[1..], h: &lh }),
+        None,
     )
     .unwrap_err();
     assert!(e.contains("neighbour list") && e.contains("257 particles"), "{e}");
@@ -125,7 +126,18 @@ fn empty_particle_set_round_trips() {
     let dir = tmpdir("empty");
     let path = dir.join("snap.h5");
     let p = Particles::new(vec![], vec![], vec![]);
-    write_snapshot(&path, &p, 0.0, 0, 1, &Domain::open([0.0; 3], [1.0, 0.0, 0.0]), "", None).unwrap();
+    write_snapshot(
+        &path,
+        &p,
+        0.0,
+        0,
+        1,
+        &Domain::open([0.0; 3], [1.0, 0.0, 0.0]),
+        "",
+        None,
+        None,
+    )
+    .unwrap();
     let s = read_snapshot(&path).unwrap();
     assert_eq!(s.particles.len(), 0);
     std::fs::remove_dir_all(&dir).unwrap();
@@ -134,7 +146,7 @@ fn empty_particle_set_round_trips() {
 #[test]
 fn derived_fields_are_what_the_header_says() {
     let p = awkward_particles(10);
-    let bytes = snapshot_bytes(&p, 0.5, 3, 2, &sample_domain(), SCENE, None).unwrap();
+    let bytes = snapshot_bytes(&p, 0.5, 3, 2, &sample_domain(), SCENE, None, None).unwrap();
     let f = File::from_bytes(bytes).unwrap();
     let b = f
         .dataset("PartType0/MagneticFluxDensities")
@@ -181,7 +193,7 @@ fn missing_truncated_and_foreign_files_are_errors_naming_the_file() {
     let e = read_snapshot(&other).unwrap_err();
     assert!(e.contains("other.h5") && e.contains("Header"), "{e}");
     // truncated at many lengths: always an error, never a panic or a wrong snapshot
-    let good = snapshot_bytes(&awkward_particles(50), 0.25, 7, 2, &sample_domain(), SCENE, None).unwrap();
+    let good = snapshot_bytes(&awkward_particles(50), 0.25, 7, 2, &sample_domain(), SCENE, None, None).unwrap();
     let cut = dir.join("cut.h5");
     let mut lengths: Vec<usize> = (1..64).map(|i| good.len() * i / 64).collect();
     lengths.extend([good.len() - 1, good.len() - 8, 8, 512, 2048]);
@@ -220,11 +232,11 @@ fn a_failed_write_leaves_the_old_snapshot() {
     let dir = tmpdir("atomic");
     let path = dir.join("snap.h5");
     let p = awkward_particles(20);
-    write_snapshot(&path, &p, 1.0, 1, 2, &sample_domain(), "", None).unwrap();
+    write_snapshot(&path, &p, 1.0, 1, 2, &sample_domain(), "", None, None).unwrap();
     // a particle set whose fields disagree in length cannot be written ...
     let mut bad = p.clone();
     bad.u.pop();
-    let e = write_snapshot(&path, &bad, 2.0, 2, 2, &sample_domain(), "", None).unwrap_err();
+    let e = write_snapshot(&path, &bad, 2.0, 2, 2, &sample_domain(), "", None, None).unwrap_err();
     assert!(e.contains("`u`"), "{e}");
     // ... and the file on disk is still the good one
     let s = read_snapshot(&path).unwrap();
@@ -238,6 +250,7 @@ fn a_failed_write_leaves_the_old_snapshot() {
         2,
         &sample_domain(),
         "",
+        None,
         None,
     )
     .unwrap_err();
@@ -304,7 +317,7 @@ fn h5py_reads_a_snapshot() {
         p.rho[a] = 1.0 + a as f64;
         p.bevol[a] = [0.5, -0.25, a as f64];
     }
-    write_snapshot(&path, &p, 0.375, 12, 2, &sample_domain(), SCENE, None).unwrap();
+    write_snapshot(&path, &p, 0.375, 12, 2, &sample_domain(), SCENE, None, None).unwrap();
     let script = r#"
 import sys, h5py
 f = h5py.File(sys.argv[1], "r")
@@ -383,7 +396,7 @@ fn a_flipped_bit_is_refused_never_read_silently() {
     let path = dir.join("snap.h5");
     let mut p = awkward_particles(200);
     p.x[7] = [1234.5678, -8765.4321, 0.125];
-    write_snapshot(&path, &p, 0.5, 3, 3, &sample_domain(), SCENE, None).unwrap();
+    write_snapshot(&path, &p, 0.5, 3, 3, &sample_domain(), SCENE, None, None).unwrap();
     let clean = std::fs::read(&path).unwrap();
     let want = read_snapshot(&path).unwrap();
     let mut seed = 0x9e3779b97f4a7c15u64;
@@ -481,7 +494,7 @@ print("projection", bool(np.isfinite(img).all()), bool(img.max() > 0))
         }
         let hi = if dim == 2 { [1.0, 1.0, 0.0] } else { [1.0; 3] };
         let dom = Domain::periodic_box([0.0; 3], hi, dim);
-        write_snapshot(&path, &p, 0.25, 3, dim, &dom, SCENE, None).unwrap();
+        write_snapshot(&path, &p, 0.25, 3, dim, &dom, SCENE, None, None).unwrap();
         let line = run_python(&python, script, &[path.to_str().unwrap()]);
         assert_eq!(line("n"), format!("n {n}"), "{dim}D");
         // the run's own figures: the total mass, the box, the densities and positions written
@@ -510,7 +523,7 @@ fn a_scene_with_units_writes_them_as_gadget_and_swift_name_them() {
     let path = dir.join("snap.h5");
     let p = awkward_particles(9);
     let scene = crate::scene::builtin("collapse_small").unwrap();
-    write_snapshot(&path, &p, 1.0, 1, 3, &sample_domain(), scene, None).unwrap();
+    write_snapshot(&path, &p, 1.0, 1, 3, &sample_domain(), scene, None, None).unwrap();
     let file = hdf5_pure::File::open(&path).unwrap();
     let h = file.group("Header").unwrap().attrs().unwrap();
     let f = |a: &std::collections::HashMap<String, hdf5_pure::AttrValue>, k: &str| {
@@ -529,7 +542,7 @@ fn a_scene_with_units_writes_them_as_gadget_and_swift_name_them() {
     assert_eq!(f(&u, "Unit length in cgs (U_L)"), 1e16);
     assert_eq!(f(&u, "Unit time in cgs (U_t)"), f(&h, "UnitTime_in_s"));
     // a scene without units writes none
-    write_snapshot(&path, &p, 1.0, 1, 3, &sample_domain(), SCENE, None).unwrap();
+    write_snapshot(&path, &p, 1.0, 1, 3, &sample_domain(), SCENE, None, None).unwrap();
     let file = hdf5_pure::File::open(&path).unwrap();
     assert!(!file
         .group("Header")

@@ -25,6 +25,11 @@ pub const fn h_margin<const D: usize>() -> f64 {
         1.08
     }
 }
+/// The 3D list's margin with individual time steps: a substep drifts every particle, and a
+/// list rebuilt for a few particles due costs as much as one for all. `collapse_small` to
+/// t = 8 (208 substeps, 2 threads): neighbours 19% -> 11% of the run, 38.5 s -> 33.0 s; at
+/// 1.2 the longer lists cost more than the rebuilds they save (36.8 s).
+pub const INDIVIDUAL_MARGIN_3D: f64 = 1.1;
 use crate::ops::{cleaning_rate, density, euler_potentials, force, primitives, switches};
 use crate::particles::Particles;
 use crate::rt::{Boundary, NeighbourList};
@@ -198,9 +203,20 @@ pub struct Workspace {
     pub times: PhaseTimes,
     pub h_iterations: usize,
     pub evaluations: usize,
+    /// the list's margin on h instead of `h_margin` (0: `h_margin`)
+    pub margin: f64,
 }
 
 impl Workspace {
+    /// The margin on h of the neighbour list (`h_margin` unless set).
+    pub fn margin<const D: usize>(&self) -> f64 {
+        if self.margin > 0.0 {
+            self.margin
+        } else {
+            h_margin::<D>()
+        }
+    }
+
     /// The list the force loop runs on: every pair within R max(h_a, h_b), and some more
     /// (the Verlet margin), which every pair loop skips by its own distance test.
     pub fn force_list(&self) -> &NeighbourList {
@@ -269,6 +285,7 @@ pub fn evaluate<const D: usize>(
     let var = &plan.effects;
     let radius = plan.kernel.radius();
     let n = p.len();
+    let margin = ws.margin::<D>();
     ws.evaluations += 1;
     // --- h iteration with the density loop
     let t0 = Instant::now();
@@ -281,7 +298,7 @@ pub fn evaluate<const D: usize>(
                 p.h.iter()
                     .zip(&ws.cand_h)
                     .zip(&ws.drift)
-                    .map(|((h, &h0), &d)| (radius * h + d) / (radius * h_margin::<D>() * h0))
+                    .map(|((h, &h0), &d)| (radius * h + d) / (radius * margin * h0))
                     .fold(0.0, f64::max);
             let dworst = ws.drift.iter().copied().fold(0.0, f64::max);
             eprintln!("verlet rebuild: dmax = {dmax:e}, largest relative drift {dworst:e}, worst ratio {worst}");
@@ -342,14 +359,14 @@ pub fn evaluate<const D: usize>(
         x,
         h,
         dom,
-        min_cell: radius * h_margin::<D>(),
+        min_cell: radius * margin,
     };
     let mut h_new = std::mem::take(&mut ws.h_new);
     h_new.resize(n, 0.0);
     let (cand, cand_h, drift) = (&ws.cand, &ws.cand_h, &ws.drift);
     // the list holds every b within R h_margin h_a0 - drift_a of a
     let solve = |a: usize| {
-        let reach = h_margin::<D>() * cand_h[a] - drift[a] / radius;
+        let reach = margin * cand_h[a] - drift[a] / radius;
         solve_h::<D>(
             a,
             &inp,
@@ -364,6 +381,7 @@ pub fn evaluate<const D: usize>(
         )
     };
     let mut its = 0;
+    let stored = (with_div_v, with_curl_v, with_cd, with_grad_b);
     if let Some(act) = active {
         h_new.copy_from_slice(inp.h);
         let solved: Vec<_> = act
@@ -376,20 +394,15 @@ pub fn evaluate<const D: usize>(
             let (ha, o, it) = r?;
             let a = a as usize;
             h_new[a] = ha;
-            rho[a] = o.rho;
-            omega[a] = o.omega;
-            if with_div_v {
-                div_v[a] = o.div_v;
-            }
-            if with_curl_v {
-                curl_v[a] = o.curl_v;
-            }
-            if with_cd {
-                ddivv_dt[a] = o.ddivv_dt;
-            }
-            if with_grad_b {
-                grad_b[a] = o.grad_b;
-            }
+            let slots = DensitySlots {
+                rho,
+                omega,
+                div_v,
+                curl_v,
+                ddivv_dt,
+                grad_b,
+            };
+            slots.put(a, &o, stored);
             its += it;
         }
     } else {
@@ -410,20 +423,15 @@ pub fn evaluate<const D: usize>(
                 for i in 0..hn.len() {
                     let (ha, o, it) = solve(c * DENSITY_CHUNK + i)?;
                     hn[i] = ha;
-                    rho[i] = o.rho;
-                    omega[i] = o.omega;
-                    if with_div_v {
-                        div_v[i] = o.div_v;
-                    }
-                    if with_curl_v {
-                        curl_v[i] = o.curl_v;
-                    }
-                    if with_cd {
-                        ddivv_dt[i] = o.ddivv_dt;
-                    }
-                    if with_grad_b {
-                        grad_b[i] = o.grad_b;
-                    }
+                    let slots = DensitySlots {
+                        rho: &mut *rho,
+                        omega: &mut *omega,
+                        div_v: &mut *div_v,
+                        curl_v: &mut *curl_v,
+                        ddivv_dt: &mut *ddivv_dt,
+                        grad_b: &mut *grad_b,
+                    };
+                    slots.put(i, &o, stored);
                     its += it;
                 }
                 Ok(its)
@@ -590,18 +598,18 @@ pub fn evaluate<const D: usize>(
             .map(|&a| eval_a(a as usize))
             .collect();
         for (&a, o) in act.iter().zip(outs) {
-            let a = a as usize;
-            dvdt[a] = o.dvdt;
-            dudt[a] = o.dudt;
-            drhodt[a] = o.drhodt;
-            vsig_max[a] = o.vsig_max;
-            if mhd {
-                dbevol[a] = o.dbevol;
-                div_b[a] = o.div_b;
-                div_b_sym[a] = o.div_b_sym;
-                grad_b[a] = o.grad_b;
-                curl_b[a] = o.curl_b;
-            }
+            let slots = ForceSlots {
+                dvdt,
+                dudt,
+                drhodt,
+                vsig_max,
+                dbevol,
+                div_b,
+                div_b_sym,
+                grad_b,
+                curl_b,
+            };
+            slots.put(a as usize, &o, mhd);
         }
     } else {
         (
@@ -621,17 +629,18 @@ pub fn evaluate<const D: usize>(
                 |(c, (dvdt, dudt, drhodt, vsig, dbevol, div_b, div_b_sym, grad_b, curl_b))| {
                     for i in 0..dvdt.len() {
                         let o = eval_a(c * FORCE_CHUNK + i);
-                        dvdt[i] = o.dvdt;
-                        dudt[i] = o.dudt;
-                        drhodt[i] = o.drhodt;
-                        vsig[i] = o.vsig_max;
-                        if mhd {
-                            dbevol[i] = o.dbevol;
-                            div_b[i] = o.div_b;
-                            div_b_sym[i] = o.div_b_sym;
-                            grad_b[i] = o.grad_b;
-                            curl_b[i] = o.curl_b;
-                        }
+                        let slots = ForceSlots {
+                            dvdt: &mut *dvdt,
+                            dudt: &mut *dudt,
+                            drhodt: &mut *drhodt,
+                            vsig_max: &mut *vsig,
+                            dbevol: &mut *dbevol,
+                            div_b: &mut *div_b,
+                            div_b_sym: &mut *div_b_sym,
+                            grad_b: &mut *grad_b,
+                            curl_b: &mut *curl_b,
+                        };
+                        slots.put(i, &o, mhd);
                     }
                 },
             );
@@ -671,6 +680,69 @@ pub fn evaluate<const D: usize>(
     ws.times.local += t5.elapsed().as_secs_f64();
     check_finite(p)?;
     Ok(())
+}
+
+/// Where the density loop's outputs are stored: the particle arrays, or a chunk of them.
+struct DensitySlots<'a> {
+    rho: &'a mut [f64],
+    omega: &'a mut [f64],
+    div_v: &'a mut [f64],
+    curl_v: &'a mut [[f64; 3]],
+    ddivv_dt: &'a mut [f64],
+    grad_b: &'a mut [[f64; 9]],
+}
+
+impl DensitySlots<'_> {
+    /// Store one particle's outputs at place i; `(div v, curl v, Cullen-Dehnen, grad B)`
+    /// say which the loop computed.
+    #[inline(always)]
+    fn put(self, i: usize, o: &density::Out, (div_v, curl_v, cd, grad_b): (bool, bool, bool, bool)) {
+        self.rho[i] = o.rho;
+        self.omega[i] = o.omega;
+        if div_v {
+            self.div_v[i] = o.div_v;
+        }
+        if curl_v {
+            self.curl_v[i] = o.curl_v;
+        }
+        if cd {
+            self.ddivv_dt[i] = o.ddivv_dt;
+        }
+        if grad_b {
+            self.grad_b[i] = o.grad_b;
+        }
+    }
+}
+
+/// Where the force loop's outputs are stored: the particle arrays, or a chunk of them.
+struct ForceSlots<'a> {
+    dvdt: &'a mut [[f64; 3]],
+    dudt: &'a mut [f64],
+    drhodt: &'a mut [f64],
+    vsig_max: &'a mut [f64],
+    dbevol: &'a mut [[f64; 3]],
+    div_b: &'a mut [f64],
+    div_b_sym: &'a mut [f64],
+    grad_b: &'a mut [[f64; 9]],
+    curl_b: &'a mut [[f64; 3]],
+}
+
+impl ForceSlots<'_> {
+    /// Store one particle's outputs at place i (the magnetic ones with `mhd`).
+    #[inline(always)]
+    fn put(self, i: usize, o: &force::Out, mhd: bool) {
+        self.dvdt[i] = o.dvdt;
+        self.dudt[i] = o.dudt;
+        self.drhodt[i] = o.drhodt;
+        self.vsig_max[i] = o.vsig_max;
+        if mhd {
+            self.dbevol[i] = o.dbevol;
+            self.div_b[i] = o.div_b;
+            self.div_b_sym[i] = o.div_b_sym;
+            self.grad_b[i] = o.grad_b;
+            self.curl_b[i] = o.curl_b;
+        }
+    }
 }
 
 /// `dst[a] = f(out[a])` for the particles due (`active`), or for all.
@@ -906,17 +978,18 @@ fn verlet_drift<const D: usize>(ws: &Workspace, x: &[[f64; 3]], bnd: &Boundary) 
 /// least R M h wide) saves no rebuild at any margin up to 1.1, and would cost a pass a step.
 fn relative_drift<const D: usize>(ws: &mut Workspace, x: &[[f64; 3]], dom: &Domain, radius: f64) -> f64 {
     let dmax = verlet_drift::<D>(ws, x, &dom.bnd);
+    let margin = ws.margin::<D>();
     ws.drift.clear();
     if !dmax.is_finite() || dmax == 0.0 || D == 3 {
         ws.drift.resize(x.len(), 2.0 * dmax);
         return dmax;
     }
     let (x0, h0, bnd) = (&ws.cand_x, &ws.cand_h, &dom.bnd);
-    let far = |i: usize| radius * h_margin::<D>() * h0[i] + 2.0 * dmax;
+    let far = |i: usize| radius * margin * h0[i] + 2.0 * dmax;
     // cells as wide as the farthest reach, so that each cell's 3^D block holds every
     // particle within reach of its members (and the grid is a function of the list's origin
     // and the positions: a restart gets the same bounds)
-    let far_max = radius * h_margin::<D>() * h0.iter().copied().fold(0.0, f64::max) + 2.0 * dmax;
+    let far_max = radius * margin * h0.iter().copied().fold(0.0, f64::max) + 2.0 * dmax;
     let grid = CellGrid::<D>::build(x0, bnd, dom.lo, far_max);
     let moved = |i: usize| {
         let mut d = [0.0; 3];
@@ -941,7 +1014,7 @@ fn verlet_covers<const D: usize>(ws: &Workspace, h: &[f64], radius: f64) -> bool
         && h.iter()
             .zip(&ws.cand_h)
             .zip(&ws.drift)
-            .all(|((h, &h0), &d)| radius * h + d <= radius * h_margin::<D>() * h0)
+            .all(|((h, &h0), &d)| radius * h + d <= radius * ws.margin::<D>() * h0)
 }
 
 /// A cell grid built on first use, with cells R h_margin hmean wide.
@@ -967,8 +1040,9 @@ impl<const D: usize> LazyGrid<'_, D> {
 /// snapshot's `list_origin`), for a kernel of support radius `radius`.
 fn rebuild_verlet<const D: usize>(ws: &mut Workspace, x: &[[f64; 3]], h: &[f64], dom: &Domain, radius: f64) {
     let hmean = h.iter().sum::<f64>() / h.len().max(1) as f64;
-    let grid = CellGrid::<D>::build(x, &dom.bnd, dom.lo, radius * hmean * h_margin::<D>());
-    ws.cand = grid.list(h, radius * h_margin::<D>(), &dom.bnd, PairRule::MaxH);
+    let margin = ws.margin::<D>();
+    let grid = CellGrid::<D>::build(x, &dom.bnd, dom.lo, radius * hmean * margin);
+    ws.cand = grid.list(h, radius * margin, &dom.bnd, PairRule::MaxH);
     // into the buffers already held: the list is rebuilt at most steps
     ws.cand_x.clear();
     ws.cand_x.extend_from_slice(x);

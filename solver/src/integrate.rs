@@ -235,6 +235,9 @@ impl Run {
             updates: 0,
             first_dt: 0.0,
         };
+        if s.numerics.time_steps == TimeSteps::Individual && dim == 3 {
+            s.ws.margin = crate::derivs::INDIVIDUAL_MARGIN_3D;
+        }
         s.domain.wrap_positions(&mut s.p.x);
         if let Some(v) = &s.physics.viscosity {
             // Cullen-Dehnen starts at alpha_min and rises to its target (`Simulation::new`)

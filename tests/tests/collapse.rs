@@ -1,5 +1,6 @@
 //! The magnetised cloud-core collapse at CI size (the `collapse` scene at resolution 16,
-//! 4,521 particles), with and without cleaning, to the first-core density 1e-10 g/cm^3: the
+//! 4,521 particles, the scene's individual time steps), with and without cleaning, to the
+//! first-core density 1e-10 g/cm^3: the
 //! talk's claim is that cleaning keeps the collapse stable and conserves momentum better
 //! (TP12: up to 100x in their 3D runs). Each bound is the measured value with its margin.
 use spmhd::study::{collapse, StudyOptions};
@@ -19,7 +20,7 @@ fn cleaning_conserves_momentum_better_and_nothing_is_ejected() {
         with.rho_max_cgs
     );
     // no ejection: the densest 1% stay at the centre of mass, within a tenth of the sphere's
-    // radius (4); measured 0.0062 and 0.0063
+    // radius (4); measured 0.0062 and 0.0062
     for n in [with, without] {
         assert!(
             n.core_offset < 0.4,
@@ -28,13 +29,13 @@ fn cleaning_conserves_momentum_better_and_nothing_is_ejected() {
             n.core_offset
         );
     }
-    // momentum: max |sum m v| / sum m|v| over the run, measured 8.7e-4 with cleaning and
-    // 1.08e-3 without, a ratio of 1.24 (both are mostly the Borve term's at the sphere's
+    // momentum: max |sum m v| / sum m|v| over the run, measured 8.1e-4 with cleaning and
+    // 1.03e-3 without, a ratio of 1.27 (both are mostly the Borve term's at the sphere's
     // surface, the same in both runs: see the study's third run); bound 1.1
     let ratio = without.momentum_max / with.momentum_max;
     assert!(ratio > 1.1, "momentum error without / with cleaning = {ratio:.3}");
     // and the divergence error is lower with cleaning: the largest mean h|div B|/|B| over the
-    // run, measured 0.086 with and 0.114 without
+    // run, measured 0.085 with and 0.111 without
     assert!(
         with.div_b_mean_max < without.div_b_mean_max,
         "{:.3e} vs {:.3e}",

@@ -57,30 +57,32 @@ fn blast(nx: usize) -> Setup {
     problems::mhd_blast_2d(nx, 3.0)
 }
 
-#[test]
-fn the_mhd_blast_on_several_levels_ends_as_with_global_steps() {
-    let t_end = 0.1;
-    let mut g = sim::<M4, 2>(&blast(48));
+/// What differs at t_end between `setup` run with global and with individual steps: (the
+/// most levels in use at once, the density difference, mean h|div B|/|B| individual and
+/// global).
+fn against_global(label: &str, setup: Setup, t_end: f64) -> (usize, f64, f64, f64) {
+    let mut g = sim::<M4, 2>(&setup);
     run_to(&mut g, t_end);
-    let mut i = sim::<M4, 2>(&individual(blast(48)));
+    let mut i = sim::<M4, 2>(&individual(setup));
     let levels = run_to(&mut i, t_end);
     let (dg, di) = (compute(&g.p, &g.physics, g.t), compute(&i.p, &i.physics, i.t));
     let drho = density_difference(&i.p, &g.p);
     println!(
-        "blast 48: {levels} levels at once; {} against {} particle updates; density difference {drho:.3e}; mean h|div B|/|B| {:.3e} individual, {:.3e} global",
+        "{label}: {levels} levels at once; {} against {} particle updates; density difference {drho:.3e}; mean h|div B|/|B| {:.3e} individual, {:.3e} global",
         i.updates, g.updates, di.div_b_mean, dg.div_b_mean
     );
+    (levels, drho, di.div_b_mean, dg.div_b_mean)
+}
+
+#[test]
+fn the_mhd_blast_on_several_levels_ends_as_with_global_steps() {
+    let (levels, drho, di, dg) = against_global("blast 48", blast(48), 0.1);
     assert!(
         levels >= 3,
         "the blast should put particles on 3 or more levels, not {levels}"
     );
     assert!(drho < BLAST_DENSITY, "density differs by {drho:e}");
-    assert!(
-        (di.div_b_mean - dg.div_b_mean).abs() < BLAST_DIV_B * dg.div_b_mean,
-        "div B error {} against {}",
-        di.div_b_mean,
-        dg.div_b_mean
-    );
+    assert!((di - dg).abs() < BLAST_DIV_B * dg, "div B error {di} against {dg}");
 }
 // measured: 3 levels, density 4.1e-5 apart, mean h|div B|/|B| 2.774e-4 against 2.699e-4 (2.8%)
 const BLAST_DENSITY: f64 = 1e-4;
@@ -88,24 +90,9 @@ const BLAST_DIV_B: f64 = 0.06;
 
 #[test]
 fn orszag_tang_ends_as_with_global_steps() {
-    let t_end = 0.5;
-    let mut g = sim::<M4, 2>(&problems::orszag_tang_2d(48));
-    run_to(&mut g, t_end);
-    let mut i = sim::<M4, 2>(&individual(problems::orszag_tang_2d(48)));
-    let levels = run_to(&mut i, t_end);
-    let (dg, di) = (compute(&g.p, &g.physics, g.t), compute(&i.p, &i.physics, i.t));
-    let drho = density_difference(&i.p, &g.p);
-    println!(
-        "Orszag-Tang 48: {levels} levels at once; {} against {} particle updates; density difference {drho:.3e}; mean h|div B|/|B| {:.3e} individual, {:.3e} global",
-        i.updates, g.updates, di.div_b_mean, dg.div_b_mean
-    );
+    let (_, drho, di, dg) = against_global("Orszag-Tang 48", problems::orszag_tang_2d(48), 0.5);
     assert!(drho < OT_DENSITY, "density differs by {drho:e}");
-    assert!(
-        (di.div_b_mean - dg.div_b_mean).abs() < OT_DIV_B * dg.div_b_mean,
-        "div B error {} against {}",
-        di.div_b_mean,
-        dg.div_b_mean
-    );
+    assert!((di - dg).abs() < OT_DIV_B * dg, "div B error {di} against {dg}");
 }
 // measured: 5 levels, density 1.26e-3 apart, mean h|div B|/|B| 1.334e-2 against 1.319e-2 (1.1%)
 const OT_DENSITY: f64 = 3e-3;

@@ -82,24 +82,27 @@ pub fn add_accelerations<K: Kernel>(
             let tree = Tree::build(&p.x, &p.m, &p.h);
             let mut due = vec![active.is_none(); n];
             targets.iter().for_each(|&a| due[a as usize] = true);
-            let leaves: Vec<usize> = (0..tree.nodes.len())
-                .filter(|&i| {
+            // each leaf with a particle due, and its members due: they walk the tree together
+            let leaves: Vec<(usize, Vec<u32>)> = (0..tree.nodes.len())
+                .filter(|&i| tree.nodes[i].leaf)
+                .filter_map(|i| {
                     let nd = &tree.nodes[i];
-                    nd.leaf
-                        && tree.order[nd.start as usize..nd.end as usize]
-                            .iter()
-                            .any(|&a| due[a as usize])
+                    let due: Vec<u32> = tree.order[nd.start as usize..nd.end as usize]
+                        .iter()
+                        .copied()
+                        .filter(|&a| due[a as usize])
+                        .collect();
+                    (!due.is_empty()).then_some((i, due))
                 })
                 .collect();
             let by_leaf: Vec<Vec<Sums>> = leaves
                 .par_iter()
                 .with_min_len(16)
-                .map(|&l| walk_leaf(&tree, l, p, bnd, ewald, theta))
+                .map(|(l, members)| walk_leaf(&tree, *l, members, p, bnd, ewald, theta))
                 .collect();
             let mut long = vec![Sums::default(); n];
-            for (&l, s) in leaves.iter().zip(by_leaf) {
-                let nd = &tree.nodes[l];
-                for (&a, s) in tree.order[nd.start as usize..nd.end as usize].iter().zip(s) {
+            for ((_, members), s) in leaves.iter().zip(by_leaf) {
+                for (&a, s) in members.iter().zip(s) {
                     long[a as usize] = s;
                 }
             }
@@ -257,16 +260,24 @@ fn self_term(p: &Particles, soft: &Softening, a: usize, s: &mut Sums) {
     s.dphidh += p.m[a] * dh0;
 }
 
-/// The sums of one leaf's members (a group walk: each node is tested once for the leaf,
-/// against the leaf's bounding sphere, and then taken whole or opened for all its members).
+/// The sums of `members`, some or all of leaf `leaf`'s particles (a group walk: each node is
+/// tested once for the leaf, against the leaf's bounding sphere, and then taken whole or
+/// opened for all the members).
 /// Separations are the node's nearest image to the leaf's centre plus the member's offset
 /// from it (a leaf is one cell of the box, so its members need no wrapping among
 /// themselves); a periodic box adds the other images by the Ewald correction, expanded to
 /// first order about the leaf's centre (the expansion about the node's centre of mass has no
 /// first-order term).
-fn walk_leaf(tree: &Tree, leaf: usize, p: &Particles, bnd: &Boundary, ewald: Option<&Ewald>, theta: f64) -> Vec<Sums> {
+fn walk_leaf(
+    tree: &Tree,
+    leaf: usize,
+    members: &[u32],
+    p: &Particles,
+    bnd: &Boundary,
+    ewald: Option<&Ewald>,
+    theta: f64,
+) -> Vec<Sums> {
     let g = &tree.nodes[leaf];
-    let members = &tree.order[g.start as usize..g.end as usize];
     let mut sums = vec![Sums::default(); members.len()];
     let offsets: Vec<[f64; 3]> = members
         .iter()

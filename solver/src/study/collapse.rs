@@ -122,7 +122,7 @@ pub fn run_at(opt: &StudyOptions, resolutions: &[usize], wall_budget: f64) -> Re
          the octree at opening angle 0.5) with damped constrained cleaning (sigma = 1, psi/c_h) and \
          without cleaning (the Borve B(div B) correction alone). Each run stops at the first-core \
          density 1e-10 g/cm^3, at the scene's end (1.21 free-fall times) or at its wall budget, with \
-         global time steps. Momentum is |sum m v| / sum m|v|.",
+         the scene's individual time steps. Momentum is |sum m v| / sum m|v|.",
     );
     let mut out = CollapseStudy {
         report: None,

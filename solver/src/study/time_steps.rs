@@ -105,13 +105,18 @@ fn case<const D: usize>(
 ) -> Case {
     opt.say(&format!("{label}: global time steps"));
     let global = run_scheme::<D>(setup.clone(), TimeSteps::Global, t_end, stop_density, budget);
-    // the individual run to where the global one got
-    let (t, rho) = if global.failure.is_some() || global.t < t_end * (1.0 - 1e-12) {
-        (global.t, global.rho_max)
-    } else {
+    // the individual run to the same density (a collapse's time to a density differs by a
+    // little between the schemes, and its density grows steeply in that little), else as far
+    // as the global one got
+    let by_density = global.rho_max >= stop_density;
+    let (t, rho) = if by_density || global.t >= t_end * (1.0 - 1e-12) {
         (t_end, stop_density)
+    } else {
+        (global.t, global.rho_max)
     };
-    opt.say(&format!("{label}: individual time steps, to t = {t:.4}"));
+    opt.say(&format!(
+        "{label}: individual time steps, to t = {t:.4} or max rho = {rho:.3e}"
+    ));
     let individual = run_scheme::<D>(setup, TimeSteps::Individual, t, rho, 4.0 * budget);
     Case {
         label: label.to_string(),

@@ -438,6 +438,12 @@ impl Run {
             self.blocks = Blocks::new(n);
         }
         self.half.resize(n, HalfStep::default());
+        if global_dt.is_some() && !self.blocks.over() {
+            return Err(SolverError::Variant(format!(
+                "the run is in the middle of a block of individual time steps (it began at t = {}): continue it with `time_steps = \"individual\"`",
+                self.blocks.t0
+            )));
+        }
         if self.blocks.over() {
             self.begin_block(global_dt, limit)?;
         } else {

@@ -369,6 +369,9 @@ fn individual_steps_restart_bit_identically_in_the_middle_of_a_block() {
     drop(b);
     let mut c = Simulation::<2>::new(snap.particles.clone(), physics, numerics, snap.domain.clone()).unwrap();
     io::restore(&mut c, &snap);
+    // a global step cannot take over in mid-block: a clear error, and the state untouched
+    let e = c.step(1e-4).unwrap_err().to_string();
+    assert!(e.contains("time_steps = \"individual\""), "{e}");
     for _ in split..40 {
         c.advance(limit).unwrap();
     }

@@ -101,6 +101,13 @@ impl Blocks {
         self.end.par_iter().copied().min().unwrap_or(TICKS)
     }
 
+    /// How many levels hold a particle.
+    pub fn levels_in_use(&self) -> usize {
+        let mut seen = [false; MAX_LEVEL as usize + 1];
+        self.level.iter().for_each(|&l| seen[l as usize] = true);
+        seen.iter().filter(|&&s| s).count()
+    }
+
     /// Move the particles' entries to `order` (with the particles' re-sort).
     pub fn permute(&mut self, order: &[u32]) {
         self.start = order.iter().map(|&i| self.start[i as usize]).collect();

@@ -27,8 +27,8 @@ pub const fn h_margin<const D: usize>() -> f64 {
 }
 /// The 3D list's margin with individual time steps: a substep drifts every particle, and a
 /// list rebuilt for a few particles due costs as much as one for all. `collapse_small` to
-/// t = 8 (208 substeps, 2 threads): neighbours 19% -> 11% of the run, 38.5 s -> 33.0 s; at
-/// 1.2 the longer lists cost more than the rebuilds they save (36.8 s).
+/// t = 8 (208 substeps, 2 threads, alternated twice with 1.02): neighbours 20% -> 11% of the
+/// run, 22.62 and 22.20 s -> 21.90 and 21.27 s.
 pub const INDIVIDUAL_MARGIN_3D: f64 = 1.1;
 use crate::ops::{cleaning_rate, density, euler_potentials, force, primitives, switches};
 use crate::particles::Particles;

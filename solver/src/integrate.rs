@@ -104,10 +104,7 @@ impl<const D: usize> Simulation<D> {
 
     /// One KDK step of size dt for every particle (a block of one global step).
     pub fn step(&mut self, dt: f64) -> Result<(), SolverError> {
-        let sub = self.run.begin_substep(Some(dt), f64::INFINITY, true)?;
-        self.evaluate_due(sub.due.as_deref())?;
-        self.run.finish_substep(&sub);
-        Ok(())
+        self.substep(Some(dt), f64::INFINITY, true)
     }
 
     /// One step towards the time `limit` (not beyond it) in the run's time-step scheme: a
@@ -125,11 +122,7 @@ impl<const D: usize> Simulation<D> {
                 let dt = self.run.checked_timestep()?.min(limit - t).max(1e-300);
                 self.step(dt)?;
             }
-            TimeSteps::Individual => {
-                let sub = self.run.begin_substep(None, limit, true)?;
-                self.evaluate_due(sub.due.as_deref())?;
-                self.run.finish_substep(&sub);
-            }
+            TimeSteps::Individual => self.substep(None, limit, true)?,
         }
         Ok(self.run.t - t)
     }
@@ -138,18 +131,22 @@ impl<const D: usize> Simulation<D> {
     /// frozen, as in `cleaning_step`), towards the time `limit`. Returns the time advanced.
     pub fn cleaning_advance(&mut self, limit: f64) -> Result<f64, SolverError> {
         let t = self.run.t;
-        let sub = self.run.begin_substep(None, limit, false)?;
-        self.evaluate_due(sub.due.as_deref())?;
-        self.run.finish_substep(&sub);
+        self.substep(None, limit, false)?;
         Ok(self.run.t - t)
     }
 
     /// One KDK step of the cleaning subsystem alone (TPB16's machine-precision test): the
     /// fluid is frozen (positions, velocities, u fixed) and only B/rho and psi evolve.
     pub fn cleaning_step(&mut self, dt: f64) -> Result<(), SolverError> {
-        let half = self.run.cleaning_kick(dt);
-        self.evaluate()?;
-        self.run.cleaning_finish(dt, half);
+        self.substep(Some(dt), f64::INFINITY, false)
+    }
+
+    /// One substep of the hierarchy (`Run::begin_substep`), the derivatives of the particles
+    /// due, and their second half kick.
+    fn substep(&mut self, global_dt: Option<f64>, limit: f64, fluid: bool) -> Result<(), SolverError> {
+        let sub = self.run.begin_substep(global_dt, limit, fluid)?;
+        self.evaluate_due(sub.due.as_deref())?;
+        self.run.finish_substep(&sub);
         Ok(())
     }
 }
@@ -445,7 +442,7 @@ impl Run {
             )));
         }
         if self.blocks.over() {
-            self.begin_block(global_dt, limit)?;
+            self.begin_block(global_dt, limit, fluid)?;
         } else {
             self.new_steps_in_block(fluid)?;
         }
@@ -470,8 +467,9 @@ impl Run {
         })
     }
 
-    /// A new block at the current time: every particle starts a step.
-    fn begin_block(&mut self, global_dt: Option<f64>, limit: f64) -> Result<(), SolverError> {
+    /// A new block at the current time: every particle starts a step (and, if the fluid
+    /// moves, the particles are re-sorted where due).
+    fn begin_block(&mut self, global_dt: Option<f64>, limit: f64, fluid: bool) -> Result<(), SolverError> {
         let n = self.p.len();
         let length = match global_dt {
             Some(dt) => {
@@ -508,7 +506,7 @@ impl Run {
         // by the step count (global steps; individual ones at every block) and the state,
         // which a snapshot keeps: a restarted run re-sorts at the same steps
         let every = self.numerics.reorder_every;
-        if every > 0 && (global_dt.is_none() || self.steps.is_multiple_of(every)) {
+        if fluid && every > 0 && (global_dt.is_none() || self.steps.is_multiple_of(every)) {
             let t = Instant::now();
             let (x, h, r, bnd) = (&self.p.x, &self.p.h, self.radius(), &self.domain.bnd);
             let scattered = in_dim!(self.dim, scattered_share(x, h, r, bnd));
@@ -804,38 +802,6 @@ fn kick_correct<const D: usize>(
                 }
             }
         });
-}
-
-impl Run {
-    /// The first half kick of a cleaning-only step: B/rho and psi to the end of the step with
-    /// the old rates; returns their half-step values.
-    fn cleaning_kick(&mut self, dt: f64) -> (Vec<[f64; 3]>, Vec<f64>) {
-        let hdt = 0.5 * dt;
-        let mut half_b = self.p.bevol.clone();
-        let mut half_psi = self.p.psi_ev.clone();
-        for a in 0..self.p.len() {
-            for k in 0..3 {
-                half_b[a][k] += hdt * self.p.dbevol[a][k];
-                self.p.bevol[a][k] = half_b[a][k] + hdt * self.p.dbevol[a][k];
-            }
-            half_psi[a] += hdt * self.p.dpsi[a];
-            self.p.psi_ev[a] = half_psi[a] + hdt * self.p.dpsi[a];
-        }
-        (half_b, half_psi)
-    }
-
-    /// The second half kick of a cleaning-only step, with the new rates.
-    fn cleaning_finish(&mut self, dt: f64, (half_b, half_psi): (Vec<[f64; 3]>, Vec<f64>)) {
-        let hdt = 0.5 * dt;
-        for a in 0..self.p.len() {
-            for k in 0..3 {
-                self.p.bevol[a][k] = half_b[a][k] + hdt * self.p.dbevol[a][k];
-            }
-            self.p.psi_ev[a] = half_psi[a] + hdt * self.p.dpsi[a];
-        }
-        self.t += dt;
-        self.steps += 1;
-    }
 }
 
 /// dh/dt from the continuity equation, h ~ rho^(-1/d): the h predictor's rate at either

@@ -20,15 +20,9 @@ fn run_to<const D: usize>(sim: &mut Simulation<D>, t_end: f64) -> usize {
     let mut levels = 0;
     while sim.t < t_end * (1.0 - 1e-12) {
         sim.advance(t_end).expect("substep");
-        levels = levels.max(levels_in_use(sim));
+        levels = levels.max(sim.blocks.levels_in_use());
     }
     levels
-}
-
-fn levels_in_use<const D: usize>(sim: &Simulation<D>) -> usize {
-    let mut seen = [false; 64];
-    sim.blocks.level.iter().for_each(|&l| seen[l as usize] = true);
-    seen.iter().filter(|&&s| s).count()
 }
 
 /// Particle a's entry in `q`, matched by id (the runs re-sort particles differently).
@@ -99,7 +93,7 @@ const OT_DENSITY: f64 = 3e-3;
 const OT_DIV_B: f64 = 0.03;
 
 #[test]
-fn brio_wu_l1_errors_are_no_worse_than_with_global_steps() {
+fn brio_wu_l1_errors_are_within_three_tenths_of_a_percent_of_global_steps_and_below_ndspmhd() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/briowu_t0.1_grid16000.csv");
     let r = spmhd::analysis::reference::Reference1D::read(&path).expect("the Brio-Wu reference solution in tests/data");
     let mut g = sim::<M4, 1>(&problems::brio_wu(562));
@@ -131,7 +125,7 @@ fn momentum_with_particles_on_several_levels() {
     let (mut worst, mut levels): (f64, usize) = (0.0, 0);
     while i.t < 0.2 {
         i.advance(0.2).unwrap();
-        levels = levels.max(levels_in_use(&i));
+        levels = levels.max(i.blocks.levels_in_use());
         if i.blocks.over() {
             let d = compute(&i.p, &i.physics, i.t);
             worst = worst.max(d.momentum / d.momentum_scale);
@@ -191,7 +185,7 @@ fn the_cleaning_alone_on_mixed_levels_never_raises_magnetic_plus_cleaning_energy
     let (mut last, mut worst_rise, mut levels) = (e0, f64::NEG_INFINITY, 0);
     for _ in 0..400 {
         i.cleaning_advance(f64::INFINITY).unwrap();
-        levels = levels.max(levels_in_use(&i));
+        levels = levels.max(i.blocks.levels_in_use());
         let e = energy(&i);
         worst_rise = worst_rise.max((e - last) / e0);
         last = e;

@@ -82,27 +82,28 @@ pub fn add_accelerations<K: Kernel>(
             let tree = Tree::build(&p.x, &p.m, &p.h);
             let mut due = vec![active.is_none(); n];
             targets.iter().for_each(|&a| due[a as usize] = true);
-            // each leaf with a particle due, and its members due: they walk the tree together
-            let leaves: Vec<(usize, Vec<u32>)> = (0..tree.nodes.len())
-                .filter(|&i| tree.nodes[i].leaf)
-                .filter_map(|i| {
-                    let nd = &tree.nodes[i];
-                    let due: Vec<u32> = tree.order[nd.start as usize..nd.end as usize]
+            // each leaf with a particle due, and its members due (one flat list, a range a
+            // leaf): they walk the tree together
+            let (mut members, mut leaves) = (Vec::with_capacity(targets.len()), Vec::new());
+            for (i, nd) in tree.nodes.iter().enumerate().filter(|(_, nd)| nd.leaf) {
+                let first = members.len();
+                members.extend(
+                    tree.order[nd.start as usize..nd.end as usize]
                         .iter()
-                        .copied()
-                        .filter(|&a| due[a as usize])
-                        .collect();
-                    (!due.is_empty()).then_some((i, due))
-                })
-                .collect();
+                        .filter(|&&a| due[a as usize]),
+                );
+                if members.len() > first {
+                    leaves.push((i, first..members.len()));
+                }
+            }
             let by_leaf: Vec<Vec<Sums>> = leaves
                 .par_iter()
                 .with_min_len(16)
-                .map(|(l, members)| walk_leaf(&tree, *l, members, p, bnd, ewald, theta))
+                .map(|(l, r)| walk_leaf(&tree, *l, &members[r.clone()], p, bnd, ewald, theta))
                 .collect();
             let mut long = vec![Sums::default(); n];
-            for ((_, members), s) in leaves.iter().zip(by_leaf) {
-                for (&a, s) in members.iter().zip(s) {
+            for ((_, r), s) in leaves.iter().zip(by_leaf) {
+                for (&a, s) in members[r.clone()].iter().zip(s) {
                     long[a as usize] = s;
                 }
             }

@@ -75,15 +75,12 @@ pub fn run_scheme<const D: usize>(
             return out;
         }
     };
-    let mut seen = [false; 64];
     while sim.t < t_end * (1.0 - 1e-12) && start.elapsed().as_secs_f64() < wall_budget {
         if let Err(e) = sim.advance(t_end) {
             out.failure = Some(format!("step {}: {e}", sim.steps + 1));
             break;
         }
-        seen.iter_mut().for_each(|s| *s = false);
-        sim.blocks.level.iter().for_each(|&l| seen[l as usize] = true);
-        out.levels = out.levels.max(seen.iter().filter(|&&s| s).count());
+        out.levels = out.levels.max(sim.blocks.levels_in_use());
         if sim.p.rho.iter().copied().fold(0.0, f64::max) >= stop_density {
             break;
         }

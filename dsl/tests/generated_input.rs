@@ -1,9 +1,12 @@
 //! The DSL compiler on input nobody chose by hand: the solver's own operator modules with
-//! random token-level mutations (a token deleted, repeated, swapped with its neighbour, or
+//! random token-level mutations, generated and shrunk by proptest (a token deleted, repeated, swapped with its neighbour, or
 //! replaced by another token of the module). Every mutant either compiles or gets errors;
 //! the compiler never panics, and every error carries a message.
 use proc_macro2::{TokenStream, TokenTree};
-use std::panic::{catch_unwind, AssertUnwindSafe};
+use proptest::prelude::*;
+use proptest::sample::Index;
+use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+use std::cell::Cell;
 
 /// The body of the `sph_ops! { .. }` invocation in a solver source file.
 fn module_of(file: &str) -> TokenStream {
@@ -30,6 +33,7 @@ fn leaves(ts: &TokenStream, out: &mut Vec<TokenTree>) {
     }
 }
 
+#[derive(Clone, Debug)]
 enum Edit {
     Delete,
     Repeat,
@@ -82,43 +86,50 @@ fn mutate(ts: &TokenStream, target: usize, edit: &Edit, seen: &mut usize) -> Tok
     out.into_iter().collect()
 }
 
-fn fuzz(file: &str, mutants: usize, seed: u64) {
+/// One token-level edit: which leaf, and what is done to it (a replacement is another leaf of
+/// the same module). proptest draws them, and shrinks a failing one.
+fn edit(leaves: Vec<TokenTree>) -> impl Strategy<Value = (usize, Edit)> {
+    let n = leaves.len();
+    let replace = any::<Index>().prop_map(move |r| Edit::Replace(leaves[r.index(n)].clone()));
+    (
+        0..n,
+        prop_oneof![Just(Edit::Delete), Just(Edit::Repeat), Just(Edit::SwapNext), replace],
+    )
+}
+
+fn fuzz(file: &str, mutants: u32) {
     let module = module_of(file);
     sphdsl::compile(module.clone()).unwrap_or_else(|e| panic!("{file} as written: {e}"));
     let mut all = Vec::new();
     leaves(&module, &mut all);
-    let mut s = seed;
-    let mut next = |n: usize| {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s % n as u64) as usize
+    let (compiled, refused) = (Cell::new(0u32), Cell::new(0u32));
+    let config = Config {
+        cases: mutants,
+        failure_persistence: None,
+        ..Config::default()
     };
-    let (mut compiled, mut refused) = (0, 0);
-    for _ in 0..mutants {
-        let target = next(all.len());
-        let edit = match next(4) {
-            0 => Edit::Delete,
-            1 => Edit::Repeat,
-            2 => Edit::Replace(all[next(all.len())].clone()),
-            _ => Edit::SwapNext,
-        };
+    let mut runner = TestRunner::new_with_rng(config, TestRng::deterministic_rng(RngAlgorithm::ChaCha));
+    // a panic inside is proptest's failure too: it shrinks it to the smallest edit
+    let outcome = runner.run(&edit(all), |(target, edit)| {
         let m = mutate(&module, target, &edit, &mut 0);
         let text = m.to_string();
-        let r = catch_unwind(AssertUnwindSafe(|| sphdsl::compile(m).map(|_| ())));
-        match r {
-            Ok(Ok(())) => compiled += 1,
-            Ok(Err(e)) => {
-                assert!(
+        match sphdsl::compile(m) {
+            Ok(_) => compiled.set(compiled.get() + 1),
+            Err(e) => {
+                prop_assert!(
                     !e.to_string().trim().is_empty(),
-                    "{file}: an error without a message for\n{text}"
+                    "an error without a message for\n{text}"
                 );
-                refused += 1;
+                refused.set(refused.get() + 1);
             }
-            Err(_) => panic!("{file}: the compiler panicked on this mutant:\n{text}"),
         }
+        Ok(())
+    });
+    if let Err(e) = outcome {
+        panic!("{file}: {e}");
     }
-    eprintln!("{file}: {mutants} mutants, {compiled} compile, {refused} refused with errors");
+    let (compiled, refused) = (compiled.get(), refused.get());
+    eprintln!("{file}: {mutants} mutants (proptest), {compiled} compile, {refused} refused with errors");
     assert!(
         refused > mutants / 10,
         "{file}: the mutations should mostly break it ({refused} refused)"
@@ -126,7 +137,7 @@ fn fuzz(file: &str, mutants: usize, seed: u64) {
 }
 
 /// SPMHD_FUZZ_SCALE=k runs k times as many mutants (by hand; CI runs 10,000 a target)
-fn scale() -> usize {
+fn scale() -> u32 {
     std::env::var("SPMHD_FUZZ_SCALE")
         .ok()
         .and_then(|v| v.parse().ok())
@@ -135,11 +146,11 @@ fn scale() -> usize {
 
 #[test]
 fn mutated_density_and_local_operators_never_panic_the_compiler() {
-    fuzz("density_ops.rs", 5000 * scale(), 0x2545f4914f6cdd1d);
-    fuzz("local_ops.rs", 5000 * scale(), 0x9e3779b97f4a7c15);
+    fuzz("density_ops.rs", 5000 * scale());
+    fuzz("local_ops.rs", 5000 * scale());
 }
 
 #[test]
 fn mutated_force_operators_never_panic_the_compiler() {
-    fuzz("force_ops.rs", 10_000 * scale(), 0xd1b54a32d192ed03);
+    fuzz("force_ops.rs", 10_000 * scale());
 }

@@ -1,11 +1,15 @@
 //! The scene parser and validator on input nobody chose by hand: every built-in scene with
-//! random mutations (a line deleted, repeated or swapped; a value replaced by one from a set
+//! random mutations, generated and shrunk by proptest (a line deleted, repeated or swapped; a value replaced by one from a set
 //! of hostile values; the text cut short; a stray character). Every mutant is either a valid
 //! scene, whose plan is made, or refused with a message that names a place: never a panic.
 //! One valid mutant in ten that holds at most 5,000 particles also runs a step, which
 //! succeeds or stops with a clear error.
+use proptest::prelude::*;
+use proptest::sample::Index;
+use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use spmhd::plan::Plan;
 use spmhd::scene;
+use std::cell::Cell;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 const HOSTILE: &[&str] = &[
@@ -30,87 +34,111 @@ const HOSTILE: &[&str] = &[
     "18446744073709551616",
 ];
 
-fn mutant(text: &str, next: &mut impl FnMut(usize) -> usize) -> String {
+/// One mutation of a scene's text. The indices pick a line, a position or a value whatever
+/// the text's length, so that proptest can shrink a failing case to a smaller edit.
+#[derive(Clone, Debug)]
+enum Mutation {
+    Delete(Index),
+    Repeat(Index),
+    Swap(Index, Index),
+    Hostile(Index, Index),
+    Cut(Index),
+    Stray(Index, Index, Index),
+}
+
+const STRAY: &[char] = &['"', '[', ']', '=', '#', '\\', '\u{0}', 'x', '.'];
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    prop_oneof![
+        any::<Index>().prop_map(Mutation::Delete),
+        any::<Index>().prop_map(Mutation::Repeat),
+        (any::<Index>(), any::<Index>()).prop_map(|(a, b)| Mutation::Swap(a, b)),
+        (any::<Index>(), any::<Index>()).prop_map(|(a, b)| Mutation::Hostile(a, b)),
+        any::<Index>().prop_map(Mutation::Cut),
+        (any::<Index>(), any::<Index>(), any::<Index>()).prop_map(|(a, b, c)| Mutation::Stray(a, b, c)),
+    ]
+}
+
+fn mutant(text: &str, m: &Mutation) -> String {
     let mut lines: Vec<String> = text.lines().map(String::from).collect();
-    let i = next(lines.len());
-    match next(6) {
-        0 => {
-            lines.remove(i);
+    let n = lines.len();
+    match m {
+        Mutation::Delete(i) => {
+            lines.remove(i.index(n));
         }
-        1 => {
-            let l = lines[i].clone();
-            lines.insert(i, l);
+        Mutation::Repeat(i) => {
+            let l = lines[i.index(n)].clone();
+            lines.insert(i.index(n), l);
         }
-        2 => {
-            let j = next(lines.len());
-            lines.swap(i, j);
-        }
-        3 => {
-            if let Some(eq) = lines[i].find('=') {
-                lines[i] = format!("{}= {}", &lines[i][..eq], HOSTILE[next(HOSTILE.len())]);
+        Mutation::Swap(i, j) => lines.swap(i.index(n), j.index(n)),
+        Mutation::Hostile(i, v) => {
+            let l = &mut lines[i.index(n)];
+            if let Some(eq) = l.find('=') {
+                *l = format!("{}= {}", &l[..eq], HOSTILE[v.index(HOSTILE.len())]);
             }
         }
-        4 => {
-            let cut = next(text.len());
-            return text.chars().take(cut).collect();
-        }
-        _ => {
-            let l = &mut lines[i];
-            let at = next(l.len() + 1);
-            let c = ['"', '[', ']', '=', '#', '\\', '\u{0}', 'x', '.'][next(9)];
-            l.insert(at.min(l.len()), c);
+        Mutation::Cut(at) => return text.chars().take(at.index(text.len())).collect(),
+        Mutation::Stray(i, at, c) => {
+            let l = &mut lines[i.index(n)];
+            let at = at.index(l.len() + 1).min(l.len());
+            if l.is_char_boundary(at) {
+                l.insert(at, STRAY[c.index(STRAY.len())]);
+            }
         }
     }
     lines.join("\n")
 }
 
-/// 11 built-in scenes x 910 = 10,010 mutants (SPMHD_FUZZ_SCALE=k runs k times as many)
-const PER_SCENE: usize = 910;
+/// 14 built-in scenes x 910 = 12,740 mutants (SPMHD_FUZZ_SCALE=k runs k times as many)
+const PER_SCENE: u32 = 910;
 
 #[test]
 fn mutated_scenes_are_valid_or_refused_never_a_panic() {
-    let scale: usize = std::env::var("SPMHD_FUZZ_SCALE")
+    let scale: u32 = std::env::var("SPMHD_FUZZ_SCALE")
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(1);
-    let mut s = 0x2545f4914f6cdd1du64;
-    let mut next = |n: usize| {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s % n.max(1) as u64) as usize
-    };
-    let (mut valid, mut refused, mut stepped) = (0, 0, 0);
+    let (valid, refused, stepped) = (Cell::new(0), Cell::new(0), Cell::new(0));
     for (name, text) in scene::BUILTIN {
-        for _ in 0..PER_SCENE * scale {
-            let m = mutant(text, &mut next);
-            let r = catch_unwind(AssertUnwindSafe(|| {
-                scene::parse(&m, "mutant.toml")
-                    .map(|sc| Plan::new(&sc.physics, sc.numerics.kernel, sc.dim()).map(|_| ()))
-            }));
-            match r {
-                Ok(Ok(Ok(()))) => {
-                    valid += 1;
-                    if valid % 10 == 0 {
-                        stepped += one_step(&m) as usize;
+        let config = Config {
+            cases: PER_SCENE * scale,
+            failure_persistence: None,
+            ..Config::default()
+        };
+        let mut runner = TestRunner::new_with_rng(config, TestRng::deterministic_rng(RngAlgorithm::ChaCha));
+        // a panic inside is proptest's failure too: it shrinks it to the smallest mutation
+        let outcome = runner.run(&mutation(), |m| {
+            let m = mutant(text, &m);
+            let parsed = scene::parse(&m, "mutant.toml")
+                .map(|sc| Plan::new(&sc.physics, sc.numerics.kernel, sc.dim()).map(|_| ()));
+            match parsed {
+                Ok(Ok(())) => {
+                    valid.set(valid.get() + 1);
+                    if valid.get() % 10 == 0 {
+                        stepped.set(stepped.get() + one_step(&m) as usize);
                     }
                 }
-                Ok(Ok(Err(e))) => panic!("{name}: a valid scene without a plan ({}):\n{m}", e.0),
-                Ok(Err(e)) => {
-                    assert!(
+                Ok(Err(e)) => prop_assert!(false, "a valid scene without a plan ({}):\n{m}", e.0),
+                Err(e) => {
+                    prop_assert!(
                         e.0.starts_with("mutant.toml"),
-                        "{name}: the message names no place: {}\n{m}",
+                        "the message names no place: {}\n{m}",
                         e.0
                     );
-                    refused += 1;
+                    refused.set(refused.get() + 1);
                 }
-                Err(_) => panic!("{name}: the scene parser panicked on:\n{m}"),
             }
+            Ok(())
+        });
+        if let Err(e) = outcome {
+            panic!("{name}: {e}");
         }
     }
+    let (valid, refused) = (valid.get(), refused.get());
     eprintln!(
-        "{} mutants: {valid} valid, {refused} refused; {stepped} valid ones ran a step",
-        valid + refused
+        "{} mutants (proptest): {valid} valid, {refused} refused; {} valid ones ran a step",
+        valid + refused,
+        stepped.get()
     );
     assert!(refused > 0 && valid > 0);
 }

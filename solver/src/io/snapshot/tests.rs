@@ -1,4 +1,8 @@
 use super::*;
+use proptest::prelude::*;
+use proptest::sample::Index;
+use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+use std::cell::Cell;
 
 /// Particles with every field filled with distinct, awkward values (negative zero,
 /// subnormals, values with all mantissa bits used), so that a field written to the wrong
@@ -389,7 +393,7 @@ print("allh", " ".join(repr(float(c)) for c in g["SmoothingLength"][()]))
 /// refused by the reader (the datasets' Fletcher-32 checksums, or the file's structure) or
 /// leave what it reads unchanged (a flip in padding or an unused byte): never a panic, never
 /// different values read silently. A flip inside the particle data is always refused.
-/// 5,000 of each (SPMHD_FUZZ_SCALE=k runs k times as many).
+/// 10,000 cases, about half of each (SPMHD_FUZZ_SCALE=k runs k times as many).
 #[test]
 fn a_flipped_bit_is_refused_never_read_silently() {
     let dir = tmpdir("bitflip");
@@ -399,43 +403,52 @@ fn a_flipped_bit_is_refused_never_read_silently() {
     write_snapshot(&path, &p, 0.5, 3, 3, &sample_domain(), SCENE, None, None).unwrap();
     let clean = std::fs::read(&path).unwrap();
     let want = read_snapshot(&path).unwrap();
-    let mut seed = 0x9e3779b97f4a7c15u64;
-    let mut next = |n: usize| {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed % n as u64) as usize
-    };
-    let scale: usize = std::env::var("SPMHD_FUZZ_SCALE")
+    let scale: u32 = std::env::var("SPMHD_FUZZ_SCALE")
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(1);
-    let cases = 5000 * scale;
-    let (mut refused, mut harmless, mut truncated) = (0, 0, 0);
-    for case in 0..2 * cases {
+    let cases = 10_000 * scale;
+    let (refused, harmless, truncated, cuts) = (Cell::new(0u32), Cell::new(0u32), Cell::new(0u32), Cell::new(0u32));
+    let config = Config {
+        cases,
+        failure_persistence: None,
+        ..Config::default()
+    };
+    // a flip (byte, bit) or a truncation: proptest draws them, and shrinks a failing one
+    let damage = prop_oneof![
+        (any::<Index>(), 0..8u8).prop_map(|(at, bit)| (at, Some(bit))),
+        any::<Index>().prop_map(|at| (at, None)),
+    ];
+    let mut runner = TestRunner::new_with_rng(config, TestRng::deterministic_rng(RngAlgorithm::ChaCha));
+    let outcome = runner.run(&damage, |(at, bit)| {
         let mut bytes = clean.clone();
-        let at = next(bytes.len());
-        if case < cases {
-            bytes[at] ^= 1 << next(8);
-        } else {
-            bytes.truncate(at);
-        }
-        std::fs::write(&path, &bytes).unwrap();
-        let read = std::panic::catch_unwind(|| read_snapshot(&path))
-            .unwrap_or_else(|_| panic!("the reader panicked on case {case} (byte {at})"));
-        match read {
-            Err(_) if case >= cases => truncated += 1,
-            Err(_) => refused += 1,
-            Ok(s) => {
-                bits_equal(&s.particles, &want.particles)
-                    .unwrap_or_else(|e| panic!("a flip at byte {at} was read silently: {e}"));
-                assert_eq!((s.t, s.step, s.dim), (want.t, want.step, want.dim), "flip at byte {at}");
-                assert_eq!(s.domain, want.domain, "flip at byte {at}");
-                assert_eq!(s.scene_text, want.scene_text, "flip at byte {at}");
-                harmless += 1;
+        let at = at.index(bytes.len());
+        match bit {
+            Some(bit) => bytes[at] ^= 1 << bit,
+            None => {
+                bytes.truncate(at);
+                cuts.set(cuts.get() + 1);
             }
         }
+        std::fs::write(&path, &bytes).unwrap();
+        match read_snapshot(&path) {
+            Err(_) if bit.is_none() => truncated.set(truncated.get() + 1),
+            Err(_) => refused.set(refused.get() + 1),
+            Ok(s) => {
+                let read_as_written = bits_equal(&s.particles, &want.particles).is_ok()
+                    && (s.t, s.step, s.dim) == (want.t, want.step, want.dim)
+                    && s.domain == want.domain
+                    && s.scene_text == want.scene_text;
+                prop_assert!(read_as_written, "damage at byte {at} was read silently");
+                harmless.set(harmless.get() + 1);
+            }
+        }
+        Ok(())
+    });
+    if let Err(e) = outcome {
+        panic!("{e}");
     }
+    let (refused, harmless, truncated, cuts) = (refused.get(), harmless.get(), truncated.get(), cuts.get());
     // the value 1234.5678 of Coordinates: a flip in it must be refused
     let needle = 1234.5678f64.to_le_bytes();
     let at = clean
@@ -447,10 +460,10 @@ fn a_flipped_bit_is_refused_never_read_silently() {
     std::fs::write(&path, &bytes).unwrap();
     let e = read_snapshot(&path).expect_err("a flipped coordinate must be refused");
     assert!(
-        truncated > cases * 9 / 10,
+        truncated > cuts * 9 / 10,
         "a truncated file is nearly always refused: {truncated}"
     );
-    eprintln!("{cases} random bit flips and {cases} truncations: {refused} flips and {truncated} truncations refused, {harmless} read back identical; a flipped coordinate: {e}");
+    eprintln!("{cases} random bit flips and truncations (proptest): {} flips, {refused} refused and {harmless} read back identical; {cuts} truncations, {truncated} refused; a flipped coordinate: {e}", cases - cuts);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -20,7 +20,7 @@ fn cleaning_conserves_momentum_better_and_nothing_is_ejected() {
         with.rho_max_cgs
     );
     // no ejection: the densest 1% stay at the centre of mass, within a tenth of the sphere's
-    // radius (4); measured 0.0062 and 0.0062
+    // radius (4); measured 1.0e-4 and 1.6e-4 (the set-up is point-symmetric)
     for n in [with, without] {
         assert!(
             n.core_offset < 0.4,
@@ -29,13 +29,14 @@ fn cleaning_conserves_momentum_better_and_nothing_is_ejected() {
             n.core_offset
         );
     }
-    // momentum: max |sum m v| / sum m|v| over the run, measured 8.1e-4 with cleaning and
-    // 1.03e-3 without, a ratio of 1.27 (both are mostly the Borve term's at the sphere's
-    // surface, the same in both runs: see the study's third run); bound 1.1
+    // momentum: max |sum m v| / sum m|v| over the run, measured 1.23e-5 with cleaning and
+    // 1.72e-5 without, a ratio of 1.40 (the sphere and the medium are point-symmetric lattices,
+    // so the Borve term's momentum errors cancel in mirror pairs to round-off; before the
+    // lattice was, 8.1e-4 and 1.03e-3); bound 1.1
     let ratio = without.momentum_max / with.momentum_max;
     assert!(ratio > 1.1, "momentum error without / with cleaning = {ratio:.3}");
     // and the divergence error is lower with cleaning: the largest mean h|div B|/|B| over the
-    // run, measured 0.085 with and 0.111 without
+    // run, measured 0.077 with and 0.110 without
     assert!(
         with.div_b_mean_max < without.div_b_mean_max,
         "{:.3e} vs {:.3e}",

@@ -28,6 +28,10 @@ pub fn hexagonal(x0: f64, x1: f64, y0: f64, y1: f64, nx: usize) -> (Vec<[f64; 3]
 
 /// Close-packed lattice in 3D (hexagonal layers stacked ABC): nx per row in x across
 /// [lo, hi) in x, rows and layers rounded to tile y and z periodically (multiples of 2 and 3).
+/// Each layer sits over the holes of the one below, shifted by -t, 0, +t with t the hole
+/// vector (dx/2, dy/3): the lattice is then point-symmetric about the box's centre (a layer
+/// at -z carries the shift opposite to the one at +z), so a point-symmetric state on it
+/// stays point-symmetric to round-off.
 pub fn close_packed(lo: [f64; 3], hi: [f64; 3], nx: usize) -> Vec<[f64; 3]> {
     let dx = (hi[0] - lo[0]) / nx as f64;
     let dy_ideal = dx * 3f64.sqrt() / 2.0;
@@ -40,10 +44,11 @@ pub fn close_packed(lo: [f64; 3], hi: [f64; 3], nx: usize) -> Vec<[f64; 3]> {
     let dz = (hi[2] - lo[2]) / nz as f64;
     let mut x = Vec::with_capacity(nx * ny * nz);
     for l in 0..nz {
+        // -t is the hole (0, 2 dy/3) modulo the layer's own lattice
         let (sx, sy) = match l % 3 {
-            0 => (0.0, 0.0),
-            1 => (0.5 * dx, dy / 3.0 * 2.0),
-            _ => (0.0, dy / 3.0 * 4.0),
+            0 => (0.0, 2.0 * dy / 3.0),
+            1 => (0.0, 0.0),
+            _ => (0.5 * dx, dy / 3.0),
         };
         for j in 0..ny {
             let off = if j % 2 == 0 { 0.25 * dx } else { 0.75 * dx };
@@ -84,4 +89,48 @@ pub fn cubic(lo: [f64; 3], hi: [f64; 3], n: [usize; 3], dim: usize) -> Vec<[f64;
         }
     }
     x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The 3D lattice is close-packed (no two particles nearer than a row's spacing; twelve
+    /// at about that distance, the rows and layers stretched a little to tile the box) and
+    /// point-symmetric about the box's centre, in the 3D Orszag-Tang slab's box.
+    #[test]
+    fn close_packed_is_close_packed_and_point_symmetric() {
+        let nx = 16;
+        let zmax = 4.0 * 6f64.sqrt() / nx as f64;
+        let (lo, hi) = ([-0.5, -0.5, -zmax], [0.5, 0.5, zmax]);
+        let x = close_packed(lo, hi, nx);
+        let dx = 1.0 / nx as f64;
+        let sep = |a: &[f64; 3], b: &[f64; 3]| -> f64 {
+            (0..3)
+                .map(|k| {
+                    let w = hi[k] - lo[k];
+                    let d = (a[k] - b[k]).rem_euclid(w);
+                    d.min(w - d).powi(2)
+                })
+                .sum::<f64>()
+                .sqrt()
+        };
+        for a in &x {
+            let near: Vec<f64> = x
+                .iter()
+                .map(|b| sep(a, b))
+                .filter(|&r| r > 0.0 && r < 1.1 * dx)
+                .collect();
+            let nearest = near.iter().copied().fold(f64::INFINITY, f64::min);
+            assert!(
+                nearest > dx * (1.0 - 1e-12),
+                "{a:?}: a neighbour at {} dx",
+                nearest / dx
+            );
+            assert_eq!(near.len(), 12, "{a:?}: {} neighbours within 1.1 dx", near.len());
+            let mirror: [f64; 3] = std::array::from_fn(|k| lo[k] + hi[k] - a[k]);
+            let d = x.iter().map(|b| sep(&mirror, b)).fold(f64::INFINITY, f64::min);
+            assert!(d < 1e-12, "{a:?}: its mirror image is {d} from the nearest particle");
+        }
+    }
 }

@@ -23,6 +23,17 @@ pub struct SchemeRun {
     pub rho_max: f64,
     pub div_b_mean: f64,
     pub failure: Option<String>,
+    /// where the largest density first reached each of the asked densities
+    pub milestones: Vec<Milestone>,
+}
+
+/// The state of a run when its largest density first reached `density` (code units).
+#[derive(Clone, Debug)]
+pub struct Milestone {
+    pub density: f64,
+    pub t: f64,
+    pub updates: u64,
+    pub wall: f64,
 }
 
 impl SchemeRun {
@@ -44,13 +55,13 @@ pub struct TimeStepStudy {
     pub cases: Vec<Case>,
 }
 
-/// Run `setup` in `scheme` to `t_end`, or until the largest density reaches `stop_density`
-/// (code units), or `wall_budget` seconds.
+/// Run `setup` in `scheme` to `t_end`, or until the largest density reaches the last of
+/// `milestones` (code units, ascending; none: no density stop), or `wall_budget` seconds.
 pub fn run_scheme<const D: usize>(
     mut setup: Setup,
     scheme: TimeSteps,
     t_end: f64,
-    stop_density: f64,
+    milestones: &[f64],
     wall_budget: f64,
 ) -> SchemeRun {
     setup.numerics.time_steps = scheme;
@@ -67,6 +78,7 @@ pub fn run_scheme<const D: usize>(
         rho_max: 0.0,
         div_b_mean: 0.0,
         failure: None,
+        milestones: Vec::new(),
     };
     let mut sim = match setup.start_in::<D>() {
         Ok(s) => s,
@@ -81,7 +93,16 @@ pub fn run_scheme<const D: usize>(
             break;
         }
         out.levels = out.levels.max(sim.blocks.levels_in_use());
-        if sim.p.rho.iter().copied().fold(0.0, f64::max) >= stop_density {
+        let rho_max = sim.p.rho.iter().copied().fold(0.0, f64::max);
+        while let Some(&density) = milestones.get(out.milestones.len()).filter(|&&d| rho_max >= d) {
+            out.milestones.push(Milestone {
+                density,
+                t: sim.t,
+                updates: sim.updates,
+                wall: start.elapsed().as_secs_f64(),
+            });
+        }
+        if !milestones.is_empty() && out.milestones.len() == milestones.len() {
             break;
         }
     }
@@ -96,25 +117,29 @@ fn case<const D: usize>(
     label: &str,
     setup: Setup,
     t_end: f64,
-    stop_density: f64,
+    milestones: &[f64],
     budget: f64,
     opt: &StudyOptions,
 ) -> Case {
     opt.say(&format!("{label}: global time steps"));
-    let global = run_scheme::<D>(setup.clone(), TimeSteps::Global, t_end, stop_density, budget);
-    // the individual run to the same density (a collapse's time to a density differs by a
+    let global = run_scheme::<D>(setup.clone(), TimeSteps::Global, t_end, milestones, budget);
+    // the individual run to the same densities (a collapse's time to a density differs by a
     // little between the schemes, and its density grows steeply in that little), else as far
     // as the global one got
-    let by_density = global.rho_max >= stop_density;
-    let (t, rho) = if by_density || global.t >= t_end * (1.0 - 1e-12) {
-        (t_end, stop_density)
-    } else {
-        (global.t, global.rho_max)
-    };
+    let reached = &milestones[..global.milestones.len()];
+    let complete = reached.len() == milestones.len() || global.t >= t_end * (1.0 - 1e-12);
+    let t = if complete { t_end } else { global.t };
     opt.say(&format!(
-        "{label}: individual time steps, to t = {t:.4} or max rho = {rho:.3e}"
+        "{label}: individual time steps, to t = {t:.4} or max rho = {:.3e}",
+        reached.last().copied().unwrap_or(f64::INFINITY)
     ));
-    let individual = run_scheme::<D>(setup, TimeSteps::Individual, t, rho, 4.0 * budget);
+    let individual = run_scheme::<D>(
+        setup,
+        TimeSteps::Individual,
+        t,
+        if complete { milestones } else { reached },
+        4.0 * budget,
+    );
     Case {
         label: label.to_string(),
         global,
@@ -135,20 +160,13 @@ pub fn run(opt: &StudyOptions) -> Result<TimeStepStudy, String> {
     let blast = crate::scene::load("mhd_blast_2d").map_err(|e| e.0)?;
     let blast_setup = crate::scene::build_setup(&blast).map_err(|e| e.0)?;
     let t_blast = if q { 0.05 } else { blast_setup.t_end };
-    cases.push(case::<2>(
-        "MHD blast 2D",
-        blast_setup,
-        t_blast,
-        f64::INFINITY,
-        600.0,
-        opt,
-    ));
+    cases.push(case::<2>("MHD blast 2D", blast_setup, t_blast, &[], 600.0, opt));
     let ot = crate::setups::problems::orszag_tang_2d(if q { 32 } else { 128 });
     cases.push(case::<2>(
         "Orszag-Tang 2D",
         ot,
         if q { 0.1 } else { 0.5 },
-        f64::INFINITY,
+        &[],
         600.0,
         opt,
     ));
@@ -158,13 +176,21 @@ pub fn run(opt: &StudyOptions) -> Result<TimeStepStudy, String> {
     }
     let core_setup = crate::scene::build_setup(&core).map_err(|e| e.0)?;
     let units = core_setup.physics.units.ok_or("the collapse scene has units")?;
-    let to_density = BEYOND_FIRST_CORE_G_CM3 / units.density_g_cm3();
+    let densities = if q {
+        &COLLAPSE_DENSITIES_G_CM3[..1]
+    } else {
+        &COLLAPSE_DENSITIES_G_CM3[..]
+    };
+    let to_densities: Vec<f64> = densities.iter().map(|d| d / units.density_g_cm3()).collect();
     let t_core = core_setup.t_end;
     cases.push(case::<3>(
-        "cloud-core collapse (`collapse_small`), to 1e-8 g/cm^3",
+        &format!(
+            "cloud-core collapse (`collapse_small`), to {:.0e} g/cm^3",
+            densities[densities.len() - 1]
+        ),
         core_setup,
         t_core,
-        to_density,
+        &to_densities,
         if q { 120.0 } else { 1800.0 },
         opt,
     ));
@@ -219,6 +245,7 @@ pub fn run(opt: &StudyOptions) -> Result<TimeStepStudy, String> {
     for l in &lines {
         rep.text(l);
     }
+    milestone_table(&mut rep, &cases, units.density_g_cm3());
     Ok(TimeStepStudy {
         report: rep.finish()?,
         lines,
@@ -226,6 +253,42 @@ pub fn run(opt: &StudyOptions) -> Result<TimeStepStudy, String> {
     })
 }
 
-/// How far past TP12's first core (1e-10 g/cm^3) the collapse case runs: there the time
-/// steps span 2-3 decades.
-pub const BEYOND_FIRST_CORE_G_CM3: f64 = 1e-8;
+/// The densities at which the collapse case reports its cost, from TP12's first core (1e-10
+/// g/cm^3) to where the time steps span five decades; it stops at the last. Beyond it, near
+/// 1e-5 g/cm^3, the centre's step collapses (`integrate::DT_COLLAPSE`), as Phantom's run of
+/// the same cloud stops at 1.3e-5 g/cm^3 on h|div B|/|B|.
+pub const COLLAPSE_DENSITIES_G_CM3: [f64; 4] = [1e-10, 1e-8, 1e-7, 1e-6];
+
+/// Particle updates and wall time to each density the cases report, global against individual.
+fn milestone_table(rep: &mut Report, cases: &[Case], g_cm3: f64) {
+    let mut rows = Vec::new();
+    for c in cases {
+        for (g, i) in c.global.milestones.iter().zip(&c.individual.milestones) {
+            rows.push(vec![
+                c.label.clone(),
+                format!("{:.0e}", g.density * g_cm3),
+                format!("{:.4} / {:.4}", g.t, i.t),
+                format!("{} / {}", g.updates, i.updates),
+                format!("{:.2}", g.updates as f64 / i.updates.max(1) as f64),
+                format!("{:.1} / {:.1}", g.wall, i.wall),
+                format!("{:.2}", g.wall / i.wall.max(1e-300)),
+            ]);
+        }
+    }
+    if rows.is_empty() {
+        return;
+    }
+    rep.text("The cost to each largest density (g/cm^3) on the way, global / individual:");
+    rep.table(
+        &[
+            "case",
+            "max rho (g/cm^3)",
+            "t",
+            "particle updates",
+            "global/individual updates",
+            "wall (s)",
+            "global/individual wall",
+        ],
+        &rows,
+    );
+}

@@ -100,3 +100,25 @@ fn evolving_psi_over_c_h_never_gains_energy_where_c_h_varies_and_evolving_psi_do
     );
     assert!(psi.max_rise > 100.0 * phi.max_rise.max(1e-9));
 }
+
+/// TP12 abstract: the optimal damping in 3D is sigma = 0.8-1.2. The same measure on the 3D
+/// divergence advection ([-0.5, 1.5]^3, close-packed, v = (1, 1, 0), to t = 0.5, steps of
+/// 0.05): the optimum is 0.90 at 16 across (6,048 particles), 0.65 at 24 and 0.50 at 32. As in
+/// 2D it falls as h: sigma times nx is 14-16 in 3D (14.4 and 12.8 at 32 and 64 in 2D), so the
+/// optimum is set by h against the bump's size, and TP12's two ranges are two resolutions of
+/// that one rule. Measured here at 16 across, where TP12's 3D range holds.
+#[test]
+fn the_3d_damping_optimum_is_tp12s_at_16_across() {
+    let mut sigmas = vec![0.3];
+    sigmas.extend((14..=22).map(|i| i as f64 * 0.05));
+    let sw = divergence::sigma_sweep_3d(16, 0.5, &sigmas, &StudyOptions::numbers_only());
+    println!("3D, nx 16: {:?}", sw.points);
+    assert!(
+        (0.8..=1.2).contains(&sw.optimum),
+        "optimum sigma in 3D at 16 = {}",
+        sw.optimum
+    );
+    // 2D's optimum is clearly worse in 3D at this h: measured 2.19x the optimum's error
+    let at = |s: f64| sw.points.iter().find(|p| (p.0 - s).abs() < 1e-9).unwrap().1;
+    assert!(at(0.3) > 1.8 * at(sw.optimum), "{}", at(0.3) / at(sw.optimum));
+}

@@ -322,7 +322,6 @@ pub fn alfven_exact(p: &[f64; 3], t: f64) -> ([f64; 3], [f64; 3]) {
 /// radius 1/sqrt(8) at (0.5, 0.5), B_z = 1/sqrt(4 pi); v = (1, 1) if `moving`, else 0.
 /// With `density_jump`, rho = 2 for x >= 0.5 (equal masses: spacing / sqrt(2)), P = 6.
 pub fn divergence_advection(nx: usize, moving: bool, density_jump: bool) -> Setup {
-    let gamma = 5.0 / 3.0;
     let (lo, hi) = (-0.5, 1.5);
     let rho = move |q: &[f64; 3]| {
         if density_jump && q[0] >= 0.5 {
@@ -348,16 +347,44 @@ pub fn divergence_advection(nx: usize, moving: bool, density_jump: bool) -> Setu
     } else {
         4.0 / n as f64
     };
+    let name = if density_jump {
+        "density_jump"
+    } else {
+        "divergence_advection"
+    };
+    let domain = Domain::periodic_box([lo, lo, 0.0], [hi, hi, 0.0], 2);
+    advection_state(name, 2, x, m, rho, domain, moving)
+}
+
+/// The divergence advection in 3D: [-0.5, 1.5]^3, close-packed, rho = 1, P = 6, the B_x bump
+/// of radius 1/sqrt(8) about (0.5, 0.5, 0.5), B_z = 1/sqrt(4 pi); v = (1, 1, 0) if `moving`.
+pub fn divergence_advection_3d(nx: usize, moving: bool) -> Setup {
+    let (lo, hi) = (-0.5, 1.5);
+    let x = lattice::close_packed([lo; 3], [hi; 3], nx);
+    let m = 8.0 / x.len() as f64;
+    let domain = Domain::periodic_box([lo; 3], [hi; 3], 3);
+    advection_state("divergence_advection_3d", 3, x, m, |_| 1.0, domain, moving)
+}
+
+/// The divergence advection's state on particles `x` of mass `m` in `dim` dimensions: P = 6,
+/// gamma 5/3, the B_x bump about (0.5, ..), cleaning at sigma 0.2, no dissipation.
+fn advection_state(
+    name: &str,
+    dim: usize,
+    x: Vec<[f64; 3]>,
+    m: f64,
+    rho: impl Fn(&[f64; 3]) -> f64 + Copy,
+    domain: Domain,
+    moving: bool,
+) -> Setup {
+    let gamma = 5.0 / 3.0;
+    let n = x.len();
     let num = Numerics::default();
     let mut s = Setup {
-        name: if density_jump {
-            "density_jump".into()
-        } else {
-            "divergence_advection".into()
-        },
-        dim: 2,
-        particles: particles_from(x, m, rho, num.hfact, 2),
-        domain: Domain::periodic_box([lo, lo, 0.0], [hi, hi, 0.0], 2),
+        name: name.into(),
+        dim,
+        particles: particles_from(x, m, rho, num.hfact, dim),
+        domain,
         physics: Physics {
             eos: Eos::Adiabatic { gamma },
             mhd: true,
@@ -389,7 +416,7 @@ pub fn divergence_advection(nx: usize, moving: bool, density_jump: bool) -> Setu
     set_b(
         &mut s,
         move |q| {
-            let r = ((q[0] - 0.5).powi(2) + (q[1] - 0.5).powi(2)).sqrt();
+            let r = (0..dim).map(|k| (q[k] - 0.5).powi(2)).sum::<f64>().sqrt();
             let bx = if r < r0 {
                 ((r / r0).powi(8) - 2.0 * (r / r0).powi(4) + 1.0) * c
             } else {

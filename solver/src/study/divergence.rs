@@ -190,11 +190,40 @@ pub struct SweepNumbers {
 }
 
 pub fn sigma_sweep(nx: usize, t_end: f64, sigmas: &[f64], opt: &StudyOptions) -> SweepNumbers {
+    sweep::<2>(
+        &format!("sweep {nx}"),
+        |sg| advection_setup(nx, Some(sg)),
+        t_end,
+        sigmas,
+        opt,
+    )
+}
+
+/// The sweep on the 3D divergence advection (TP12 find the optimum at 0.8-1.2 in 3D).
+pub fn sigma_sweep_3d(nx: usize, t_end: f64, sigmas: &[f64], opt: &StudyOptions) -> SweepNumbers {
+    let setup = |sigma| {
+        let mut s = problems::divergence_advection_3d(nx, true);
+        s.physics.cleaning = Some(Cleaning {
+            sigma,
+            ..Default::default()
+        });
+        s
+    };
+    sweep::<3>(&format!("3D sweep {nx}"), setup, t_end, sigmas, opt)
+}
+
+fn sweep<const D: usize>(
+    label: &str,
+    setup: impl Fn(f64) -> Setup,
+    t_end: f64,
+    sigmas: &[f64],
+    opt: &StudyOptions,
+) -> SweepNumbers {
     let points: Vec<(f64, f64)> = sigmas
         .iter()
         .map(|&sg| {
-            opt.say(&format!("  sweep {nx}: sigma = {sg}"));
-            let tr = trace::<2>("", advection_setup(nx, Some(sg)), &TraceOptions::to(t_end));
+            opt.say(&format!("  {label}: sigma = {sg}"));
+            let tr = trace::<D>("", setup(sg), &TraceOptions::to(t_end));
             (sg, time_average_div_b(&tr))
         })
         .collect();

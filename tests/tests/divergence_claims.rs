@@ -122,3 +122,29 @@ fn the_3d_damping_optimum_is_tp12s_at_16_across() {
     let at = |s: f64| sw.points.iter().find(|p| (p.0 - s).abs() < 1e-9).unwrap().1;
     assert!(at(0.3) > 1.8 * at(sw.optimum), "{}", at(0.3) / at(sw.optimum));
 }
+
+/// TP12's order of magnitude against the peers' resistivity (`study divergence`, its section
+/// "the order of magnitude"): plain constrained cleaning (sigma 0.2, c_h = v_fast) against
+/// Phantom's resistivity alone (alpha_B = 1, |v_ab x rhat|), mean h|div B|/|B| on Orszag-Tang.
+/// Measured at 64 x 74, t = 0.5 and 1: cleaning alone 1.29 and 1.02 times the resistivity's
+/// (at 128 x 148: 0.94 and 0.80, the gap closing with resolution); cleaning with that
+/// resistivity 0.68 and 0.37; over-cleaned, c_h = 4 v_fast, 0.48 and 0.33, and 0.15 and 0.071
+/// of no control (at 128: 0.32 and 0.27 of the resistivity, 0.11 and 0.050 of no control: the
+/// order of magnitude is reached against no control, not against resistivity).
+#[test]
+fn plain_cleaning_matches_the_peers_resistivity_at_ci_size_and_over_cleaning_beats_it() {
+    let m = divergence::order_of_magnitude(64, &[0, 1, 4, 5, 7], &StudyOptions::numbers_only());
+    println!("{:?}", m.rows);
+    let plain = m.ratio(4, 1);
+    // within 25% of the measured values either way: a regression of either scheme shows
+    assert!(
+        (0.95..1.6).contains(&plain.0) && (0.8..1.3).contains(&plain.1),
+        "{plain:?}"
+    );
+    let with = m.ratio(5, 1);
+    assert!(with.0 < 0.85 && with.1 < 0.47, "{with:?}");
+    let over = m.ratio(7, 1);
+    assert!(over.0 < 0.6 && over.1 < 0.42, "{over:?}");
+    let over_none = m.ratio(7, 0);
+    assert!(over_none.1 < 0.09, "{over_none:?}");
+}

@@ -100,6 +100,101 @@ pub fn orszag_tang(nx: usize, t_end: f64, which: &[usize], opt: &StudyOptions) -
 }
 
 // ------------------------------------------------------------------------------------------
+// Orszag-Tang: the order of magnitude, with plain cleaning and the peers' resistivity
+
+/// The controls of the order-of-magnitude comparison, in report order. Resistivity here is
+/// Phantom's (alpha_B = 1 with |v_ab x rhat|, or the TP13 switch); cleaning is plain
+/// constrained cleaning, sigma = 0.2 (the 2D optimum at 64 across), c_h = v_fast unless
+/// over-cleaned.
+pub const MAGNITUDE_CONTROLS: [&str; 8] = [
+    "no control",
+    "resistivity alone, α_B = 1",
+    "resistivity alone, TP13 switch",
+    "Euler potentials",
+    "cleaning, no resistivity",
+    "cleaning and resistivity α_B = 1",
+    "cleaning, c_h = 2 v_fast",
+    "cleaning, c_h = 4 v_fast",
+];
+
+fn magnitude_physics(base: &Physics, control: usize) -> Physics {
+    let mut ph = base.clone();
+    let resistivity = |switch| {
+        Some(Resistivity {
+            alpha_b: 1.0,
+            switch,
+            signal: ResistivitySignal::Phantom,
+        })
+    };
+    let cleaning = |over_clean| {
+        Some(Cleaning {
+            sigma: 0.2,
+            over_clean,
+            ..Default::default()
+        })
+    };
+    (ph.cleaning, ph.resistivity) = match control {
+        0 | 3 => (None, None),
+        1 => (None, resistivity(ResistivitySwitch::Constant)),
+        2 => (None, resistivity(ResistivitySwitch::TriccoPrice)),
+        4 => (cleaning(1.0), None),
+        5 => (cleaning(1.0), resistivity(ResistivitySwitch::Constant)),
+        6 => (cleaning(2.0), None),
+        _ => (cleaning(4.0), None),
+    };
+    ph.euler_potentials = control == 3;
+    ph
+}
+
+/// Mean h|div B|/|B| of each control at t = 0.5 and 1, and each run's wall time.
+#[derive(Clone, Debug)]
+pub struct MagnitudeNumbers {
+    pub nx: usize,
+    pub particles: usize,
+    /// (control, mean at 0.5, mean at 1, wall s)
+    pub rows: Vec<(usize, f64, f64, f64)>,
+}
+
+impl MagnitudeNumbers {
+    /// (at 0.5, at 1) of control a over control b (NaN where either was not run)
+    pub fn ratio(&self, a: usize, b: usize) -> (f64, f64) {
+        let row = |c: usize| {
+            self.rows
+                .iter()
+                .find(|r| r.0 == c)
+                .map_or((f64::NAN, f64::NAN), |r| (r.1, r.2))
+        };
+        let (ra, rb) = (row(a), row(b));
+        (ra.0 / rb.0, ra.1 / rb.1)
+    }
+}
+
+/// The `controls` (indices into `MAGNITUDE_CONTROLS`) on the Orszag-Tang vortex at nx to t = 1.
+pub fn order_of_magnitude(nx: usize, controls: &[usize], opt: &StudyOptions) -> MagnitudeNumbers {
+    let mut particles = 0;
+    let rows = controls
+        .iter()
+        .map(|&c| {
+            let mut s = problems::orszag_tang_2d(nx);
+            s.physics = magnitude_physics(&s.physics, c);
+            let mut to = TraceOptions::to(1.0);
+            to.keep_at = vec![0.5];
+            opt.say(&format!("  order of magnitude {nx}: {}", MAGNITUDE_CONTROLS[c]));
+            let tr = trace::<2>(MAGNITUDE_CONTROLS[c], s, &to);
+            particles = tr.particles;
+            let at = |t: f64| {
+                tr.diags
+                    .iter()
+                    .find(|d| (d.t - t).abs() < 1e-9)
+                    .map_or(f64::NAN, |d| d.div_b_mean)
+            };
+            (c, at(0.5), at(1.0), tr.wall)
+        })
+        .collect();
+    MagnitudeNumbers { nx, particles, rows }
+}
+
+// ------------------------------------------------------------------------------------------
 // MHD blast: symmetric against difference div B in the cleaning
 
 #[derive(Clone, Debug)]
@@ -333,6 +428,7 @@ pub fn variable_ch(nx: usize, t_end: f64, sigma: f64, opt: &StudyOptions) -> Vec
 /// Resolutions and lengths of the study.
 struct Sizes {
     ot: Vec<usize>,
+    magnitude: Vec<usize>,
     blast: usize,
     adv: usize,
     sweep: usize,
@@ -344,6 +440,7 @@ fn sizes(quick: bool) -> Sizes {
     if quick {
         Sizes {
             ot: vec![32, 64],
+            magnitude: vec![64],
             blast: 48,
             adv: 32,
             sweep: 32,
@@ -353,6 +450,7 @@ fn sizes(quick: bool) -> Sizes {
     } else {
         Sizes {
             ot: vec![32, 64, 128],
+            magnitude: vec![128, 256],
             blast: 96,
             adv: 64,
             sweep: 48,
@@ -561,6 +659,8 @@ over-cleaning c_h = 4 v_fast (Tricco, Price & Bate 2016; Phantom's `overcleanfac
         &rows,
     );
 
+    magnitude_section(&mut rep, &mut lines, &sz.magnitude, opt);
+
     // blast
     rep.section("MHD blast wave: symmetric against difference div B");
     let b = blast(sz.blast, 10.0, BLAST_T_END, opt);
@@ -732,4 +832,39 @@ TPB16: evolving ψ/c_h keeps the cleaning from creating energy when c_h varies; 
     )?;
     let report = rep.finish()?;
     Ok(DivergenceSummary { report, lines })
+}
+
+/// The order-of-magnitude comparison at each resolution: the table and the ratios.
+fn magnitude_section(rep: &mut Report, lines: &mut Vec<String>, sizes: &[usize], opt: &StudyOptions) {
+    rep.section("Orszag-Tang: the order of magnitude, cleaning against resistivity");
+    rep.text(
+        "TP12 report constrained cleaning up to an order of magnitude below artificial resistivity. Here each control \
+on the Orszag-Tang vortex with the scene's viscosity, conductivity and Borve term; resistivity as Phantom's \
+(α_B = 1 with |v_ab × r̂|, or the Tricco & Price 2013 switch); plain constrained cleaning, σ = 0.2, c_h = v_fast \
+unless over-cleaned. Mean h|∇·B|/|B| at t = 0.5 and t = 1.",
+    );
+    for &nx in sizes {
+        let all: Vec<usize> = (0..MAGNITUDE_CONTROLS.len()).collect();
+        let m = order_of_magnitude(nx, &all, opt);
+        let rows: Vec<Vec<String>> = m
+            .rows
+            .iter()
+            .map(|&(c, a, b, w)| vec![MAGNITUDE_CONTROLS[c].to_string(), fmt(a), fmt(b), format!("{w:.1}")])
+            .collect();
+        rep.text(&format!("{nx} x {} particles:", m.particles / nx));
+        rep.table(&["control", "mean ε at t = 0.5", "mean ε at t = 1", "wall (s)"], &rows);
+        let (c_r, c_tp, cr_r, over2, over4) = (
+            m.ratio(4, 1),
+            m.ratio(4, 2),
+            m.ratio(5, 1),
+            m.ratio(6, 1),
+            m.ratio(7, 1),
+        );
+        let line = format!(
+            "order of magnitude {nx}: cleaning / resistivity alone {:.2}, {:.2} (t = 0.5, 1); / the TP13 switch {:.2}, {:.2}; cleaning with resistivity / resistivity {:.2}, {:.2}; over-cleaned x2 {:.2}, {:.2}; x4 {:.2}, {:.2}",
+            c_r.0, c_r.1, c_tp.0, c_tp.1, cr_r.0, cr_r.1, over2.0, over2.1, over4.0, over4.1
+        );
+        rep.text(&line);
+        lines.push(line);
+    }
 }

@@ -1,5 +1,6 @@
 //! `spmhd study divergence`: the comparisons of Tricco & Price (2012) and Tricco, Price &
-//! Bate (2016). Divergence control on the Orszag-Tang vortex; symmetric against difference
+//! Bate (2016). Divergence control on the Orszag-Tang vortex, and the order of magnitude
+//! against the peers' resistivity; symmetric against difference
 //! div B on the MHD blast; no / undamped / damped cleaning and a sweep of sigma on the
 //! divergence advection; conjugate against non-conjugate operators across a density jump;
 //! psi against psi/c_h where c_h varies strongly. Each part returns its numbers.

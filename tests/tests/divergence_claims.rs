@@ -127,7 +127,8 @@ fn the_3d_damping_optimum_is_tp12s_at_16_across() {
 /// "the order of magnitude"): plain constrained cleaning (sigma 0.2, c_h = v_fast) against
 /// Phantom's resistivity alone (alpha_B = 1, |v_ab x rhat|), mean h|div B|/|B| on Orszag-Tang.
 /// Measured at 64 x 74, t = 0.5 and 1: cleaning alone 1.29 and 1.02 times the resistivity's
-/// (at 128 x 148: 0.94 and 0.80, the gap closing with resolution); cleaning with that
+/// (at 128 x 148: 0.94 and 0.80; at 256 x 296: 0.68 and 0.72, the gap closing with
+/// resolution); cleaning with that
 /// resistivity 0.68 and 0.37; over-cleaned, c_h = 4 v_fast, 0.48 and 0.33, and 0.15 and 0.071
 /// of no control (at 128: 0.32 and 0.27 of the resistivity, 0.11 and 0.050 of no control: the
 /// order of magnitude is reached against no control, not against resistivity).

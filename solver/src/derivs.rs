@@ -389,19 +389,19 @@ pub fn evaluate<const D: usize>(
             .with_min_len(DENSITY_CHUNK)
             .map(|&a| solve(a as usize))
             .collect();
+        let mut slots = DensitySlots {
+            rho,
+            omega,
+            div_v,
+            curl_v,
+            ddivv_dt,
+            grad_b,
+        };
         for (&a, r) in act.iter().zip(solved) {
             // the first failure in particle order
             let (ha, o, it) = r?;
             let a = a as usize;
             h_new[a] = ha;
-            let slots = DensitySlots {
-                rho,
-                omega,
-                div_v,
-                curl_v,
-                ddivv_dt,
-                grad_b,
-            };
             slots.put(a, &o, stored);
             its += it;
         }
@@ -420,17 +420,17 @@ pub fn evaluate<const D: usize>(
             .enumerate()
             .map(|(c, (hn, rho, omega, div_v, curl_v, ddivv_dt, grad_b))| {
                 let mut its = 0;
+                let mut slots = DensitySlots {
+                    rho,
+                    omega,
+                    div_v,
+                    curl_v,
+                    ddivv_dt,
+                    grad_b,
+                };
                 for i in 0..hn.len() {
                     let (ha, o, it) = solve(c * DENSITY_CHUNK + i)?;
                     hn[i] = ha;
-                    let slots = DensitySlots {
-                        rho: &mut *rho,
-                        omega: &mut *omega,
-                        div_v: &mut *div_v,
-                        curl_v: &mut *curl_v,
-                        ddivv_dt: &mut *ddivv_dt,
-                        grad_b: &mut *grad_b,
-                    };
                     slots.put(i, &o, stored);
                     its += it;
                 }
@@ -597,18 +597,18 @@ pub fn evaluate<const D: usize>(
             .with_min_len(FORCE_CHUNK)
             .map(|&a| eval_a(a as usize))
             .collect();
+        let mut slots = ForceSlots {
+            dvdt,
+            dudt,
+            drhodt,
+            vsig_max,
+            dbevol,
+            div_b,
+            div_b_sym,
+            grad_b,
+            curl_b,
+        };
         for (&a, o) in act.iter().zip(outs) {
-            let slots = ForceSlots {
-                dvdt,
-                dudt,
-                drhodt,
-                vsig_max,
-                dbevol,
-                div_b,
-                div_b_sym,
-                grad_b,
-                curl_b,
-            };
             slots.put(a as usize, &o, mhd);
         }
     } else {
@@ -627,20 +627,19 @@ pub fn evaluate<const D: usize>(
             .enumerate()
             .for_each(
                 |(c, (dvdt, dudt, drhodt, vsig, dbevol, div_b, div_b_sym, grad_b, curl_b))| {
-                    for i in 0..dvdt.len() {
-                        let o = eval_a(c * FORCE_CHUNK + i);
-                        let slots = ForceSlots {
-                            dvdt: &mut *dvdt,
-                            dudt: &mut *dudt,
-                            drhodt: &mut *drhodt,
-                            vsig_max: &mut *vsig,
-                            dbevol: &mut *dbevol,
-                            div_b: &mut *div_b,
-                            div_b_sym: &mut *div_b_sym,
-                            grad_b: &mut *grad_b,
-                            curl_b: &mut *curl_b,
-                        };
-                        slots.put(i, &o, mhd);
+                    let mut slots = ForceSlots {
+                        dvdt,
+                        dudt,
+                        drhodt,
+                        vsig_max: vsig,
+                        dbevol,
+                        div_b,
+                        div_b_sym,
+                        grad_b,
+                        curl_b,
+                    };
+                    for i in 0..slots.dvdt.len() {
+                        slots.put(i, &eval_a(c * FORCE_CHUNK + i), mhd);
                     }
                 },
             );
@@ -696,7 +695,7 @@ impl DensitySlots<'_> {
     /// Store one particle's outputs at place i; `(div v, curl v, Cullen-Dehnen, grad B)`
     /// say which the loop computed.
     #[inline(always)]
-    fn put(self, i: usize, o: &density::Out, (div_v, curl_v, cd, grad_b): (bool, bool, bool, bool)) {
+    fn put(&mut self, i: usize, o: &density::Out, (div_v, curl_v, cd, grad_b): (bool, bool, bool, bool)) {
         self.rho[i] = o.rho;
         self.omega[i] = o.omega;
         if div_v {
@@ -730,7 +729,7 @@ struct ForceSlots<'a> {
 impl ForceSlots<'_> {
     /// Store one particle's outputs at place i (the magnetic ones with `mhd`).
     #[inline(always)]
-    fn put(self, i: usize, o: &force::Out, mhd: bool) {
+    fn put(&mut self, i: usize, o: &force::Out, mhd: bool) {
         self.dvdt[i] = o.dvdt;
         self.dudt[i] = o.dudt;
         self.drhodt[i] = o.drhodt;

@@ -38,6 +38,9 @@ pub struct Blocks {
     pub start: Vec<u64>,
     pub end: Vec<u64>,
     pub level: Vec<u8>,
+    /// per particle: the tick its step was to end at when it began (`end` until a
+    /// neighbour wakes it): the pair kicks' weights (`crate::pair_kicks`) read it
+    pub planned: Vec<u64>,
 }
 
 impl Blocks {
@@ -50,6 +53,7 @@ impl Blocks {
             start: vec![TICKS; n],
             end: vec![TICKS; n],
             level: vec![0; n],
+            planned: vec![TICKS; n],
         }
     }
 
@@ -87,6 +91,8 @@ impl Blocks {
         self.start.resize(n, 0);
         self.end.clear();
         self.end.resize(n, 0);
+        self.planned.clear();
+        self.planned.resize(n, 0);
     }
 
     /// The particles whose step ends now, which start a new one.
@@ -113,11 +119,35 @@ impl Blocks {
         self.start = order.iter().map(|&i| self.start[i as usize]).collect();
         self.end = order.iter().map(|&i| self.end[i as usize]).collect();
         self.level = order.iter().map(|&i| self.level[i as usize]).collect();
+        self.planned = order.iter().map(|&i| self.planned[i as usize]).collect();
     }
 
     /// Bytes held.
     pub fn bytes(&self) -> usize {
-        self.start.capacity() * 8 + self.end.capacity() * 8 + self.level.capacity()
+        self.start.capacity() * 8 + self.end.capacity() * 8 + self.level.capacity() + self.planned.capacity() * 8
+    }
+
+    /// `k` half ticks as a time span (a half step is a whole number of them).
+    pub fn half_ticks(&self, k: i64) -> f64 {
+        self.length * (k as f64 / (2.0 * TICKS as f64))
+    }
+
+    /// `q` quarter ticks as a time span (a pair's kick weight, the mean of two half-tick
+    /// weights, is a whole number of them: `crate::pair_kicks`).
+    pub fn quarter_ticks(&self, q: i64) -> f64 {
+        self.length * (q as f64 / (4.0 * TICKS as f64))
+    }
+
+    /// Particle a's first half kick, for its planned step, in half ticks.
+    pub fn first_half_ticks(&self, a: usize) -> i64 {
+        (self.planned[a] - self.start[a]) as i64
+    }
+
+    /// Particle a's second half kick at tick `at`, where its step ends, in half ticks: the
+    /// step less its first half kick. A woken particle's step ends before it was planned to,
+    /// and its two half kicks still add up to the step.
+    pub fn closing_half_ticks(&self, a: usize, at: u64) -> i64 {
+        2 * (at - self.start[a]) as i64 - self.first_half_ticks(a)
     }
 }
 

@@ -538,11 +538,7 @@ pub fn evaluate<const D: usize>(
     ws.times.local += t2.elapsed().as_secs_f64();
     // --- force loop
     let t4 = Instant::now();
-    let (beta_av, alpha_u) = (
-        ph.viscosity.as_ref().map(|v| v.beta).unwrap_or(2.0),
-        ph.conductivity.unwrap_or(0.0),
-    );
-    let fpar = force::Params { beta_av, alpha_u };
+    let fpar = force_params(ph);
     let feval = &plan.force;
     // each chunk of particles evaluates its force outputs and writes them straight into the
     // particle storage, so no n-sized buffer of outputs is held
@@ -769,6 +765,15 @@ pub fn density_inputs(p: &Particles) -> density::Inputs<'_> {
         v: &p.v,
         acc: &p.dvdt,
         B: &p.b,
+    }
+}
+
+/// The force loop's parameters from the physics: beta of the viscosity (2 without it, where
+/// it multiplies nothing) and alpha_u of the conductivity.
+pub fn force_params(ph: &Physics) -> force::Params {
+    force::Params {
+        beta_av: ph.viscosity.as_ref().map(|v| v.beta).unwrap_or(2.0),
+        alpha_u: ph.conductivity.unwrap_or(0.0),
     }
 }
 

@@ -7,6 +7,7 @@ use crate::config::*;
 use crate::derivs::{evaluate, Domain, SolverError, Workspace};
 use crate::kernels::KernelKind;
 use crate::ordering::{hilbert_order, scattered_share};
+use crate::pair_kicks::{pair_kicks, Kick, PairForces};
 use crate::particles::Particles;
 use crate::plan::{AlphaUpdate, Plan};
 use crate::rt::NeighbourList;
@@ -78,6 +79,9 @@ impl<const D: usize> Simulation<D> {
     /// The derivatives of the particles due (`None`: all).
     fn evaluate_due(&mut self, due: Option<&[u32]>) -> Result<(), SolverError> {
         self.run.evaluate_loops(due)?;
+        if self.run.numerics.time_steps == TimeSteps::Individual {
+            self.run.keep_loop_inputs();
+        }
         let kernel = self.run.numerics.kernel;
         if due.is_some() && !self.extensions.is_empty() {
             return Err(SolverError::Variant(format!(
@@ -179,6 +183,8 @@ pub struct Run {
 pub struct Substep {
     at: u64,
     pub due: Option<Vec<u32>>,
+    /// a global step (every particle on one step: no pair kicks)
+    global: bool,
     /// what is kicked, and whether the fluid moves (not for the cleaning subsystem alone)
     ev: crate::plan::Evolved,
     fluid: bool,
@@ -470,16 +476,17 @@ impl Run {
             (ev.u, ev.alpha) = (false, None);
         }
         let at = self.blocks.next_tick();
-        let (domain, blocks) = (&self.domain, &self.blocks);
+        let (domain, blocks, pairs) = (&self.domain, &self.blocks, global_dt.is_none());
         in_dim!(
             self.dim,
-            kick_drift(&mut self.p, &mut self.half, ev, fluid, domain, blocks, at)
+            kick_drift(&mut self.p, &mut self.half, ev, fluid, domain, blocks, at, pairs)
         );
         let due: Vec<u32> = (0..n as u32).filter(|&a| self.blocks.end[a as usize] == at).collect();
         self.ws.times.integrate += t0.elapsed().as_secs_f64();
         Ok(Substep {
             at,
             due: (due.len() < n).then_some(due),
+            global: global_dt.is_some(),
             ev,
             fluid,
         })
@@ -519,8 +526,13 @@ impl Run {
         };
         for a in 0..n {
             self.blocks.end[a] = blocks::ticks_of(self.blocks.level[a]);
+            self.blocks.planned[a] = self.blocks.end[a];
         }
         debug_assert!(length > 0.0);
+        if global_dt.is_none() && fluid {
+            let energy = self.plan.0.evolved.u;
+            self.open_pairs(&vec![true; n], energy);
+        }
         // by the step count (global steps; individual ones at every block) and the state,
         // which a snapshot keeps: a restarted run re-sorts at the same steps
         let every = self.numerics.reorder_every;
@@ -572,8 +584,97 @@ impl Run {
             let a = a as usize;
             self.blocks.start[a] = tick;
             self.blocks.end[a] = tick + blocks::ticks_of(self.blocks.level[a]);
+            self.blocks.planned[a] = self.blocks.end[a];
+        }
+        if fluid {
+            self.open_pairs(&mask, ev.u);
         }
         Ok(())
+    }
+
+    /// Keep the velocity, u and alpha the last evaluation saw (`HalfStep::loop_v`).
+    pub fn keep_loop_inputs(&mut self) {
+        let p = &self.p;
+        self.half.resize(p.len(), HalfStep::default());
+        self.half
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(CHUNK)
+            .for_each(|(a, hs)| {
+                (hs.loop_v, hs.loop_u, hs.loop_alpha) = (p.v[a], p.u[a], p.alpha[a]);
+            });
+    }
+
+    /// The pair kicks (`crate::pair_kicks`) at this tick, where the particles `due` have the
+    /// own kick weights `own` (half ticks), with the forces of the last evaluation.
+    fn pair_kicks(&self, due: &[bool], own: impl Fn(usize) -> i64 + Sync) -> Vec<(u32, Kick, Kick)> {
+        let hs = &self.half;
+        let v: Vec<[f64; 3]> = hs.iter().map(|h| h.loop_v).collect();
+        let u: Vec<f64> = hs.iter().map(|h| h.loop_u).collect();
+        let alpha: Vec<f64> = hs.iter().map(|h| h.loop_alpha).collect();
+        let inputs = crate::ops::force::Inputs {
+            v: &v,
+            u: &u,
+            alpha: &alpha,
+            ..crate::derivs::force_inputs(&self.p)
+        };
+        let f = PairForces::new(
+            &self.plan.0.force,
+            inputs,
+            &self.physics,
+            &self.domain.bnd,
+            self.ws.force_list(),
+        );
+        let bl = &self.blocks;
+        pair_kicks(&f, due, own, |q| bl.quarter_ticks(q))
+    }
+
+    /// The first half kicks of the pairs at this tick, where the particles `starting` begin
+    /// a step (their levels and planned ends set). A particle starting has its own first half
+    /// kick from `kick_drift` and the difference from it here; a neighbour in mid-step its
+    /// share. Each keeps what its prediction needs (`HalfStep::pair_own`).
+    fn open_pairs(&mut self, starting: &[bool], energy: bool) {
+        let t = Instant::now();
+        let bl = &self.blocks;
+        let kicks = self.pair_kicks(starting, |a| bl.first_half_ticks(a));
+        let tick = self.blocks.tick;
+        for (hs, _) in self.half.iter_mut().zip(starting).filter(|(_, &s)| s) {
+            (hs.pair_own, hs.pair_rate, hs.pair_kick, hs.pair_tick) = ([0.0; 4], [0.0; 4], [0.0; 4], tick);
+        }
+        for (a, mut d, mut rate) in kicks {
+            let a = a as usize;
+            if !energy {
+                (d[3], rate[3]) = (0.0, 0.0);
+            }
+            let own = self.blocks.half_ticks(self.blocks.first_half_ticks(a));
+            let hs = &mut self.half[a];
+            (hs.pair_rate, hs.pair_tick) = (rate, tick);
+            if starting[a] {
+                // its pairs' first half kicks: its own weight's (`kick_drift`) and these
+                hs.pair_own = rate;
+                for k in 0..4 {
+                    hs.pair_kick[k] = d[k] + own * rate[k];
+                }
+                for k in 0..3 {
+                    self.p.v[a][k] += d[k];
+                }
+                self.p.u[a] += d[3];
+            } else {
+                hs.pair_kick = d;
+                for k in 0..3 {
+                    hs.v[k] += d[k];
+                }
+                hs.u += d[3];
+            }
+        }
+        self.ws.times.integrate += t.elapsed().as_secs_f64();
+    }
+
+    /// The second half kicks of the pairs at tick `at`, where the particles `due` end their
+    /// step, before their own corrector (`kick_correct`): (particle, the change beyond it).
+    fn close_pairs(&self, due: &[bool], at: u64) -> Vec<(u32, Kick, Kick)> {
+        let bl = &self.blocks;
+        self.pair_kicks(due, |a| bl.closing_half_ticks(a, at))
     }
 
     /// Cut particle b's step short, to end at the next tick of `level`: its first half kick
@@ -585,23 +686,11 @@ impl Run {
         if end == bl.end[b] {
             return;
         }
-        // half the step's shortening, and the time drifted since its start
+        // half the step's shortening; v and u keep their first half kick, which their
+        // closing weights complete (`crate::pair_kicks`)
         let cut = 0.5 * (bl.span(bl.end[b] - bl.start[b]) - bl.span(end - bl.start[b]));
-        let drifted = bl.span(bl.tick - bl.start[b]);
         bl.end[b] = end;
         let (p, hs) = (&mut self.p, &mut self.half[b]);
-        if fluid {
-            for k in 0..3 {
-                hs.v[k] -= cut * p.dvdt[b][k];
-            }
-            // positions have the run's dimensions only
-            for k in 0..self.dim {
-                p.x[b][k] -= drifted * cut * p.dvdt[b][k];
-            }
-        }
-        if ev.u && fluid {
-            hs.u -= cut * p.dudt[b];
-        }
         if ev.b {
             for k in 0..3 {
                 hs.bevol[k] -= cut * p.dbevol[b][k];
@@ -629,6 +718,7 @@ fn kick_drift<const D: usize>(
     domain: &Domain,
     bl: &Blocks,
     at: u64,
+    pairs: bool,
 ) {
     let (mhd, clean, energy, mm) = (ev.b, ev.psi, ev.u, ev.alpha);
     let Particles {
@@ -651,8 +741,8 @@ fn kick_drift<const D: usize>(
         cs,
         ..
     } = p;
-    let (dvdt, dudt, dbevol, dpsi, dalpha, rho, drhodt, d2hdt2) =
-        (&*dvdt, &*dudt, &*dbevol, &*dpsi, &*dalpha, &*rho, &*drhodt, &*d2hdt2);
+    let (dvdt, dudt, dbevol, dpsi, dalpha, drhodt, d2hdt2) =
+        (&*dvdt, &*dudt, &*dbevol, &*dpsi, &*dalpha, &*drhodt, &*d2hdt2);
     let (alpha_loc, cs) = (&*alpha_loc, &*cs);
     let drift = bl.span(at - bl.tick);
     (
@@ -664,10 +754,11 @@ fn kick_drift<const D: usize>(
         psi_ev.par_chunks_mut(CHUNK),
         alpha.par_chunks_mut(CHUNK),
         h.par_chunks_mut(CHUNK),
+        rho.par_chunks_mut(CHUNK),
     )
         .into_par_iter()
         .enumerate()
-        .for_each(|(c, (half, x, v, u, bevol, psi_ev, alpha, h))| {
+        .for_each(|(c, (half, x, v, u, bevol, psi_ev, alpha, h, rho))| {
             for i in 0..half.len() {
                 let a = c * CHUNK + i;
                 let hs = &mut half[i];
@@ -706,20 +797,25 @@ fn kick_drift<const D: usize>(
                         }
                         None => {}
                     }
-                    hs.hdot = rate_of_h::<D>(h[i], rho[a], drhodt[a]);
+                    hs.hdot = rate_of_h::<D>(h[i], rho[i], drhodt[a]);
+                    (hs.h0, hs.rho0) = (h[i], rho[i]);
                 }
                 // the values at `at`, predicted with the step's first rates
                 let w = bl.span(at - start) - hdt;
+                // v's and u's first half kick was for the planned step (`wake` leaves it)
+                let wv = bl.span(at - start) - bl.half_ticks(bl.first_half_ticks(a));
                 if fluid {
                     for k in 0..D {
                         x[i][k] += drift * hs.v[k];
                     }
                     for k in 0..3 {
-                        v[i][k] = hs.v[k] + w * dvdt[a][k];
+                        v[i][k] = hs.v[k] + wv * (dvdt[a][k] - hs.pair_own[k]) - hs.pair_kick[k]
+                            + bl.span(at - hs.pair_tick) * hs.pair_rate[k];
                     }
                 }
                 if energy {
-                    u[i] = hs.u + w * dudt[a];
+                    u[i] = hs.u + wv * (dudt[a] - hs.pair_own[3]) - hs.pair_kick[3]
+                        + bl.span(at - hs.pair_tick) * hs.pair_rate[3];
                 }
                 if mhd {
                     for k in 0..3 {
@@ -736,13 +832,22 @@ fn kick_drift<const D: usize>(
                     // predicted h from the continuity equation, as the iteration's first
                     // guess: to second order with the last step's d^2h/dt^2 (2D Orszag-Tang,
                     // 20 steps: 1.29 -> 1.00 density evaluations per particle), else to first
-                    let first = h[i] + dt * hs.hdot;
+                    let h0 = hs.h0;
+                    let first = h0 + dt * hs.hdot;
                     let second = first + 0.5 * dt * dt * d2hdt2[a];
-                    let near = |hp: f64| hp > 0.5 * h[i] && hp < 2.0 * h[i];
+                    let near = |hp: f64| hp > 0.5 * h0 && hp < 2.0 * h0;
                     if near(second) {
                         h[i] = second;
                     } else if near(first) {
                         h[i] = first;
+                    }
+                } else if fluid && pairs {
+                    // in mid-step: h and the density it stands for, to first order, as
+                    // the particles due see them
+                    let hp = hs.h0 + bl.span(at - start) * hs.hdot;
+                    if hp > 0.5 * hs.h0 && hp < 2.0 * hs.h0 {
+                        h[i] = hp;
+                        rho[i] = hs.rho0 * (hs.h0 / hp).powi(D as i32);
                     }
                 }
             }
@@ -754,10 +859,39 @@ impl Run {
     /// The second half of a substep, with the new rates: the corrector of the particles due.
     fn finish_substep(&mut self, sub: &Substep) {
         let t1 = Instant::now();
+        let n = self.p.len();
+        let pairs = if sub.global || !sub.fluid {
+            Vec::new()
+        } else {
+            let mut due = vec![false; n];
+            (0..n)
+                .filter(|&a| self.blocks.end[a] == sub.at)
+                .for_each(|a| due[a] = true);
+            let dv = self.close_pairs(&due, sub.at);
+            dv.into_iter().map(|(a, d, _)| (a, d, due[a as usize])).collect()
+        };
         in_dim!(
             self.dim,
             kick_correct(&mut self.p, &self.half, sub.ev, sub.fluid, &self.blocks, sub.at)
         );
+        // the pairs' share: to the corrected v and u of a particle due, to the half-step
+        // ones of a neighbour in mid-step (whose prediction `kick_drift` makes)
+        let energy = sub.ev.u;
+        for (a, d, due) in pairs {
+            let a = a as usize;
+            let (v, u) = if due {
+                (&mut self.p.v[a], &mut self.p.u[a])
+            } else {
+                let hs = &mut self.half[a];
+                (&mut hs.v, &mut hs.u)
+            };
+            for k in 0..3 {
+                v[k] += d[k];
+            }
+            if energy {
+                *u += d[3];
+            }
+        }
         self.blocks.tick = sub.at;
         self.t = self.blocks.time_at(sub.at);
         self.steps += 1;
@@ -798,14 +932,17 @@ fn kick_correct<const D: usize>(
                 }
                 let dt = bl.span(at - bl.start[a]);
                 let hdt = 0.5 * dt;
+                // v's and u's: the step less their first half kick, which was for the
+                // planned step (a woken particle's is longer: `crate::pair_kicks`)
+                let vdt = bl.half_ticks(bl.closing_half_ticks(a, at));
                 if fluid {
                     d2hdt2[i] = (rate_of_h::<D>(h[a], rho[a], drhodt[a]) - hs.hdot) / dt;
                     for k in 0..3 {
-                        v[i][k] = hs.v[k] + hdt * dvdt[a][k];
+                        v[i][k] = hs.v[k] + vdt * dvdt[a][k];
                     }
                 }
                 if energy {
-                    u[i] = hs.u + hdt * dudt[a];
+                    u[i] = hs.u + vdt * dudt[a];
                 }
                 if mhd {
                     for k in 0..3 {
@@ -839,6 +976,24 @@ pub struct HalfStep {
     pub alpha: f64,
     /// dh/dt at the step's start (continuity), for the next step's d^2h/dt^2
     pub hdot: f64,
+    /// the velocity, u and alpha of the last evaluation, which the corrector changes: the
+    /// pair kicks at a step's start evaluate forces again with them (`crate::pair_kicks`)
+    pub loop_v: [f64; 3],
+    pub loop_u: f64,
+    pub loop_alpha: f64,
+    /// the prediction of v and u with pair kicks (`crate::pair_kicks`): the part of the
+    /// step's first rates from the partners whose pair weight is not the particle's own,
+    /// which the pair kicks deliver and the extrapolation with the step's rates leaves out;
+    /// and the last tick of such kicks, those partners' rates then and the first half kick
+    /// they gave, from which that part is extrapolated instead (each `[v_x, v_y, v_z, u]`)
+    pub pair_own: Kick,
+    pub pair_rate: Kick,
+    pub pair_kick: Kick,
+    pub pair_tick: u64,
+    /// h and the density at the step's start, from which a particle in mid-step has them
+    /// predicted
+    pub h0: f64,
+    pub rho0: f64,
 }
 
 /// Particles per parallel work item of the integrator.

@@ -18,6 +18,7 @@ pub mod io;
 pub mod memory;
 pub mod neighbours;
 pub mod ordering;
+pub mod pair_kicks;
 pub mod particles;
 pub mod plan;
 pub mod progress;

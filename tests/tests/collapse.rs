@@ -29,10 +29,11 @@ fn cleaning_conserves_momentum_better_and_nothing_is_ejected() {
             n.core_offset
         );
     }
-    // momentum: max |sum m v| / sum m|v| over the run, measured 1.23e-5 with cleaning and
-    // 1.72e-5 without, a ratio of 1.40 (the sphere and the medium are point-symmetric lattices,
-    // so the Borve term's momentum errors cancel in mirror pairs to round-off; before the
-    // lattice was, 8.1e-4 and 1.03e-3); bound 1.1
+    // momentum: max |sum m v| / sum m|v| at the blocks' ends over the run, measured 3.23e-6
+    // with cleaning and 3.76e-6 without, a ratio of 1.16 (the pair kicks conserve it to
+    // round-off across levels, and the sphere and the medium are point-symmetric lattices, so
+    // the Borve term's errors cancel in mirror pairs: what is left is the gravity tree's and
+    // the Borve term's); bound 1.1
     let ratio = without.momentum_max / with.momentum_max;
     assert!(ratio > 1.1, "momentum error without / with cleaning = {ratio:.3}");
     // and the divergence error is lower with cleaning: the largest mean h|div B|/|B| over the

@@ -47,7 +47,10 @@ pub fn restore(sim: &mut Run, snap: &Snapshot) {
     let n = sim.p.len();
     match &snap.stepping {
         Some((blocks, half)) if snap.complete => (sim.blocks, sim.half) = (blocks.clone(), half.clone()),
-        _ => (sim.blocks, sim.half) = (crate::blocks::Blocks::new(n), vec![Default::default(); n]),
+        _ => {
+            (sim.blocks, sim.half) = (crate::blocks::Blocks::new(n), vec![Default::default(); n]);
+            sim.keep_loop_inputs();
+        }
     }
     sim.t = snap.t;
     sim.steps = snap.step;

@@ -500,12 +500,62 @@ pub fn snapshot_bytes(
             "step_level",
             &b.level.iter().map(|&l| l as f64).collect::<Vec<_>>(),
         );
+        rs1(
+            &mut r,
+            "step_planned",
+            &b.planned.iter().map(|&k| k as f64).collect::<Vec<_>>(),
+        );
         rs3(&mut r, "half_v", &hs.iter().map(|h| h.v).collect::<Vec<_>>());
         rs1(&mut r, "half_u", &hs.iter().map(|h| h.u).collect::<Vec<_>>());
         rs3(&mut r, "half_bevol", &hs.iter().map(|h| h.bevol).collect::<Vec<_>>());
         rs1(&mut r, "half_psi", &hs.iter().map(|h| h.psi).collect::<Vec<_>>());
         rs1(&mut r, "half_alpha", &hs.iter().map(|h| h.alpha).collect::<Vec<_>>());
         rs1(&mut r, "half_hdot", &hs.iter().map(|h| h.hdot).collect::<Vec<_>>());
+        rs3(&mut r, "loop_v", &hs.iter().map(|h| h.loop_v).collect::<Vec<_>>());
+        rs1(&mut r, "loop_u", &hs.iter().map(|h| h.loop_u).collect::<Vec<_>>());
+        rs1(
+            &mut r,
+            "loop_alpha",
+            &hs.iter().map(|h| h.loop_alpha).collect::<Vec<_>>(),
+        );
+        let v3 = |k: &crate::pair_kicks::Kick| [k[0], k[1], k[2]];
+        rs3(
+            &mut r,
+            "half_pair_own",
+            &hs.iter().map(|h| v3(&h.pair_own)).collect::<Vec<_>>(),
+        );
+        rs1(
+            &mut r,
+            "half_pair_own_u",
+            &hs.iter().map(|h| h.pair_own[3]).collect::<Vec<_>>(),
+        );
+        rs3(
+            &mut r,
+            "half_pair_rate",
+            &hs.iter().map(|h| v3(&h.pair_rate)).collect::<Vec<_>>(),
+        );
+        rs1(
+            &mut r,
+            "half_pair_rate_u",
+            &hs.iter().map(|h| h.pair_rate[3]).collect::<Vec<_>>(),
+        );
+        rs3(
+            &mut r,
+            "half_pair_kick",
+            &hs.iter().map(|h| v3(&h.pair_kick)).collect::<Vec<_>>(),
+        );
+        rs1(
+            &mut r,
+            "half_pair_kick_u",
+            &hs.iter().map(|h| h.pair_kick[3]).collect::<Vec<_>>(),
+        );
+        rs1(
+            &mut r,
+            "half_pair_tick",
+            &hs.iter().map(|h| h.pair_tick as f64).collect::<Vec<_>>(),
+        );
+        rs1(&mut r, "half_h0", &hs.iter().map(|h| h.h0).collect::<Vec<_>>());
+        rs1(&mut r, "half_rho0", &hs.iter().map(|h| h.rho0).collect::<Vec<_>>());
     }
     r.set_attr("StateDigest", AttrValue::U64(dig.0.get()));
     fb.add_group(r.finish());
@@ -745,7 +795,7 @@ fn parse(bytes: Vec<u8>) -> Result<Snapshot, String> {
                 }
             }
             if r.dataset("step_start").is_ok() {
-                stepping = Some(read_stepping(&r, n)?);
+                stepping = Some(read_stepping(&r, &p)?);
             }
             true
         }
@@ -765,8 +815,11 @@ fn parse(bytes: Vec<u8>) -> Result<Snapshot, String> {
     })
 }
 
-/// The time-step hierarchy and half steps of `RestartState`.
-fn read_stepping(r: &hdf5_pure::Group, n: usize) -> Result<(Blocks, Vec<HalfStep>), String> {
+/// The time-step hierarchy and half steps of `RestartState` (files written before the
+/// pair kicks have no planned ends and last evaluation's values: the ends and the particles'
+/// values stand in, exact unless a particle was woken).
+fn read_stepping(r: &hdf5_pure::Group, p: &Particles) -> Result<(Blocks, Vec<HalfStep>), String> {
+    let n = p.len();
     let g = "RestartState";
     let s1 = |name: &str| read_f64s(r, g, name, n, None, false);
     let s3 = |name: &str| read_f64s(r, g, name, n, Some(3), false).map(|v| to3(&v));
@@ -795,13 +848,41 @@ fn read_stepping(r: &hdf5_pure::Group, n: usize) -> Result<(Blocks, Vec<HalfStep
             "`{g}/block` holds {block:?}, not a block's start, length and tick"
         ));
     }
+    let end = ticks("step_end")?;
+    let start = ticks("step_start")?;
+    let planned = if r.dataset("step_planned").is_ok() {
+        ticks("step_planned")?
+    } else {
+        end.clone()
+    };
     let blocks = Blocks {
         t0: block[0],
         length: block[1],
         tick: tick as u64,
-        start: ticks("step_start")?,
-        end: ticks("step_end")?,
+        start: start.clone(),
+        end,
         level,
+        planned,
+    };
+    let kept = r.dataset("loop_v").is_ok();
+    let (loop_v, loop_u, loop_alpha) = if kept {
+        (s3("loop_v")?, s1("loop_u")?, s1("loop_alpha")?)
+    } else {
+        (p.v.clone(), p.u.clone(), p.alpha.clone())
+    };
+    let kick = |name: &str| -> Result<Vec<crate::pair_kicks::Kick>, String> {
+        if !kept {
+            return Ok(vec![[0.0; 4]; n]);
+        }
+        let (v, u) = (s3(name)?, s1(&format!("{name}_u"))?);
+        Ok(v.iter().zip(&u).map(|(v, &u)| [v[0], v[1], v[2], u]).collect())
+    };
+    let (pair_own, pair_rate, pair_kick) = (kick("half_pair_own")?, kick("half_pair_rate")?, kick("half_pair_kick")?);
+    let pair_tick = if kept { ticks("half_pair_tick")? } else { start.clone() };
+    let (h0, rho0) = if kept {
+        (s1("half_h0")?, s1("half_rho0")?)
+    } else {
+        (p.h.clone(), p.rho.clone())
     };
     let (v, u, bevol, psi, alpha, hdot) = (
         s3("half_v")?,
@@ -819,6 +900,15 @@ fn read_stepping(r: &hdf5_pure::Group, n: usize) -> Result<(Blocks, Vec<HalfStep
             psi: psi[a],
             alpha: alpha[a],
             hdot: hdot[a],
+            loop_v: loop_v[a],
+            loop_u: loop_u[a],
+            loop_alpha: loop_alpha[a],
+            pair_own: pair_own[a],
+            pair_rate: pair_rate[a],
+            pair_kick: pair_kick[a],
+            pair_tick: pair_tick[a],
+            h0: h0[a],
+            rho0: rho0[a],
         })
         .collect();
     Ok((blocks, half))

@@ -95,8 +95,9 @@ fn numbers(label: &str, tr: &Trace, t_ff: f64, unit_density: f64, p: &Particles,
         t: last.t,
         t_over_tff: last.t / t_ff,
         rho_max_cgs: tr.diags.iter().map(|d| d.rho_max).fold(0.0, f64::max) * unit_density,
-        momentum_max: tr.diags.iter().map(ratio).fold(0.0, f64::max),
-        momentum_end: ratio(&last),
+        // at the blocks' ends, where the velocities are the kicked ones
+        momentum_max: tr.synced_diags().map(ratio).fold(0.0, f64::max),
+        momentum_end: tr.synced_diags().last().map_or(f64::NAN, ratio),
         div_b_mean_max: tr.diags.iter().map(|d| d.div_b_mean).fold(0.0, f64::max),
         div_b_max_max: tr.diags.iter().map(|d| d.div_b_max).fold(0.0, f64::max),
         angular_momentum_change: (last.angular_momentum - l0).abs() / l0.max(1e-300),
@@ -165,8 +166,7 @@ pub fn run_at(opt: &StudyOptions, resolutions: &[usize], wall_budget: f64) -> Re
             ));
             let tc = trace::<3>("cleaning, no Borve term", c, &tc_opt);
             Some(
-                tc.diags
-                    .iter()
+                tc.synced_diags()
                     .map(|d| d.momentum / d.momentum_scale.max(1e-300))
                     .fold(0.0, f64::max),
             )
@@ -237,7 +237,8 @@ pub fn run_at(opt: &StudyOptions, resolutions: &[usize], wall_budget: f64) -> Re
 type Of<'a> = dyn Fn(&crate::diagnostics::Diagnostics) -> f64 + 'a;
 
 fn plots(rep: &mut Report, res: usize, a: &Trace, b: &Trace, t_ff: f64, unit_density: f64) -> Result<(), String> {
-    let series = |tr: &Trace, f: &Of<'_>| -> Vec<(f64, f64)> { tr.diags.iter().map(|d| (d.t / t_ff, f(d))).collect() };
+    let series =
+        |tr: &Trace, f: &Of<'_>| -> Vec<(f64, f64)> { tr.synced_diags().map(|d| (d.t / t_ff, f(d))).collect() };
     let panels: [(&str, &str, &Of<'_>); 4] = [
         ("momentum", "|Σ m v| / Σ m|v|", &|d| {
             d.momentum / d.momentum_scale.max(1e-300)

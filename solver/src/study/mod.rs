@@ -36,6 +36,13 @@ pub struct TraceOptions {
     pub keep_last: bool,
 }
 
+impl Trace {
+    /// The rows where every particle's step ended (`synced`): a conservation law's.
+    pub fn synced_diags(&self) -> impl Iterator<Item = &Diagnostics> {
+        self.diags.iter().zip(&self.synced).filter(|(_, &s)| s).map(|(d, _)| d)
+    }
+}
+
 impl TraceOptions {
     pub fn to(t_end: f64) -> Self {
         TraceOptions {
@@ -57,6 +64,10 @@ impl TraceOptions {
 pub struct Trace {
     pub label: String,
     pub diags: Vec<Diagnostics>,
+    /// per row of `diags`: whether every particle's step ended there (always, with global
+    /// steps; at a block's end, with individual ones), where the velocities are the kicked
+    /// ones and not, for particles in mid-step, predictions
+    pub synced: Vec<bool>,
     pub kept: Vec<(f64, Particles)>,
     pub domain: crate::derivs::Domain,
     pub dim: usize,
@@ -133,6 +144,7 @@ fn trace_d<const D: usize>(label: &str, setup: Setup, opt: &TraceOptions) -> Tra
     let mut out = Trace {
         label: label.to_string(),
         diags: Vec::new(),
+        synced: Vec::new(),
         kept: Vec::new(),
         domain,
         dim: D,
@@ -159,6 +171,7 @@ fn trace_d<const D: usize>(label: &str, setup: Setup, opt: &TraceOptions) -> Tra
     let mut next_keep = 0;
     let record = |sim: &Simulation<D>, out: &mut Trace| {
         out.diags.push(diagnostics::compute(&sim.p, &sim.physics, sim.t));
+        out.synced.push(sim.blocks.over());
     };
     record(&sim, &mut out);
     out.min_separation = min_separation(&sim);

@@ -72,6 +72,13 @@ impl Blocks {
         self.tick == TICKS
     }
 
+    /// Whether every particle's step ends or starts now: at a block's end, or at the start
+    /// of one that none has stepped into. There every velocity is a kicked one, not a
+    /// prediction, and a conservation law holds.
+    pub fn synced(&self) -> bool {
+        self.tick == 0 || self.over()
+    }
+
     /// The length of particle a's last step (infinite before its first).
     pub fn last_step(&self, a: usize) -> f64 {
         if self.start[a] < self.end[a] {

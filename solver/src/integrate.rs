@@ -80,7 +80,7 @@ impl<const D: usize> Simulation<D> {
     fn evaluate_due(&mut self, due: Option<&[u32]>) -> Result<(), SolverError> {
         self.run.evaluate_loops(due)?;
         if self.run.numerics.time_steps == TimeSteps::Individual {
-            self.run.keep_loop_inputs();
+            self.run.keep_loop_inputs(due);
         }
         let kernel = self.run.numerics.kernel;
         if due.is_some() && !self.extensions.is_empty() {
@@ -150,8 +150,7 @@ impl<const D: usize> Simulation<D> {
     fn substep(&mut self, global_dt: Option<f64>, limit: f64, fluid: bool) -> Result<(), SolverError> {
         let sub = self.run.begin_substep(global_dt, limit, fluid)?;
         self.evaluate_due(sub.due.as_deref())?;
-        self.run.finish_substep(&sub);
-        Ok(())
+        self.run.finish_substep(&sub)
     }
 }
 
@@ -179,12 +178,22 @@ pub struct Run {
     first_dt: f64,
 }
 
+/// The closing weights of the pair kicks still to be given at a tick: each particle's own
+/// in half ticks (zero for one not due) of the block of `block_length` they belong to.
+#[derive(Clone, Copy)]
+struct Closing<'a> {
+    half_ticks: &'a [i64],
+    block_length: f64,
+}
+
 /// One substep in flight: the tick it ends at and the particles due there (`None`: all).
 pub struct Substep {
     at: u64,
     pub due: Option<Vec<u32>>,
     /// a global step (every particle on one step: no pair kicks)
     global: bool,
+    /// the time the substep was to go no further than
+    limit: f64,
     /// what is kicked, and whether the fluid moves (not for the cleaning subsystem alone)
     ev: crate::plan::Evolved,
     fluid: bool,
@@ -459,16 +468,28 @@ impl Run {
             self.blocks = Blocks::new(n);
         }
         self.half.resize(n, HalfStep::default());
-        if global_dt.is_some() && !self.blocks.over() {
+        if global_dt.is_some() && !self.blocks.synced() {
             return Err(SolverError::Variant(format!(
                 "the run is in the middle of a block of individual time steps (it began at t = {}): continue it with `time_steps = \"individual\"`",
                 self.blocks.t0
             )));
         }
-        if self.blocks.over() {
-            self.begin_block(global_dt, limit, fluid)?;
+        if self.blocks.over() || global_dt.is_some() {
+            // a global step may follow a block of individual ones that none has stepped
+            // into: it drops that block's pair kicks
+            if global_dt.is_some() {
+                self.half.iter_mut().for_each(|hs| hs.open_pairs = [0.0; 4]);
+            }
+            self.begin_block(global_dt, limit, fluid, None)?;
         } else {
-            self.new_steps_in_block(fluid)?;
+            let end = self.blocks.time_at(blocks::TICKS);
+            if self.blocks.tick == 0 && limit < end * (1.0 - 1e-12) {
+                return Err(SolverError::Variant(format!(
+                    "the block of individual steps that began at t = {} runs to t = {end}, beyond the time t = {limit} asked for: a run with individual steps goes on towards times that do not fall",
+                    self.blocks.t0
+                )));
+            }
+            self.new_steps_in_block(fluid, None)?;
         }
         let t0 = Instant::now();
         let mut ev = self.plan()?.evolved;
@@ -487,6 +508,7 @@ impl Run {
             at,
             due: (due.len() < n).then_some(due),
             global: global_dt.is_some(),
+            limit,
             ev,
             fluid,
         })
@@ -494,7 +516,15 @@ impl Run {
 
     /// A new block at the current time: every particle starts a step (and, if the fluid
     /// moves, the particles are re-sorted where due).
-    fn begin_block(&mut self, global_dt: Option<f64>, limit: f64, fluid: bool) -> Result<(), SolverError> {
+    /// `close`: the own closing weights of the pair kicks at this tick, if they are still
+    /// to be given (`Run::pair_pass`).
+    fn begin_block(
+        &mut self,
+        global_dt: Option<f64>,
+        limit: f64,
+        fluid: bool,
+        close: Option<Closing<'_>>,
+    ) -> Result<(), SolverError> {
         let n = self.p.len();
         let length = match global_dt {
             Some(dt) => {
@@ -530,8 +560,7 @@ impl Run {
         }
         debug_assert!(length > 0.0);
         if global_dt.is_none() && fluid {
-            let energy = self.plan.0.evolved.u;
-            self.open_pairs(&vec![true; n], energy);
+            self.pair_pass(&vec![true; n], close, true);
         }
         // by the step count (global steps; individual ones at every block) and the state,
         // which a snapshot keeps: a restarted run re-sorts at the same steps
@@ -550,8 +579,11 @@ impl Run {
 
     /// New steps, in mid-block, for the particles whose step ends now; and the neighbours
     /// they leave more than one level coarser cut short.
-    fn new_steps_in_block(&mut self, fluid: bool) -> Result<(), SolverError> {
+    fn new_steps_in_block(&mut self, fluid: bool, close: Option<Closing<'_>>) -> Result<(), SolverError> {
         let starting = self.blocks.starting();
+        if starting.is_empty() {
+            return Ok(());
+        }
         let tick = self.blocks.tick;
         let length = self.blocks.length;
         let dts: Vec<f64> = starting
@@ -587,94 +619,109 @@ impl Run {
             self.blocks.planned[a] = self.blocks.end[a];
         }
         if fluid {
-            self.open_pairs(&mask, ev.u);
+            self.pair_pass(&mask, close, true);
         }
         Ok(())
     }
 
-    /// Keep the velocity, u and alpha the last evaluation saw (`HalfStep::loop_v`).
-    pub fn keep_loop_inputs(&mut self) {
+    /// Keep the velocity, u and alpha the last evaluation saw (`HalfStep::loop_v`) of the
+    /// particles it evaluated (`due`; `None`: all). The others' stay as they were until their
+    /// next evaluation.
+    pub fn keep_loop_inputs(&mut self, due: Option<&[u32]>) {
         let p = &self.p;
         self.half.resize(p.len(), HalfStep::default());
-        self.half
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(CHUNK)
-            .for_each(|(a, hs)| {
-                (hs.loop_v, hs.loop_u, hs.loop_alpha) = (p.v[a], p.u[a], p.alpha[a]);
-            });
+        let keep =
+            |(a, hs): (usize, &mut HalfStep)| (hs.loop_v, hs.loop_u, hs.loop_alpha) = (p.v[a], p.u[a], p.alpha[a]);
+        match due {
+            Some(due) => due.iter().for_each(|&a| keep((a as usize, &mut self.half[a as usize]))),
+            None => self.half.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(keep),
+        }
     }
 
-    /// The pair kicks (`crate::pair_kicks`) at this tick, where the particles `due` have the
-    /// own kick weights `own` (half ticks), with the forces of the last evaluation.
-    fn pair_kicks(&self, due: &[bool], own: impl Fn(usize) -> i64 + Sync) -> Vec<(u32, Kick, Kick)> {
-        let hs = &self.half;
-        let v: Vec<[f64; 3]> = hs.iter().map(|h| h.loop_v).collect();
-        let u: Vec<f64> = hs.iter().map(|h| h.loop_u).collect();
-        let alpha: Vec<f64> = hs.iter().map(|h| h.loop_alpha).collect();
-        let inputs = crate::ops::force::Inputs {
-            v: &v,
-            u: &u,
-            alpha: &alpha,
-            ..crate::derivs::force_inputs(&self.p)
-        };
+    /// Swap v, u and alpha of the particles `which` with those their last evaluation saw:
+    /// twice, and all is as it was.
+    fn swap_loop_inputs(&mut self, which: &[bool]) {
+        let (p, half) = (&mut self.p, &mut self.half);
+        for (a, _) in which.iter().enumerate().filter(|(_, &w)| w) {
+            let hs = &mut half[a];
+            std::mem::swap(&mut p.v[a], &mut hs.loop_v);
+            std::mem::swap(&mut p.u[a], &mut hs.loop_u);
+            std::mem::swap(&mut p.alpha[a], &mut hs.loop_alpha);
+        }
+    }
+
+    /// The pair kicks at this tick (`crate::pair_kicks`), where the particles `due` end a
+    /// step and start the next (their levels set, if `opening`): the closing weights `close`
+    /// (`None`: given before), with the forces of the values their last evaluation saw. A
+    /// particle due has its own closing kick from `kick_correct` and the difference added to
+    /// its velocity; its own opening kick comes from `kick_drift`, and the difference is kept
+    /// for it (`HalfStep::open_pairs`). A neighbour in mid-step gets its share, and each
+    /// keeps what its prediction needs (`HalfStep::pair_own`).
+    fn pair_pass(&mut self, due: &[bool], close: Option<Closing<'_>>, opening: bool) {
+        let t = Instant::now();
+        let n = due.len();
+        let open: Vec<i64> = (0..n)
+            .map(|a| {
+                if opening && due[a] {
+                    self.blocks.first_half_ticks(a)
+                } else {
+                    0
+                }
+            })
+            .collect();
+        let none = vec![0; n];
+        let (close, close_length) = close.map_or((&none[..], 0.0), |c| (c.half_ticks, c.block_length));
+        // the particles due were corrected since their evaluation
+        self.swap_loop_inputs(due);
         let f = PairForces::new(
             &self.plan.0.force,
-            inputs,
+            crate::derivs::force_inputs(&self.p),
             &self.physics,
             &self.domain.bnd,
             self.ws.force_list(),
+            self.plan.0.kernel.radius(),
         );
         let bl = &self.blocks;
-        pair_kicks(&f, due, own, |q| bl.quarter_ticks(q))
-    }
-
-    /// The first half kicks of the pairs at this tick, where the particles `starting` begin
-    /// a step (their levels and planned ends set). A particle starting has its own first half
-    /// kick from `kick_drift` and the difference from it here; a neighbour in mid-step its
-    /// share. Each keeps what its prediction needs (`HalfStep::pair_own`).
-    fn open_pairs(&mut self, starting: &[bool], energy: bool) {
-        let t = Instant::now();
-        let bl = &self.blocks;
-        let kicks = self.pair_kicks(starting, |a| bl.first_half_ticks(a));
-        let tick = self.blocks.tick;
-        for (hs, _) in self.half.iter_mut().zip(starting).filter(|(_, &s)| s) {
-            (hs.pair_own, hs.pair_rate, hs.pair_kick, hs.pair_tick) = ([0.0; 4], [0.0; 4], [0.0; 4], tick);
+        let close_span = |q: i64| close_length * (q as f64 / (4.0 * blocks::TICKS as f64));
+        let kicks = pair_kicks(&f, due, close, &open, close_span, |q| bl.quarter_ticks(q));
+        self.swap_loop_inputs(due);
+        let (tick, energy) = (self.blocks.tick, self.plan.0.evolved.u);
+        if opening {
+            for (hs, _) in self.half.iter_mut().zip(due).filter(|(_, &d)| d) {
+                (hs.open_pairs, hs.pair_own, hs.pair_rate, hs.pair_kick) = ([0.0; 4], [0.0; 4], [0.0; 4], [0.0; 4]);
+                hs.pair_tick = tick;
+            }
         }
-        for (a, mut d, mut rate) in kicks {
+        for (a, mut k) in kicks {
             let a = a as usize;
             if !energy {
-                (d[3], rate[3]) = (0.0, 0.0);
+                (k.close[3], k.open[3], k.open_rate[3]) = (0.0, 0.0, 0.0);
             }
             let own = self.blocks.half_ticks(self.blocks.first_half_ticks(a));
             let hs = &mut self.half[a];
-            (hs.pair_rate, hs.pair_tick) = (rate, tick);
-            if starting[a] {
-                // its pairs' first half kicks: its own weight's (`kick_drift`) and these
-                hs.pair_own = rate;
-                for k in 0..4 {
-                    hs.pair_kick[k] = d[k] + own * rate[k];
+            if due[a] {
+                for c in 0..3 {
+                    self.p.v[a][c] += k.close[c];
                 }
-                for k in 0..3 {
-                    self.p.v[a][k] += d[k];
+                self.p.u[a] += k.close[3];
+                if opening {
+                    // its pairs' first half kicks: its own weight's and these
+                    (hs.open_pairs, hs.pair_own, hs.pair_rate) = (k.open, k.open_rate, k.open_rate);
+                    for c in 0..4 {
+                        hs.pair_kick[c] = k.open[c] + own * k.open_rate[c];
+                    }
                 }
-                self.p.u[a] += d[3];
             } else {
-                hs.pair_kick = d;
-                for k in 0..3 {
-                    hs.v[k] += d[k];
+                for c in 0..3 {
+                    hs.v[c] += k.close[c] + k.open[c];
                 }
-                hs.u += d[3];
+                hs.u += k.close[3] + k.open[3];
+                if opening {
+                    (hs.pair_rate, hs.pair_kick, hs.pair_tick) = (k.open_rate, k.open, tick);
+                }
             }
         }
         self.ws.times.integrate += t.elapsed().as_secs_f64();
-    }
-
-    /// The second half kicks of the pairs at tick `at`, where the particles `due` end their
-    /// step, before their own corrector (`kick_correct`): (particle, the change beyond it).
-    fn close_pairs(&self, due: &[bool], at: u64) -> Vec<(u32, Kick, Kick)> {
-        let bl = &self.blocks;
-        self.pair_kicks(due, |a| bl.closing_half_ticks(a, at))
     }
 
     /// Cut particle b's step short, to end at the next tick of `level`: its first half kick
@@ -767,14 +814,16 @@ fn kick_drift<const D: usize>(
                 let hdt = 0.5 * dt;
                 if start == bl.tick {
                     // the step starts: its first half kick
+                    // with the pair kicks' difference from its own (`Run::pair_pass`)
                     if fluid {
                         for k in 0..3 {
-                            hs.v[k] = v[i][k] + hdt * dvdt[a][k];
+                            hs.v[k] = v[i][k] + hdt * dvdt[a][k] + hs.open_pairs[k];
                         }
                     }
                     if energy {
-                        hs.u = u[i] + hdt * dudt[a];
+                        hs.u = u[i] + hdt * dudt[a] + hs.open_pairs[3];
                     }
+                    hs.open_pairs = [0.0; 4];
                     if mhd {
                         for k in 0..3 {
                             hs.bevol[k] = bevol[i][k] + hdt * dbevol[a][k];
@@ -857,46 +906,47 @@ fn kick_drift<const D: usize>(
 
 impl Run {
     /// The second half of a substep, with the new rates: the corrector of the particles due.
-    fn finish_substep(&mut self, sub: &Substep) {
+    /// With individual steps, their next steps too where they can be set now (not at the
+    /// time the substep was to reach, where the next block's length waits for the next
+    /// substep's limit), so that one pass of pair kicks gives both half kicks of this tick.
+    fn finish_substep(&mut self, sub: &Substep) -> Result<(), SolverError> {
         let t1 = Instant::now();
         let n = self.p.len();
-        let pairs = if sub.global || !sub.fluid {
-            Vec::new()
-        } else {
-            let mut due = vec![false; n];
-            (0..n)
-                .filter(|&a| self.blocks.end[a] == sub.at)
-                .for_each(|a| due[a] = true);
-            let dv = self.close_pairs(&due, sub.at);
-            dv.into_iter().map(|(a, d, _)| (a, d, due[a as usize])).collect()
-        };
+        let pairs = !sub.global && sub.fluid;
+        let due: Vec<bool> = (0..n).map(|a| self.blocks.end[a] == sub.at).collect();
+        let close: Vec<i64> = (0..n)
+            .map(|a| {
+                if pairs && due[a] {
+                    self.blocks.closing_half_ticks(a, sub.at)
+                } else {
+                    0
+                }
+            })
+            .collect();
         in_dim!(
             self.dim,
             kick_correct(&mut self.p, &self.half, sub.ev, sub.fluid, &self.blocks, sub.at)
         );
-        // the pairs' share: to the corrected v and u of a particle due, to the half-step
-        // ones of a neighbour in mid-step (whose prediction `kick_drift` makes)
-        let energy = sub.ev.u;
-        for (a, d, due) in pairs {
-            let a = a as usize;
-            let (v, u) = if due {
-                (&mut self.p.v[a], &mut self.p.u[a])
-            } else {
-                let hs = &mut self.half[a];
-                (&mut hs.v, &mut hs.u)
-            };
-            for k in 0..3 {
-                v[k] += d[k];
-            }
-            if energy {
-                *u += d[3];
-            }
-        }
         self.blocks.tick = sub.at;
         self.t = self.blocks.time_at(sub.at);
         self.steps += 1;
         self.updates += sub.due.as_ref().map_or(self.p.len(), |d| d.len()) as u64;
         self.ws.times.integrate += t1.elapsed().as_secs_f64();
+        if pairs {
+            // the closing weights in this block's ticks, which a new block's replace
+            let close = Some(Closing {
+                half_ticks: &close,
+                block_length: self.blocks.length,
+            });
+            if !self.blocks.over() {
+                self.new_steps_in_block(sub.fluid, close)?;
+            } else if self.t < sub.limit * (1.0 - 1e-12) {
+                self.begin_block(None, sub.limit, sub.fluid, close)?;
+            } else {
+                self.pair_pass(&due, close, false);
+            }
+        }
+        Ok(())
     }
 }
 
@@ -987,6 +1037,9 @@ pub struct HalfStep {
     /// and the last tick of such kicks, those partners' rates then and the first half kick
     /// they gave, from which that part is extrapolated instead (each `[v_x, v_y, v_z, u]`)
     pub pair_own: Kick,
+    /// the pair kicks' first half kick of a step about to start, beyond its own
+    /// (`Run::pair_pass`), which `kick_drift` adds
+    pub open_pairs: Kick,
     pub pair_rate: Kick,
     pub pair_kick: Kick,
     pub pair_tick: u64,

@@ -10,9 +10,8 @@
 //! time it has been in range. On one level this is the global step's kick. Across levels,
 //! the fast partner gives the slow one half of its mid-step kicks, and the slow partner's
 //! kicks at its step's ends are shared the same way, which changes each partner's kicks by
-//! half their difference; it keeps the error of the Brio-Wu shock tube within 0.7% of
-//! global steps' at 281-1124 particles, where the faster partner's schedule alone (every
-//! kick of the pair at the fast partner's ticks) errs by up to 3% more.
+//! half their difference: the Brio-Wu shock tube's L1 errors stay within 0.8% of global
+//! steps' at 281-1124 particles (`tests/tests/individual_steps.rs`).
 //!
 //! A particle due gets its own weight times its whole rate, as in a global step
 //! (`crate::integrate`), and here the difference for the partners whose pair weight is
@@ -23,6 +22,7 @@ use crate::derivs::force_params;
 use crate::ops::force;
 use crate::rt::{Boundary, NeighbourList};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
 
 /// What a pass of pair kicks evaluates forces with.
 pub struct PairForces<'a> {
@@ -31,6 +31,8 @@ pub struct PairForces<'a> {
     pub params: force::Params,
     pub bnd: &'a Boundary,
     pub nl: &'a NeighbourList,
+    /// the kernel's support radius in h: pairs beyond R max(h_a, h_b) exert no force
+    pub radius: f64,
 }
 
 impl<'a> PairForces<'a> {
@@ -40,6 +42,7 @@ impl<'a> PairForces<'a> {
         physics: &crate::config::Physics,
         bnd: &'a Boundary,
         nl: &'a NeighbourList,
+        radius: f64,
     ) -> Self {
         PairForces {
             form,
@@ -47,6 +50,7 @@ impl<'a> PairForces<'a> {
             params: force_params(physics),
             bnd,
             nl,
+            radius,
         }
     }
 }
@@ -54,77 +58,103 @@ impl<'a> PairForces<'a> {
 /// A pair kick's change of velocity and u, `[v_x, v_y, v_z, u]`, or their rates.
 pub type Kick = [f64; 4];
 
-/// The velocity and u changes of the pair kicks at a tick where the particles `due` are,
-/// whose own kick weights there are `own(a)` half ticks: for each particle due, those beyond
-/// its own weight times its rates; for each neighbour not due, those of its pairs with the
-/// particles due. `span` turns quarter ticks into time (`Blocks::quarter_ticks`). Returns
-/// (particle, the change, the rates of the pairs whose weight is not the particle's own),
-/// in increasing particle order.
+/// What a particle gets from the pair kicks at a tick: the changes at the step's end
+/// (`close`) and start (`open`), and the rates of its pairs whose opening weight is not its
+/// own (each `[v_x, v_y, v_z, u]`).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PairKicks {
+    pub close: Kick,
+    pub open: Kick,
+    pub open_rate: Kick,
+}
+
+/// The pair kicks at a tick where the particles `due` end a step and start the next, whose
+/// own kick weights there are `close[a]` and `open[a]` half ticks (zero for a particle not
+/// due; `close` all zero where the step's end was kicked before): for each particle due,
+/// those beyond its own weights times its rates; for each neighbour not due, those of its
+/// pairs with the particles due. `close_span` and `open_span` turn quarter ticks into time
+/// (`Blocks::quarter_ticks`; a step's end and the next step's start may lie in two blocks).
+/// Returns the particles that get any, in increasing order.
 pub fn pair_kicks(
     f: &PairForces<'_>,
     due: &[bool],
-    own: impl Fn(usize) -> i64 + Sync,
-    span: impl Fn(i64) -> f64 + Sync,
-) -> Vec<(u32, Kick, Kick)> {
-    // weights in quarter ticks: a pair's is the sum of its partners' half ticks
-    let own_of = |a: usize| if due[a] { own(a) } else { 0 };
+    close: &[i64],
+    open: &[i64],
+    close_span: impl Fn(i64) -> f64 + Sync,
+    open_span: impl Fn(i64) -> f64 + Sync,
+) -> Vec<(u32, PairKicks)> {
     let n = due.len();
-    if f.nl.len() != n {
+    if f.nl.len() != n || close.len() != n || open.len() != n {
         return Vec::new();
     }
     // the neighbours not due of the particles due (the list holds every pair both ways)
-    let mut receives = vec![false; n];
-    let listed: Vec<u32> = (0..n as u32)
+    let receives: Vec<AtomicBool> = (0..n).map(|_| AtomicBool::new(false)).collect();
+    (0..n)
         .into_par_iter()
-        .with_min_len(1024)
-        .filter(|&a| due[a as usize])
-        .flat_map_iter(|a| f.nl.of(a as usize).iter().copied().filter(|&b| !due[b as usize]))
-        .collect();
-    listed.into_iter().for_each(|b| receives[b as usize] = true);
+        .with_min_len(256)
+        .filter(|&a| due[a])
+        .for_each(|a| {
+            for &b in f.nl.of(a) {
+                if !due[b as usize] {
+                    receives[b as usize].store(true, Relaxed);
+                }
+            }
+        });
+    let (x, h, r2max) = (f.inputs.x, f.inputs.h, f.radius * f.radius);
+    // a pair's weights in quarter ticks: the sums of its partners' own half ticks
+    let key = |a: usize, b: usize| (close[a] + close[b], open[a] + open[b]);
     (0..n as u32)
         .into_par_iter()
         .with_min_len(64)
         .filter_map(|a| {
             let ai = a as usize;
             let base = if due[ai] {
-                2 * own_of(ai)
-            } else if receives[ai] {
-                0
+                key(ai, ai)
+            } else if receives[ai].load(Relaxed) {
+                (0, 0)
             } else {
                 return None;
             };
-            // the partners whose pair weight is not `base`, by weight (in list order
-            // within one: a stable sort)
-            let mut partners: Vec<(i64, u32)> =
-                f.nl.of(ai)
-                    .iter()
-                    .filter(|&&b| b != a && (due[ai] || due[b as usize]))
-                    .map(|&b| (own_of(ai) + own_of(b as usize), b))
-                    .filter(|&(k, _)| k != base)
-                    .collect();
+            // the partners in range whose pair weights are not `base` (the list's margin
+            // holds some beyond it), by weights, in list order within one (a stable sort)
+            let mut partners: Vec<((i64, i64), u32)> = Vec::new();
+            for &b in f.nl.of(ai) {
+                let bi = b as usize;
+                let k = key(ai, bi);
+                if k == base || b == a || !(due[ai] || due[bi]) {
+                    continue;
+                }
+                let r2: f64 = (0..3).map(|c| f.bnd.wrap(c, x[ai][c] - x[bi][c]).powi(2)).sum();
+                if r2 < r2max * h[ai].max(h[bi]).powi(2) {
+                    partners.push((k, b));
+                }
+            }
             if partners.is_empty() {
                 return None;
             }
             partners.sort_by_key(|&(k, _)| k);
             let load = f.inputs.load_a(ai);
-            let base_w = span(base);
-            let (mut dv, mut rate): (Kick, Kick) = ([0.0; 4], [0.0; 4]);
-            let mut group: Vec<u32> = Vec::new();
+            let (base_close, base_open) = (close_span(base.0), open_span(base.1));
+            let mut kicks = PairKicks::default();
+            let mut group: Vec<u32> = Vec::with_capacity(partners.len());
             for (i, &(k, b)) in partners.iter().enumerate() {
                 group.push(b);
                 if partners.get(i + 1).is_some_and(|&(next, _)| next == k) {
                     continue;
                 }
                 let o = f.form.eval(&f.inputs, &f.params, f.bnd, &load, &group);
-                let acc = [o.dvdt[0], o.dvdt[1], o.dvdt[2], o.dudt];
-                let w = span(k) - base_w;
+                let rate = [o.dvdt[0], o.dvdt[1], o.dvdt[2], o.dudt];
+                let (wc, wo) = (close_span(k.0) - base_close, open_span(k.1) - base_open);
                 for c in 0..4 {
-                    dv[c] += w * acc[c];
-                    rate[c] += acc[c];
+                    kicks.close[c] += wc * rate[c];
+                    kicks.open[c] += wo * rate[c];
+                    if k.1 != base.1 {
+                        kicks.open_rate[c] += rate[c];
+                    }
                 }
                 group.clear();
             }
-            Some((a, dv, rate))
+            Some((a, kicks))
         })
         .collect()
 }

@@ -342,7 +342,7 @@ fn individual_steps_restart_bit_identically_in_the_middle_of_a_block() {
     let mut b = setup.start::<M4, 2>().unwrap();
     // to a substep inside a block, with more than one level in use
     let mut split = 0;
-    while split < 20 || b.blocks.over() || b.blocks.level.iter().all(|&l| l == b.blocks.level[0]) {
+    while split < 20 || b.blocks.synced() || b.blocks.level.iter().all(|&l| l == b.blocks.level[0]) {
         b.advance(limit).unwrap();
         split += 1;
     }

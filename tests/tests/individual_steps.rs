@@ -78,7 +78,7 @@ fn the_mhd_blast_on_several_levels_ends_as_with_global_steps() {
     assert!(drho < BLAST_DENSITY, "density differs by {drho:e}");
     assert!((di - dg).abs() < BLAST_DIV_B * dg, "div B error {di} against {dg}");
 }
-// measured: 3 levels, density 4.1e-5 apart, mean h|div B|/|B| 2.774e-4 against 2.699e-4 (2.8%)
+// measured: 3 levels, density 4.9e-5 apart, mean h|div B|/|B| 2.779e-4 against 2.699e-4 (3.0%)
 const BLAST_DENSITY: f64 = 1e-4;
 const BLAST_DIV_B: f64 = 0.06;
 
@@ -88,7 +88,7 @@ fn orszag_tang_ends_as_with_global_steps() {
     assert!(drho < OT_DENSITY, "density differs by {drho:e}");
     assert!((di - dg).abs() < OT_DIV_B * dg, "div B error {di} against {dg}");
 }
-// measured: 5 levels, density 1.26e-3 apart, mean h|div B|/|B| 1.334e-2 against 1.319e-2 (1.1%)
+// measured: 5 levels, density 1.37e-3 apart, mean h|div B|/|B| 1.344e-2 against 1.319e-2 (1.9%)
 const OT_DENSITY: f64 = 3e-3;
 const OT_DIV_B: f64 = 0.03;
 
@@ -112,9 +112,9 @@ fn brio_wu_l1_errors_are_within_half_a_percent_of_global_steps_and_below_ndspmhd
         "worse than global steps'"
     );
 }
-// measured: L1(rho) 7.2904e-3 against 7.3058e-3 (0.21% below), L1(B_y) 1.1911e-2 against
-// 1.1867e-2 (0.37% above); at 281 and 1124 particles +0.74% and +0.13% (rho), +0.52% and
-// -0.05% (B_y): the pair kicks across levels (`spmhd::pair_kicks`)
+// measured: L1(rho) 7.2937e-3 against 7.3058e-3 (0.17% below), L1(B_y) 1.1913e-2 against
+// 1.1867e-2 (0.39% above); at 281 and 1124 particles +0.76% and +0.20% (rho), +0.71% and
+// +0.02% (B_y): the pair kicks across levels (`spmhd::pair_kicks`)
 const BRIO_WU_SLACK: f64 = 1.005;
 
 /// With no Borve term (the one force that is not a pair's), momentum with particles on
@@ -128,7 +128,7 @@ fn momentum_with_particles_on_several_levels() {
     while i.t < 0.2 {
         i.advance(0.2).unwrap();
         levels = levels.max(i.blocks.levels_in_use());
-        if i.blocks.over() {
+        if i.blocks.synced() {
             let d = compute(&i.p, &i.physics, i.t);
             worst = worst.max(d.momentum / d.momentum_scale);
         }
@@ -137,7 +137,7 @@ fn momentum_with_particles_on_several_levels() {
     assert!(levels >= 3);
     assert!(worst < MOMENTUM, "{worst:e}");
 }
-// measured: 4 levels, 7.0e-16, round-off as with global steps (1e-16, tests/conservation.rs):
+// measured: 4 levels, 7.1e-16, round-off as with global steps (1e-16, tests/conservation.rs):
 // a pair's partners get equal and opposite kicks (`spmhd::pair_kicks`)
 const MOMENTUM: f64 = 1e-14;
 

@@ -49,7 +49,7 @@ pub fn restore(sim: &mut Run, snap: &Snapshot) {
         Some((blocks, half)) if snap.complete => (sim.blocks, sim.half) = (blocks.clone(), half.clone()),
         _ => {
             (sim.blocks, sim.half) = (crate::blocks::Blocks::new(n), vec![Default::default(); n]);
-            sim.keep_loop_inputs();
+            sim.keep_loop_inputs(None);
         }
     }
     sim.t = snap.t;

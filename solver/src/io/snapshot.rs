@@ -518,37 +518,26 @@ pub fn snapshot_bytes(
             "loop_alpha",
             &hs.iter().map(|h| h.loop_alpha).collect::<Vec<_>>(),
         );
-        let v3 = |k: &crate::pair_kicks::Kick| [k[0], k[1], k[2]];
-        rs3(
-            &mut r,
-            "half_pair_own",
-            &hs.iter().map(|h| v3(&h.pair_own)).collect::<Vec<_>>(),
-        );
-        rs1(
-            &mut r,
-            "half_pair_own_u",
-            &hs.iter().map(|h| h.pair_own[3]).collect::<Vec<_>>(),
-        );
-        rs3(
-            &mut r,
-            "half_pair_rate",
-            &hs.iter().map(|h| v3(&h.pair_rate)).collect::<Vec<_>>(),
-        );
-        rs1(
-            &mut r,
-            "half_pair_rate_u",
-            &hs.iter().map(|h| h.pair_rate[3]).collect::<Vec<_>>(),
-        );
-        rs3(
-            &mut r,
-            "half_pair_kick",
-            &hs.iter().map(|h| v3(&h.pair_kick)).collect::<Vec<_>>(),
-        );
-        rs1(
-            &mut r,
-            "half_pair_kick_u",
-            &hs.iter().map(|h| h.pair_kick[3]).collect::<Vec<_>>(),
-        );
+        // the pair kicks' values, each as its velocity part and its u part
+        type Of = fn(&HalfStep) -> crate::pair_kicks::Kick;
+        let kicks: [(&str, Of); 4] = [
+            ("half_pair_own", |h| h.pair_own),
+            ("half_pair_rate", |h| h.pair_rate),
+            ("half_pair_kick", |h| h.pair_kick),
+            ("half_open_pairs", |h| h.open_pairs),
+        ];
+        for (name, of) in kicks {
+            rs3(
+                &mut r,
+                name,
+                &hs.iter().map(of).map(|k| [k[0], k[1], k[2]]).collect::<Vec<_>>(),
+            );
+            rs1(
+                &mut r,
+                &format!("{name}_u"),
+                &hs.iter().map(|h| of(h)[3]).collect::<Vec<_>>(),
+            );
+        }
         rs1(
             &mut r,
             "half_pair_tick",
@@ -878,6 +867,7 @@ fn read_stepping(r: &hdf5_pure::Group, p: &Particles) -> Result<(Blocks, Vec<Hal
         Ok(v.iter().zip(&u).map(|(v, &u)| [v[0], v[1], v[2], u]).collect())
     };
     let (pair_own, pair_rate, pair_kick) = (kick("half_pair_own")?, kick("half_pair_rate")?, kick("half_pair_kick")?);
+    let open_pairs = kick("half_open_pairs")?;
     let pair_tick = if kept { ticks("half_pair_tick")? } else { start.clone() };
     let (h0, rho0) = if kept {
         (s1("half_h0")?, s1("half_rho0")?)
@@ -907,6 +897,7 @@ fn read_stepping(r: &hdf5_pure::Group, p: &Particles) -> Result<(Blocks, Vec<Hal
             pair_rate: pair_rate[a],
             pair_kick: pair_kick[a],
             pair_tick: pair_tick[a],
+            open_pairs: open_pairs[a],
             h0: h0[a],
             rho0: rho0[a],
         })

@@ -65,8 +65,8 @@ pub struct Trace {
     pub label: String,
     pub diags: Vec<Diagnostics>,
     /// per row of `diags`: whether every particle's step ended there (always, with global
-    /// steps; at a block's end, with individual ones), where the velocities are the kicked
-    /// ones and not, for particles in mid-step, predictions
+    /// steps; between blocks, with individual ones: `Blocks::synced`), where the velocities
+    /// are the kicked ones and not, for particles in mid-step, predictions
     pub synced: Vec<bool>,
     pub kept: Vec<(f64, Particles)>,
     pub domain: crate::derivs::Domain,
@@ -171,7 +171,7 @@ fn trace_d<const D: usize>(label: &str, setup: Setup, opt: &TraceOptions) -> Tra
     let mut next_keep = 0;
     let record = |sim: &Simulation<D>, out: &mut Trace| {
         out.diags.push(diagnostics::compute(&sim.p, &sim.physics, sim.t));
-        out.synced.push(sim.blocks.over());
+        out.synced.push(sim.blocks.synced());
     };
     record(&sim, &mut out);
     out.min_separation = min_separation(&sim);

@@ -491,6 +491,9 @@ impl Run {
             }
             self.new_steps_in_block(fluid, None)?;
         }
+        if fluid && self.blocks.tick == 0 {
+            self.resort_at_block_start(global_dt.is_some());
+        }
         let t0 = Instant::now();
         let mut ev = self.plan()?.evolved;
         if !fluid {
@@ -514,8 +517,7 @@ impl Run {
         })
     }
 
-    /// A new block at the current time: every particle starts a step (and, if the fluid
-    /// moves, the particles are re-sorted where due).
+    /// A new block at the current time: every particle starts a step.
     /// `close`: the own closing weights of the pair kicks at this tick, if they are still
     /// to be given (`Run::pair_pass`).
     fn begin_block(
@@ -562,10 +564,17 @@ impl Run {
         if global_dt.is_none() && fluid {
             self.pair_pass(&vec![true; n], close, true);
         }
-        // by the step count (global steps; individual ones at every block) and the state,
-        // which a snapshot keeps: a restarted run re-sorts at the same steps
+        Ok(())
+    }
+
+    /// At a block's start, before any particle steps into it: re-sort the particles where
+    /// due, by the step count (global steps; individual ones at every block) and the state,
+    /// which a snapshot keeps, so that a restarted run re-sorts at the same steps. (A block
+    /// begun where the last substep ended is re-sorted here, at the next one, so that the
+    /// neighbour list stays valid between substeps.)
+    fn resort_at_block_start(&mut self, global: bool) {
         let every = self.numerics.reorder_every;
-        if fluid && every > 0 && (global_dt.is_none() || self.steps.is_multiple_of(every)) {
+        if every > 0 && (!global || self.steps.is_multiple_of(every)) {
             let t = Instant::now();
             let (x, h, r, bnd) = (&self.p.x, &self.p.h, self.radius(), &self.domain.bnd);
             let scattered = in_dim!(self.dim, scattered_share(x, h, r, bnd));
@@ -574,7 +583,6 @@ impl Run {
                 self.reorder();
             }
         }
-        Ok(())
     }
 
     /// New steps, in mid-block, for the particles whose step ends now; and the neighbours

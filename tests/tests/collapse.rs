@@ -29,8 +29,8 @@ fn cleaning_conserves_momentum_better_and_nothing_is_ejected() {
             n.core_offset
         );
     }
-    // momentum: max |sum m v| / sum m|v| at the blocks' ends over the run, measured 3.23e-6
-    // with cleaning and 3.76e-6 without, a ratio of 1.16 (the pair kicks conserve it to
+    // momentum: max |sum m v| / sum m|v| at the blocks' ends over the run, measured 2.82e-6
+    // with cleaning and 4.15e-6 without, a ratio of 1.47 (the pair kicks conserve it to
     // round-off across levels, and the sphere and the medium are point-symmetric lattices, so
     // the Borve term's errors cancel in mirror pairs: what is left is the gravity tree's and
     // the Borve term's); bound 1.1

@@ -732,8 +732,9 @@ impl Run {
         self.ws.times.integrate += t.elapsed().as_secs_f64();
     }
 
-    /// Cut particle b's step short, to end at the next tick of `level`: its first half kick
-    /// and its drift so far become those of the shorter step.
+    /// Cut particle b's step short, to end at the next tick of `level`: the first half kicks
+    /// of B/rho, psi and alpha become those of the shorter step; v and u keep theirs, and
+    /// their second half kick is the shorter step less it (`Blocks::closing_half_ticks`).
     fn wake(&mut self, b: usize, level: u8, ev: crate::plan::Evolved, fluid: bool) {
         let bl = &mut self.blocks;
         let end = blocks::next_on(level, bl.tick).min(bl.end[b]);
@@ -762,8 +763,10 @@ impl Run {
 
 /// Every particle to tick `at` of the block: the first half kick of those whose step starts
 /// now, the drift of all with their half-step velocity, the prediction of every evolved value
-/// at `at` with the rates of the step's start, and the predicted h of those due at `at`.
-/// Without `fluid`, positions, velocities and h stay as they are.
+/// at `at` with the rates of the step's start, and the predicted h of those due at `at`; with
+/// `pairs` (individual steps), also h and the density of those in mid-step, and v and u
+/// with their pairs on other levels extrapolated apart. Without `fluid`, positions,
+/// velocities and h stay as they are.
 #[allow(clippy::too_many_arguments)]
 fn kick_drift<const D: usize>(
     p: &mut Particles,
@@ -1035,7 +1038,7 @@ pub struct HalfStep {
     /// dh/dt at the step's start (continuity), for the next step's d^2h/dt^2
     pub hdot: f64,
     /// the velocity, u and alpha of the last evaluation, which the corrector changes: the
-    /// pair kicks at a step's start evaluate forces again with them (`crate::pair_kicks`)
+    /// pair kicks after it evaluate forces again with them (`Run::pair_pass`)
     pub loop_v: [f64; 3],
     pub loop_u: f64,
     pub loop_alpha: f64,

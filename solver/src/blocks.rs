@@ -142,7 +142,7 @@ impl Blocks {
     /// `q` quarter ticks as a time span (a pair's kick weight, the mean of two half-tick
     /// weights, is a whole number of them: `crate::pair_kicks`).
     pub fn quarter_ticks(&self, q: i64) -> f64 {
-        self.length * (q as f64 / (4.0 * TICKS as f64))
+        quarter_ticks_of(self.length, q)
     }
 
     /// Particle a's first half kick, for its planned step, in half ticks.
@@ -156,6 +156,12 @@ impl Blocks {
     pub fn closing_half_ticks(&self, a: usize, at: u64) -> i64 {
         2 * (at - self.start[a]) as i64 - self.first_half_ticks(a)
     }
+}
+
+/// `q` quarter ticks of a block of `length` as a time span (`Blocks::quarter_ticks`, also for
+/// a block that has ended).
+pub fn quarter_ticks_of(length: f64, q: i64) -> f64 {
+    length * (q as f64 / (4.0 * TICKS as f64))
 }
 
 /// The level of a step of at most `dt` in a block of `length`, or an error if it is finer

@@ -677,8 +677,19 @@ impl Run {
                 }
             })
             .collect();
-        let none = vec![0; n];
-        let (close, close_length) = close.map_or((&none[..], 0.0), |c| (c.half_ticks, c.block_length));
+        let none;
+        let (close, close_length) = match close {
+            Some(c) => (c.half_ticks, c.block_length),
+            None => {
+                none = vec![0; n];
+                (&none[..], 0.0)
+            }
+        };
+        // a restart from a snapshot that keeps no list has none: one from the positions
+        if self.ws.force_list().len() != n {
+            let (x, h) = (self.p.x.clone(), self.p.h.clone());
+            self.rebuild_list_from(crate::derivs::ListOrigin { x: &x, h: &h });
+        }
         // the particles due were corrected since their evaluation
         self.swap_loop_inputs(due);
         let f = PairForces::new(
@@ -690,7 +701,7 @@ impl Run {
             self.plan.0.kernel.radius(),
         );
         let bl = &self.blocks;
-        let close_span = |q: i64| close_length * (q as f64 / (4.0 * blocks::TICKS as f64));
+        let close_span = |q: i64| blocks::quarter_ticks_of(close_length, q);
         let kicks = pair_kicks(&f, due, close, &open, close_span, |q| bl.quarter_ticks(q));
         self.swap_loop_inputs(due);
         let (tick, energy) = (self.blocks.tick, self.plan.0.evolved.u);
@@ -924,16 +935,28 @@ impl Run {
         let t1 = Instant::now();
         let n = self.p.len();
         let pairs = !sub.global && sub.fluid;
-        let due: Vec<bool> = (0..n).map(|a| self.blocks.end[a] == sub.at).collect();
-        let close: Vec<i64> = (0..n)
-            .map(|a| {
-                if pairs && due[a] {
-                    self.blocks.closing_half_ticks(a, sub.at)
-                } else {
-                    0
+        // with pair kicks: the particles due and their own closing weights, before their
+        // steps change
+        let (mut due, mut close) = (Vec::new(), Vec::new());
+        if pairs {
+            due = match &sub.due {
+                Some(list) => {
+                    let mut mask = vec![false; n];
+                    list.iter().for_each(|&a| mask[a as usize] = true);
+                    mask
                 }
-            })
-            .collect();
+                None => vec![true; n],
+            };
+            close = (0..n)
+                .map(|a| {
+                    if due[a] {
+                        self.blocks.closing_half_ticks(a, sub.at)
+                    } else {
+                        0
+                    }
+                })
+                .collect();
+        }
         in_dim!(
             self.dim,
             kick_correct(&mut self.p, &self.half, sub.ev, sub.fluid, &self.blocks, sub.at)

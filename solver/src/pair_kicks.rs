@@ -74,7 +74,8 @@ pub struct PairKicks {
 /// those beyond its own weights times its rates; for each neighbour not due, those of its
 /// pairs with the particles due. `close_span` and `open_span` turn quarter ticks into time
 /// (`Blocks::quarter_ticks`; a step's end and the next step's start may lie in two blocks).
-/// Returns the particles that get any, in increasing order.
+/// Returns the particles that get any, in increasing order. `f.nl` must be the list of the
+/// evaluation the rates came from (`Run::pair_pass` makes sure of it).
 pub fn pair_kicks(
     f: &PairForces<'_>,
     due: &[bool],
@@ -84,9 +85,7 @@ pub fn pair_kicks(
     open_span: impl Fn(i64) -> f64 + Sync,
 ) -> Vec<(u32, PairKicks)> {
     let n = due.len();
-    if f.nl.len() != n || close.len() != n || open.len() != n {
-        return Vec::new();
-    }
+    debug_assert!(f.nl.len() == n && close.len() == n && open.len() == n);
     // the neighbours not due of the particles due (the list holds every pair both ways)
     let receives: Vec<AtomicBool> = (0..n).map(|_| AtomicBool::new(false)).collect();
     (0..n)
@@ -103,10 +102,12 @@ pub fn pair_kicks(
     let (x, h, r2max) = (f.inputs.x, f.inputs.h, f.radius * f.radius);
     // a pair's weights in quarter ticks: the sums of its partners' own half ticks
     let key = |a: usize, b: usize| (close[a] + close[b], open[a] + open[b]);
+    // each worker's partner and group buffers, kept across its particles
+    let buffers = || (Vec::<((i64, i64), u32)>::new(), Vec::<u32>::new());
     (0..n as u32)
         .into_par_iter()
         .with_min_len(64)
-        .filter_map(|a| {
+        .map_init(buffers, |(partners, group), a| {
             let ai = a as usize;
             let base = if due[ai] {
                 key(ai, ai)
@@ -117,15 +118,15 @@ pub fn pair_kicks(
             };
             // the partners in range whose pair weights are not `base` (the list's margin
             // holds some beyond it), by weights, in list order within one (a stable sort)
-            let mut partners: Vec<((i64, i64), u32)> = Vec::new();
+            partners.clear();
             for &b in f.nl.of(ai) {
                 let bi = b as usize;
                 let k = key(ai, bi);
                 if k == base || b == a || !(due[ai] || due[bi]) {
                     continue;
                 }
-                let r2: f64 = (0..3).map(|c| f.bnd.wrap(c, x[ai][c] - x[bi][c]).powi(2)).sum();
-                if r2 < r2max * h[ai].max(h[bi]).powi(2) {
+                // positions beyond the run's dimensions are zero: three components serve all
+                if f.bnd.r2::<3>(&x[ai], &x[bi]) < r2max * h[ai].max(h[bi]).powi(2) {
                     partners.push((k, b));
                 }
             }
@@ -136,13 +137,13 @@ pub fn pair_kicks(
             let load = f.inputs.load_a(ai);
             let (base_close, base_open) = (close_span(base.0), open_span(base.1));
             let mut kicks = PairKicks::default();
-            let mut group: Vec<u32> = Vec::with_capacity(partners.len());
+            group.clear();
             for (i, &(k, b)) in partners.iter().enumerate() {
                 group.push(b);
                 if partners.get(i + 1).is_some_and(|&(next, _)| next == k) {
                     continue;
                 }
-                let o = f.form.eval(&f.inputs, &f.params, f.bnd, &load, &group);
+                let o = f.form.eval(&f.inputs, &f.params, f.bnd, &load, group);
                 let rate = [o.dvdt[0], o.dvdt[1], o.dvdt[2], o.dudt];
                 let (wc, wo) = (close_span(k.0) - base_close, open_span(k.1) - base_open);
                 for c in 0..4 {
@@ -156,5 +157,6 @@ pub fn pair_kicks(
             }
             Some((a, kicks))
         })
+        .flatten()
         .collect()
 }
